@@ -43,3 +43,41 @@ def mpi_python(tmp_path):
         return run_python_mpi(code, nprocs, tmp_path, timeout)
 
     return runner
+
+
+def run_driver(args: list[str], cwd: Path, nprocs: int | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
+    """`python -m driver ARGS` (under `mpirun -np nprocs` when given), from `cwd`."""
+    cmd = [sys.executable, "-P", "-m", "driver", *args]
+    if nprocs:
+        cmd = [str(MPIRUN), "-np", str(nprocs), *cmd]
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture
+def driver_cli(tmp_path):
+    """Callable running the driver's command line in a temporary folder."""
+
+    def runner(*args: str, nprocs: int | None = None, timeout: float = 600):
+        return run_driver(list(args), tmp_path, nprocs=nprocs, timeout=timeout)
+
+    return runner
+
+
+# A short, small 2D cohesive drum: 300 grains, R_d = 30 R, half a second of rotation.
+SMALL_DRUM_2D = ["--preset", "cohesion2d", "--set", "n_grains=300", "--set", "drum_radius=0.03",
+                 "--set", "settle_time=0.25", "--set", "run_time=0.6", "--set", "transient_time=0.2",
+                 "--set", "dump_interval=0.02"]
+
+
+@pytest.fixture(scope="session")
+def synthetic_drum():
+    """The helper module tests/synthetic_drum.py (tests/ is not on sys.path under `python -P`)."""
+    import importlib.util
+
+    name = "tribodem_tests_synthetic_drum"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name("synthetic_drum.py"))
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # dataclasses resolve their module through sys.modules
+        spec.loader.exec_module(module)
+    return sys.modules[name]

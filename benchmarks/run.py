@@ -1,0 +1,97 @@
+"""Benchmark: atom-steps per second of the drum decks, on 1 and 2 MPI ranks.
+
+    ./dev bench [--out benchmarks/latest.json] [--quick]
+
+Each case is rendered by the driver (`--render-only`), then run by the wheel's `lmp` under
+`mpirun -np N`; the speed is atoms x steps / loop time of the rotation phase (the last `run`),
+from LAMMPS' own "Loop time" line. All cases run in one invocation, so the ratios reported
+(cohesion / plain, 2 ranks / 1 rank) compare like with like on a shared, noisy machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+LOOP = re.compile(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+
+# name -> (preset, overrides): the default drums of the driver, rotation phase measured
+CASES = {
+    "drum2d_plain": ("granular2d", {}),
+    "drum2d_cohesion": ("cohesion2d", {}),
+    "drum3d_plain": ("granular3d", {}),
+    "drum3d_cohesion": ("granular3d", {"bond": 2.0}),
+}
+TIMING = {"settle_time": 0.15, "run_time": 0.4, "transient_time": 0.1}
+QUICK = {"settle_time": 0.05, "run_time": 0.1, "transient_time": 0.02}
+
+
+def render(case: str, folder: Path, timing: dict) -> Path:
+    preset, overrides = CASES[case]
+    sets = [f"{k}={v}" for k, v in {**overrides, **timing}.items()]
+    args = [sys.executable, "-P", "-m", "driver", "drum", "--preset", preset, "--render-only", "--out", str(folder)]
+    for item in sets:
+        args += ["--set", item]
+    subprocess.run(args, check=True, capture_output=True, text=True)
+    return folder / "in.drum.lmp"
+
+
+def speed(deck: Path, ranks: int) -> dict:
+    cmd = [str(BIN / "mpirun"), "-np", str(ranks), str(BIN / "lmp"), "-in", deck.name, "-log", "log.lammps", "-screen", "none"]
+    subprocess.run(cmd, cwd=deck.parent, check=True, capture_output=True, text=True)
+    loops = LOOP.findall((deck.parent / "log.lammps").read_text())
+    seconds, procs, steps, atoms = loops[-1]
+    seconds, steps, atoms = float(seconds), int(steps), int(atoms)
+    return {"ranks": ranks, "atoms": atoms, "steps": steps, "loop_seconds": seconds,
+            "atom_steps_per_second": atoms * steps / seconds}
+
+
+def machine() -> dict:
+    return {"host": platform.node(), "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
+            "python": platform.python_version(), "date": dt.datetime.now().isoformat(timespec="seconds")}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/latest.json"))
+    parser.add_argument("--quick", action="store_true", help="very short runs (checks the benchmark itself)")
+    parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    args = parser.parse_args(argv)
+    results: dict = {}
+    with tempfile.TemporaryDirectory(prefix="tribodem-bench-") as tmp:
+        for case in args.cases:
+            deck = render(case, Path(tmp) / case, QUICK if args.quick else TIMING)
+            results[case] = {str(r): speed(deck, r) for r in (1, 2)}
+            line = ", ".join(f"{r} rank(s): {v['atom_steps_per_second'] / 1e6:.2f} M atom-steps/s" for r, v in results[case].items())
+            print(f"{case:<18} {line}", flush=True)
+    rate = lambda case, r: results[case][str(r)]["atom_steps_per_second"]  # noqa: E731
+    ratios = {}
+    for dim in ("2d", "3d"):
+        plain, coh = f"drum{dim}_plain", f"drum{dim}_cohesion"
+        if plain in results and coh in results:
+            ratios[f"cohesion_over_plain_{dim}"] = rate(plain, 1) / rate(coh, 1)  # cost ratio, 1 rank
+        for case in (plain, coh):
+            if case in results:
+                ratios[f"speedup_2ranks_{case}"] = rate(case, 2) / rate(case, 1)
+    report = {"machine": machine(), "quick": args.quick, "cases": results, "ratios": ratios}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp_out = args.out.with_suffix(".tmp")
+    tmp_out.write_text(json.dumps(report, indent=2) + "\n")
+    tmp_out.replace(args.out)
+    for key, value in ratios.items():
+        print(f"{key:<36} {value:.2f}")
+    print(f"written: {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,220 @@
+"""Validated, typed run parameters: one pydantic schema per scenario.
+
+Every field carries its unit in `json_schema_extra` and a description; the same schema produces
+the `--help` text, the validation errors (one line, naming the parameter and the allowed values)
+and the resolved parameters written to a run's params.json. Values are numbers, booleans or
+members of fixed sets, so nothing a user types can reach the LAMMPS deck as text.
+
+Precedence when parameters are merged: scenario defaults < preset < config file < --set.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from . import geometry
+from .contact import ContactModel
+
+
+class ConfigError(ValueError):
+    """A parameter problem a user can fix; the CLI prints it on one line and exits with code 2."""
+
+
+def field(default: Any, unit: str, description: str, **constraints: Any) -> Any:
+    return Field(default, description=description, json_schema_extra={"unit": unit}, **constraints)
+
+
+class GrainParameters(BaseModel):
+    """Grain material and contact mechanics shared by every scenario (physics.md sections 1-2)."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+
+    seed: int = field(12345, "-", "random seed for insertion and patches", ge=1, le=2**31 - 1)
+    density: float = field(2500.0, "kg/m^3", "grain density (glass)", gt=0)
+    k_n: float = field(200.0, "N/m", "normal contact stiffness (linear spring, `hooke`)", gt=0)
+    restitution: float = field(0.7, "-", "normal coefficient of restitution e", gt=0, le=1)
+    kt_ratio: float = field(2 / 7, "-", "k_t / k_n, also the tangential / normal damping ratio", gt=0, le=1)
+    mu: float = field(0.6, "-", "sliding friction coefficient (LAMMPS has one: the dynamic 0.6)", ge=0)
+    mu_roll: float = field(0.005, "-", "rolling friction coefficient (`rolling sds`)", ge=0)
+    mu_spin: float = field(0.005, "-", "spinning friction coefficient (`twisting sds`, times R)", ge=0)
+    bond: float = field(0.0, "-", "Bond number Bo = F_0/(m g) of the cohesion (0 = none)", ge=0)
+    gravity: float = field(9.81, "m/s^2", "gravitational acceleration", gt=0)
+    steps_per_contact: float = field(20.0, "-", "time steps per contact duration t_c", ge=5)
+
+    def contact(self) -> ContactModel:
+        return ContactModel(
+            k_n=self.k_n, restitution=self.restitution, kt_ratio=self.kt_ratio, mu=self.mu,
+            mu_roll=self.mu_roll, mu_spin=self.mu_spin, density=self.density,
+        )
+
+
+class DrumParameters(GrainParameters):
+    """Rotating drum, 2D (disks in the x-y plane) or 3D (axis along x), scenarios.md "drum"."""
+
+    scenario: ClassVar[str] = "drum"
+
+    dimension: Literal[2, 3] = field(2, "-", "2 = monolayer of spheres in a plane, 3 = 3D drum")
+    drum_radius: float = field(0.05, "m", "inner radius R_d of the drum", gt=0)
+    width: float = field(0.01, "m", "axial width W of a 3D drum (ignored in 2D)", gt=0)
+    ends: Literal["periodic", "frictional", "frictionless"] = field(
+        "periodic", "-", "3D drum ends: periodic axis, or end walls with / without friction")
+    n_grains: int | None = field(1000, "-", "number of grains (null = from fill and radius)", ge=1)
+    radius: float | None = field(0.001, "m", "mean (small) grain radius R (null = from fill and n_grains)", gt=0)
+    fill: float | None = field(None, "-", "filled fraction of the drum (null = from n_grains and radius)", gt=0, lt=1)
+    polydispersity: float = field(0.05, "-", "radii uniform in R (1 +- this)", ge=0, lt=0.5)
+    bidisperse: bool = field(False, "-", "equal numbers of small (R) and large (size_ratio R) grains")
+    size_ratio: float = field(2.0, "-", "R_L / R_S of a bidisperse drum", ge=1)
+    omega_rpm: float = field(30.0, "rpm", "drum rotation rate (counter-clockwise about the axis)", ge=0)
+    settle_time: float = field(0.4, "s", "settling under gravity before the drum turns", gt=0)
+    run_time: float = field(4.0, "s", "duration of the rotation phase", gt=0)
+    transient_time: float = field(1.0, "s", "start of rotation not used by the analysis", ge=0)
+    dump_interval: float = field(0.02, "s", "time between saved frames", gt=0)
+    thermo_interval: float = field(0.05, "s", "time between thermo lines in the log", gt=0)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "DrumParameters":
+        given = {k: getattr(self, k) for k in ("n_grains", "radius", "fill")}
+        unset = [k for k, v in given.items() if v is None]
+        if len(unset) != 1:
+            raise ValueError(
+                "n_grains, radius, fill: give exactly two of them (set the third to null), "
+                f"got {'none' if len(unset) == 3 else 'all three' if not unset else 'only one'}"
+            )
+        if self.transient_time >= self.run_time:
+            raise ValueError(f"transient_time = {self.transient_time}: must be < run_time = {self.run_time} s")
+        return self
+
+    # ----- derived quantities (not stored: computed from the fields) -----
+
+    @property
+    def packing_fraction(self) -> float:
+        return geometry.BED_PACKING[self.dimension]
+
+    def resolved(self) -> "DrumParameters":
+        """A copy with n_grains, radius and fill all filled in, or ConfigError if it cannot fit."""
+        out = self.model_copy()
+        kwargs = dict(dimension=self.dimension, drum_radius=self.drum_radius, width=self.width,
+                      bidisperse=self.bidisperse, size_ratio=self.size_ratio, polydispersity=self.polydispersity)
+        if self.fill is None:
+            fill = geometry.drum_fill(n_grains=self.n_grains, radius=self.radius, **kwargs)
+            if fill >= 1:
+                raise ConfigError(
+                    f"n_grains = {self.n_grains} with radius = {self.radius} m fill {fill:.2f} of the drum: "
+                    "must be < 1 (fewer or smaller grains, or a larger drum_radius)"
+                )
+            object.__setattr__(out, "fill", fill)
+        elif self.n_grains is None:
+            object.__setattr__(out, "n_grains", geometry.drum_count(fill=self.fill, radius=self.radius, **kwargs))
+        else:
+            object.__setattr__(out, "radius", geometry.drum_radius_from_count(fill=self.fill, n_grains=self.n_grains, **kwargs))
+        big = out.max_radius
+        if 2 * big * 4 > self.drum_radius:
+            raise ConfigError(
+                f"radius = {out.radius:.4g} m: grains too large for drum_radius = {self.drum_radius} m "
+                "(need drum_radius >= 8 largest grain radii)"
+            )
+        if self.dimension == 3 and self.width < 4 * big:
+            raise ConfigError(f"width = {self.width} m: a 3D drum needs width >= 4 largest grain radii ({4 * big:.3g} m)")
+        capacity = geometry.insertion_capacity(dimension=self.dimension, drum_radius=self.drum_radius,
+                                               width=self.width, max_radius=big)
+        if out.n_grains > capacity:
+            raise ConfigError(
+                f"fill = {out.fill:.3f} ({out.n_grains} grains): cannot be inserted without overlap, at most "
+                f"{capacity} grains of this size fit (fill <= {out.fill * capacity / out.n_grains:.3f})"
+            )
+        return out
+
+    @property
+    def max_radius(self) -> float:
+        return self.radius * (self.size_ratio if self.bidisperse else 1 + self.polydispersity)
+
+    @property
+    def min_radius(self) -> float:
+        return self.radius * (1.0 if self.bidisperse else 1 - self.polydispersity)
+
+    @property
+    def omega(self) -> float:
+        """rad/s"""
+        return self.omega_rpm * 2 * math.pi / 60
+
+
+def parse_value(text: str) -> Any:
+    """A --set value: YAML scalars (numbers, true/false, null); anything else stays a string."""
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    return value if isinstance(value, (int, float, bool, str)) or value is None else text
+
+
+def parse_assignments(items: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected key=value, e.g. --set omega_rpm=20")
+        key, _, value = item.partition("=")
+        out[key.strip()] = parse_value(value.strip())
+    return out
+
+
+def load_file(path: Path) -> dict[str, Any]:
+    """Parameters from a YAML (.yaml/.yml) or TOML (.toml) file: a flat table of key = value."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"--config {path}: no such file")
+    text = path.read_text()
+    try:
+        if path.suffix == ".toml":
+            import tomllib
+
+            data = tomllib.loads(text)
+        elif path.suffix in (".yaml", ".yml"):
+            import yaml
+
+            data = yaml.safe_load(text) or {}
+        else:
+            raise ConfigError(f"--config {path}: must end in .yaml, .yml or .toml")
+    except ConfigError:
+        raise
+    except Exception as exc:  # parse errors of either library
+        raise ConfigError(f"--config {path}: cannot parse: {exc}".splitlines()[0]) from exc
+    if not isinstance(data, dict) or any(isinstance(v, (dict, list)) for v in data.values()):
+        raise ConfigError(f"--config {path}: must be a flat table of parameter = value")
+    return data
+
+
+def describe_error(exc: ValidationError, schema: type[BaseModel]) -> str:
+    """One line per problem: `name = value: what is allowed [unit]`."""
+    lines = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"])
+        value = err.get("input")
+        if err["type"] == "extra_forbidden":
+            names = ", ".join(sorted(schema.model_fields))
+            lines.append(f"unknown parameter '{loc}' for {schema.scenario}; allowed: {names}")
+            continue
+        if not loc:  # model-level validator
+            lines.append(err["msg"].removeprefix("Value error, "))
+            continue
+        info = schema.model_fields.get(loc)
+        unit = (info.json_schema_extra or {}).get("unit", "") if info else ""
+        allowed = err["msg"].removeprefix("Input should be ").removeprefix("Value error, ")
+        lines.append(f"{loc} = {value!r}: must be {allowed}" + (f" [{unit}]" if unit not in ("", "-") else ""))
+    return "; ".join(lines)
+
+
+def build(schema: type[GrainParameters], *layers: dict[str, Any]) -> GrainParameters:
+    """Merge parameter layers (later wins) and validate; ConfigError with a readable message."""
+    merged: dict[str, Any] = {}
+    for layer in layers:
+        merged.update(layer)
+    try:
+        return schema(**merged)
+    except ValidationError as exc:
+        raise ConfigError(describe_error(exc, schema)) from None

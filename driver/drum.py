@@ -1,0 +1,97 @@
+"""The rotating drum scenario: parameters -> deck context and initial grains (scenarios.md "drum")."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import geometry
+from .config import DrumParameters
+from .datafile import write_sphere_data
+
+TEMPLATE = "drum.lmp.j2"
+DECK_NAME = "in.drum.lmp"
+DATA_FILE = "initial.data"
+DUMP_FILE = "dump.lammpstrj"
+DUMP_COLUMNS = "id type radius x y z vx vy vz"
+
+
+def steps(duration: float, dt: float) -> int:
+    return max(1, round(duration / dt))
+
+
+def derived(params: DrumParameters) -> dict:
+    """Quantities the deck and the analysis share (all recomputable from the parameters)."""
+    contact = params.contact()
+    dt = contact.time_step(params.min_radius, params.steps_per_contact)
+    settle = steps(params.settle_time, dt)
+    reference_mass = contact.mass(params.radius)
+    return {
+        "omega": params.omega,
+        "dt": dt,
+        "dump_every": steps(params.dump_interval, dt),
+        "thermo_every": steps(params.thermo_interval, dt),
+        "settle_steps": settle,
+        "run_steps": steps(params.run_time, dt),
+        "rotate_start_step": settle,
+        "analysis_start_step": settle + steps(params.transient_time, dt),
+        "reference_mass": reference_mass,
+        "cohesion_force": params.bond * reference_mass * params.gravity,
+        "froude": params.omega**2 * params.drum_radius / params.gravity,
+    }
+
+
+def context(params: DrumParameters) -> dict:
+    d = derived(params)
+    p = params
+    axis_3d = p.dimension == 3
+    half = p.drum_radius * 1.02
+    return {
+        **d,
+        "scenario": "drum",
+        "title": f"Rotating drum, {p.dimension}D, {p.n_grains} grains, {p.omega_rpm:g} rpm, Bo = {p.bond:g}",
+        "deck_name": DECK_NAME,
+        "data_file": DATA_FILE,
+        "dump_file": DUMP_FILE,
+        "dump_columns": DUMP_COLUMNS,
+        "dimension": p.dimension,
+        "atom_style": "sphere",
+        "boundary": ("p f f" if p.ends == "periodic" else "f f f") if axis_3d else "f f p",
+        "steps_per_contact": p.steps_per_contact,
+        "skin": 0.3 * p.radius,
+        "gravity": p.gravity,
+        "gravity_vector": "0 0 -1" if axis_3d else "0 -1 0",
+        "contact": p.contact().lammps_coefficients(p.radius),
+        "bond": p.bond,
+        "cohesion_range": p.radius,
+        "drum_radius": p.drum_radius,
+        "width": p.width,
+        "ends": p.ends,
+        "omega_rpm": p.omega_rpm,
+        "balance_dims": "yz" if axis_3d else "xy",
+        "parameters": p.model_dump(),
+        "box": _box(p, half),
+    }
+
+
+def _box(p: DrumParameters, half: float) -> tuple[tuple[float, float], ...]:
+    if p.dimension == 2:
+        thick = 1.1 * p.max_radius
+        return ((-half, half), (-half, half), (-thick, thick))
+    return ((-p.width / 2, p.width / 2), (-half, half), (-half, half))
+
+
+def write_initial_grains(params: DrumParameters, folder: Path) -> Path:
+    """Grains at random non-overlapping positions with zero velocity, as a LAMMPS data file."""
+    rng = np.random.default_rng(params.seed)
+    radii, types = geometry.grain_radii(params.n_grains, params.radius, bidisperse=params.bidisperse,
+                                        size_ratio=params.size_ratio, polydispersity=params.polydispersity, rng=rng)
+    # place the large grains first is unnecessary: every site fits the largest grain
+    positions = geometry.random_positions(params.n_grains, dimension=params.dimension, drum_radius=params.drum_radius,
+                                          width=params.width, max_radius=params.max_radius, rng=rng)
+    box = _box(params, params.drum_radius * 1.02)
+    return write_sphere_data(Path(folder) / DATA_FILE, box=box, types=types, radii=radii, density=params.density,
+                             positions=positions, n_types=2 if params.bidisperse else 1,
+                             title=f"tribodem drum: {params.n_grains} grains, seed {params.seed}")

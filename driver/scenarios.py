@@ -1,0 +1,58 @@
+"""The scenarios the driver knows: schema, presets, deck template and initial grains of each."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from . import drum
+from .config import DrumParameters, GrainParameters
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    summary: str
+    schema: type[GrainParameters]
+    module: ModuleType  # provides TEMPLATE, DECK_NAME, context(params), derived(params), write_initial_grains
+    presets: dict[str, dict[str, Any]] = field(default_factory=dict)
+    default_preset: str | None = None
+
+    def preset(self, name: str | None) -> dict[str, Any]:
+        from .config import ConfigError
+
+        name = name or self.default_preset
+        if name is None:
+            return {}
+        if name not in self.presets:
+            raise ConfigError(f"--preset {name!r}: unknown for {self.name}; allowed: {', '.join(self.presets)}")
+        return dict(self.presets[name])
+
+    def deck_path(self, folder: Path) -> Path:
+        return Path(folder) / self.module.DECK_NAME
+
+
+DRUM_PRESETS: dict[str, dict[str, Any]] = {
+    # scenarios.md "drum", 2D cohesion studies: R_d = 50 R, 1000 grains (radius +-5 %), half-filled, 30 rpm
+    "cohesion2d": dict(dimension=2, drum_radius=0.05, radius=0.001, n_grains=1000, fill=None, polydispersity=0.05,
+                       omega_rpm=30.0, mu=0.6, bond=2.0),
+    # the same drum without cohesion, the reference of the cohesion2d runs
+    "granular2d": dict(dimension=2, drum_radius=0.05, radius=0.001, n_grains=1000, fill=None, polydispersity=0.05,
+                       omega_rpm=30.0, mu=0.6, bond=0.0),
+    # 3D drum, periodic along its axis, half-filled with 2000 grains, no cohesion
+    "granular3d": dict(dimension=3, drum_radius=0.025, width=0.01, n_grains=2000, radius=None, fill=0.5,
+                       polydispersity=0.05, omega_rpm=30.0, bond=0.0, ends="periodic"),
+}
+
+SCENARIOS: dict[str, Scenario] = {
+    "drum": Scenario(
+        name="drum",
+        summary="rotating drum, 2D or 3D: flow, angle of repose, interface fluctuations, velocity profile",
+        schema=DrumParameters,
+        module=drum,
+        presets=DRUM_PRESETS,
+        default_preset="cohesion2d",
+    ),
+}
