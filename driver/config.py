@@ -52,7 +52,31 @@ class GrainParameters(BaseModel):
         )
 
 
-class DrumParameters(GrainParameters):
+class TriboParameters(BaseModel):
+    """Patch tribocharging (physics.md section 3) and patch Coulomb forces; off unless `tribo`."""
+
+    tribo: bool = field(False, "-", "patch tribocharging of the grains (fix tribo/patch + pair coul/patch)")
+    p: float = field(0.5, "-", "donor density: probability that a grain patch is a donor", ge=0, le=1)
+    n_patches: int = field(8, "-", "patches per (small) grain; larger grains get n (R/R_S)^2 (constant area)", ge=1)
+    dq: float = field(4e-11, "C", "charge quantum moved by one transfer", gt=0)
+    q_max: float = field(4e-10, "C", "saturation charge of a patch (a multiple of dq)", gt=0)
+    transfer_rule: Literal["onset", "every-step"] = field(
+        "onset", "-", "onset: at contact onset and when a touching patch changes; every-step: every step")
+    coulomb: bool = field(True, "-", "Coulomb forces between charged patches (pair coul/patch)")
+    coulomb_cutoff: float = field(1.0, "d", "patch-patch cut-off distance in grain diameters", gt=0)
+    screening: Literal["hard", "shifted", "yukawa"] = field(
+        "hard", "-", "hard cut-off, shifted-force cut-off, or Debye/Yukawa screening with the cut-off")
+    debye_length: float = field(1.0, "d", "Yukawa screening length in grain diameters (screening = yukawa)", gt=0)
+
+    @model_validator(mode="after")
+    def _quantum(self) -> "TriboParameters":
+        ratio = self.q_max / self.dq
+        if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+            raise ValueError(f"q_max = {self.q_max}: must be a whole multiple (>= 1) of dq = {self.dq} C")
+        return self
+
+
+class DrumParameters(TriboParameters, GrainParameters):
     """Rotating drum, 2D (disks in the x-y plane) or 3D (axis along x), scenarios.md "drum"."""
 
     scenario: ClassVar[str] = "drum"

@@ -19,6 +19,13 @@ class Scenario:
     module: ModuleType  # provides TEMPLATE, DECK_NAME, context(params), derived(params), write_initial_grains
     presets: dict[str, dict[str, Any]] = field(default_factory=dict)
     default_preset: str | None = None
+    analysis: str = "analysis.summary:analyze_run"  # "module:function(run_dir) -> summary dict"
+
+    def analyze(self, folder: Path) -> dict[str, Any]:
+        import importlib
+
+        module, _, function = self.analysis.partition(":")
+        return getattr(importlib.import_module(module), function)(Path(folder))
 
     def preset(self, name: str | None) -> dict[str, Any]:
         from .config import ConfigError

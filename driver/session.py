@@ -141,10 +141,11 @@ def run_scenario(scenario: Scenario, params: GrainParameters, folder: Path | Non
 
 
 def analyze_folder(folder: Path) -> dict[str, Any]:
-    """Post-process a run folder (serial); summary.json is written last."""
-    from analysis.summary import analyze_run
+    """Post-process a run folder (serial) with its scenario's analysis; summary.json comes last."""
+    from .scenarios import SCENARIOS
 
+    name = json.loads((Path(folder) / PARAMS).read_text())["scenario"]
     t0 = time.perf_counter()
-    summary = analyze_run(Path(folder))
+    summary = SCENARIOS[name].analyze(Path(folder))
     finish_status(folder, "complete", analysis_time=time.perf_counter() - t0)
     return summary
