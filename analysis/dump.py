@@ -1,0 +1,144 @@
+"""A run folder's dump as an MDAnalysis Universe, the analysed frames, the cross-section.
+
+A run folder holds `params.json` (resolved parameters) and `dump.lammpstrj` (LAMMPS
+`dump custom` text, columns ``id type radius x y z vx vy vz ...``, SI units, all frames in one
+file). MDAnalysis' LAMMPSDUMP reader assumes Angstrom/ps but converts nothing for dumps; we
+still pass ``convert_units=False`` so the numbers stay SI, and pass ``dt`` (s) so that
+``ts.time = step * dt`` is in seconds.
+
+The stock reader shifts every frame so that the box's lower corner is at the origin; the drum
+axis is at the origin of the simulation coordinates (analysis.md), so `DrumDumpReader` adds the
+box's lower corner back and positions are the simulation's own.
+
+Cross-section (analysis.md: y horizontal, z vertical, origin on the drum axis):
+2D runs (disks in the x-y plane, gravity -y): (y, z) = (x, y);
+3D runs (drum axis along x, gravity -z): (y, z) = (y, z), x ignored.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import MDAnalysis as mda
+from MDAnalysis.coordinates.LAMMPS import DumpReader
+
+PARAMS_FILE = "params.json"
+DUMP_FILE = "dump.lammpstrj"
+REQUIRED_PARAMS = ("scenario", "dimension", "drum_radius", "radius", "omega", "gravity", "bond", "dt",
+                   "analysis_start_step")
+
+# Columns of the cross-section plane in a 3-vector, per dimension (see module docstring).
+SECTION_COLUMNS = {2: (0, 1), 3: (1, 2)}
+
+
+def load_params(run_dir: str | os.PathLike) -> dict:
+    """Read DIR/params.json and check the keys the analysis needs."""
+    path = Path(run_dir) / PARAMS_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"no {PARAMS_FILE} in run folder {run_dir}")
+    params = json.loads(path.read_text())
+    missing = [key for key in REQUIRED_PARAMS if key not in params]
+    if missing:
+        raise ValueError(f"{path}: missing parameter(s) {', '.join(missing)}")
+    if params["scenario"] != "drum":
+        raise ValueError(f"{path}: scenario is {params['scenario']!r}; the drum analysis needs 'drum'")
+    section_columns(params["dimension"])  # validates dimension
+    return params
+
+
+def section_columns(dimension: int) -> tuple[int, int]:
+    """Indices of (y, z) of the cross-section inside a 3-vector, for dimension 2 or 3."""
+    try:
+        return SECTION_COLUMNS[int(dimension)]
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"dimension is {dimension!r}; allowed values: 2, 3") from None
+
+
+def cross_section(vectors: np.ndarray, dimension: int) -> tuple[np.ndarray, np.ndarray]:
+    """(y, z) cross-section components of an (N, 3) array of positions or velocities, float64."""
+    iy, iz = section_columns(dimension)
+    return vectors[:, iy].astype(np.float64), vectors[:, iz].astype(np.float64)
+
+
+class DrumDumpReader(DumpReader):
+    """LAMMPS dump reader that keeps the simulation's coordinates (no shift to the box corner).
+
+    Positions in ``ts.positions`` are those written by LAMMPS; ``ts.data["box_lo"]`` is the box's
+    lower corner and ``ts.data["step"]`` the timestep. No ``format`` attribute: the class is not
+    registered in MDAnalysis' global reader table and is only used when passed explicitly.
+    """
+
+    def _read_next_timestep(self):
+        # Peek at the frame header for the box's lower corner, then let the stock reader parse it.
+        if self.ts.frame + 1 >= len(self):
+            return super()._read_next_timestep()  # raises EOFError past the last frame
+        start = self._file.tell()
+        box_lo = _read_box_lo(self._file)
+        self._file.seek(start)
+        ts = super()._read_next_timestep()
+        ts.positions += box_lo.astype(ts.positions.dtype)
+        ts.data["box_lo"] = box_lo
+        return ts
+
+    def steps(self) -> np.ndarray:
+        """Timestep of every frame, read from the frame headers only (cheap)."""
+        n_frames = self.n_frames  # builds the frame offsets
+        steps = np.empty(n_frames, dtype=np.int64)
+        with mda.lib.util.anyopen(self.filename) as handle:
+            for frame, offset in enumerate(self._offsets):
+                handle.seek(offset)
+                handle.readline()  # ITEM: TIMESTEP
+                steps[frame] = int(handle.readline())
+        return steps
+
+
+def _read_box_lo(handle) -> np.ndarray:
+    """Lower corner of the box from a frame header (same triclinic convention as DumpReader)."""
+    for _ in range(5):  # ITEM: TIMESTEP, step, ITEM: NUMBER OF ATOMS, n, ITEM: BOX BOUNDS
+        header = handle.readline()
+    bounds = np.array([handle.readline().split() for _ in range(3)], dtype=np.float64)
+    lo = bounds[:, 0].copy()
+    if bounds.shape[1] == 3 and "xy" in header:  # triclinic: bounding box -> box origin
+        xy, xz, yz = bounds[:, 2]
+        lo[0] -= min(0.0, xy, xz, xy + xz)
+        lo[1] -= min(0.0, yz)
+    return lo
+
+
+def open_run(run_dir: str | os.PathLike) -> tuple[mda.Universe, dict]:
+    """Open DIR/dump.lammpstrj as a Universe (SI units, time = step * dt) and read its params."""
+    run_dir = Path(run_dir)
+    params = load_params(run_dir)
+    dump = run_dir / DUMP_FILE
+    if not dump.is_file():
+        raise FileNotFoundError(f"no {DUMP_FILE} in run folder {run_dir}")
+    with warnings.catch_warnings():
+        # The dump has no masses or elements; the analysis needs neither.
+        warnings.filterwarnings("ignore", message="Guessed all Masses")
+        universe = mda.Universe(str(dump), topology_format="LAMMPSDUMP", format=DrumDumpReader,
+                                additional_columns=["radius"], dt=float(params["dt"]), convert_units=False)
+    if "radius" not in universe.trajectory.ts.data:
+        raise ValueError(f"{dump}: the dump has no 'radius' column (expected columns id type radius x y z vx vy vz)")
+    if not universe.trajectory.ts.has_velocities:
+        raise ValueError(f"{dump}: the dump has no vx vy vz columns (expected columns id type radius x y z vx vy vz)")
+    return universe, params
+
+
+def analysis_frames(universe: mda.Universe, params: dict) -> np.ndarray:
+    """Indices of the frames at or after params['analysis_start_step']; ValueError if none.
+
+    A truncated last frame (run killed while dumping) is not counted: MDAnalysis' frame index
+    only keeps frames whose n_atoms + 9 lines are all present.
+    """
+    steps = universe.trajectory.steps()
+    start = int(params["analysis_start_step"])
+    frames = np.flatnonzero(steps >= start)
+    if frames.size == 0:
+        last = int(steps.max()) if steps.size else None
+        raise ValueError(f"no dump frame at or after analysis_start_step={start} "
+                         f"(the dump's {steps.size} frame(s) end at step {last})")
+    return frames

@@ -1,0 +1,99 @@
+"""Analyse one drum run folder: measurements, tables, plots, and DIR/summary.json last.
+
+`analyze_run(run_dir)` reads DIR/params.json and DIR/dump.lammpstrj (see dump.py), runs
+InterfaceAnalysis and VelocityProfile over the frames at or after analysis_start_step, and
+writes, each atomically (io.py):
+- DIR/interface.csv: per bin y, coverage, mean height, sigma, sigma*, free-surface flag;
+- DIR/interface_cloud.csv: the interface cloud (frame, step, y, z of the top grain per bin);
+- DIR/velocity_profile.csv: per cell depth, d/R_d, s, u_lab, u_rot, spread, samples;
+- DIR/snapshot.png, DIR/interface.png, DIR/sigma.png, DIR/velocity_profile.png;
+- DIR/summary.json, last: an existing summary.json is removed first, so the file exists only if
+  every other output of this analysis was written.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import plots, theory
+from .dump import analysis_frames, open_run
+from .interface import COVERAGE_MIN, InterfaceAnalysis
+from .io import json_ready, save_figure_atomic, write_csv_atomic, write_json_atomic
+from .velocity import VelocityProfile
+
+SUMMARY_FILE = "summary.json"
+OUTPUT_FILES = ("interface.csv", "interface_cloud.csv", "velocity_profile.csv", "snapshot.png", "interface.png",
+                "sigma.png", "velocity_profile.png", SUMMARY_FILE)
+
+
+def interface_table(interface: InterfaceAnalysis) -> pd.DataFrame:
+    """One row per interface bin."""
+    res = interface.results
+    return pd.DataFrame({
+        "y_m": res.bin_centers, "y_over_Rd": res.bin_centers / interface.drum_radius, "coverage": res.coverage,
+        "mean_height_m": res.mean_height, "sigma_m": res.sigma, "sigma_star": res.sigma_star,
+        "free_surface": res.free_surface,
+    })
+
+
+def cloud_table(interface: InterfaceAnalysis) -> pd.DataFrame:
+    """The interface cloud, one row per (frame, non-empty bin)."""
+    res = interface.results
+    valid = np.isfinite(res.heights)
+    rows, _ = np.nonzero(valid)
+    return pd.DataFrame({"frame": interface.frames[rows], "step": res.steps[rows],
+                         "y_m": res.cloud_y[valid], "z_m": res.heights[valid]})
+
+
+def summarize(params: dict, interface: InterfaceAnalysis, profile: VelocityProfile) -> dict:
+    """The run's scalar results (angles in degrees, lengths in m) and its key parameters."""
+    res = interface.results
+    fit = res.fits["theta"]
+    return {
+        "theta": res.theta, "theta_top": res.theta_top, "theta_bottom": res.theta_bottom,
+        "delta_theta": res.delta_theta, "sigma_mean": res.sigma_mean, "n_sigma_bins": res.n_sigma_bins,
+        "sigma_coverage_min": COVERAGE_MIN,
+        "froude": theory.froude(float(params["omega"]), float(params["drum_radius"]), float(params["gravity"])),
+        "bond": theory.bond(params),
+        "n_frames": int(interface.n_frames), "first_step": int(res.steps[0]), "last_step": int(res.steps[-1]),
+        "interface_slope": fit["slope"], "interface_intercept_m": fit["intercept"],
+        "velocity_cells": int((profile.results.n_samples > 0).sum()),
+        "dimension": int(params["dimension"]), "drum_radius": float(params["drum_radius"]),
+        "radius": float(params["radius"]), "omega": float(params["omega"]),
+        "omega_rpm": params.get("omega_rpm"), "n_grains": params.get("n_grains"),
+    }
+
+
+def analyze_run(run_dir: str | os.PathLike) -> dict:
+    """Analyse DIR, write its tables, plots and summary.json (last); return the summary dict.
+
+    Raises FileNotFoundError if params.json or dump.lammpstrj is missing, ValueError if the
+    parameters are invalid or no frame is at or after analysis_start_step.
+    """
+    run_dir = Path(run_dir)
+    (run_dir / SUMMARY_FILE).unlink(missing_ok=True)
+    universe, params = open_run(run_dir)
+    frames = analysis_frames(universe, params)
+    interface = InterfaceAnalysis(universe, params).run(frames=frames)
+    fit = interface.results.fits["theta"]
+    profile = VelocityProfile(universe, params, fit["slope"], fit["intercept"]).run(frames=frames)
+
+    write_csv_atomic(run_dir / "interface.csv", interface_table(interface))
+    write_csv_atomic(run_dir / "interface_cloud.csv", cloud_table(interface))
+    write_csv_atomic(run_dir / "velocity_profile.csv", profile.table())
+    figures = {
+        "snapshot.png": plots.snapshot(universe, params, int(frames[-1]), fit),
+        "interface.png": plots.interface_plot(interface),
+        "sigma.png": plots.sigma_plot(interface),
+        "velocity_profile.png": plots.velocity_plot(profile),
+    }
+    for name, fig in figures.items():
+        save_figure_atomic(fig, run_dir / name)
+
+    summary = json_ready(summarize(params, interface, profile))  # non-finite -> None, as in the file
+    write_json_atomic(run_dir / SUMMARY_FILE, summary)
+    return summary
