@@ -10,10 +10,7 @@
 #include "lammps.h"
 #include "pair.h"
 
-#if __has_include("pair_cohesion_bond.h")
 #include "pair_cohesion_bond.h"
-#define TRIBODEM_HAVE_COHESION_BOND
-#endif
 #if __has_include("pair_coul_patch.h")
 #include "pair_coul_patch.h"
 #define TRIBODEM_HAVE_COUL_PATCH
@@ -44,13 +41,12 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.author = "tribodem developers";
   plugin.handle = handle;
 
-#ifdef TRIBODEM_HAVE_COHESION_BOND
   plugin.style = "pair";
   plugin.name = "cohesion/bond";
   plugin.info = "Bond-number cohesion between grains (tribodem)";
   plugin.creator.v1 = (lammpsplugin_factory1 *) &create_pair<PairCohesionBond>;
   (*register_plugin)(&plugin, lmp);
-#endif
+
 #ifdef TRIBODEM_HAVE_COUL_PATCH
   plugin.style = "pair";
   plugin.name = "coul/patch";
