@@ -63,7 +63,18 @@ def driver_cli(tmp_path):
     return runner
 
 
-# A short, small 2D cohesive drum: 300 grains, R_d = 30 R, half a second of rotation.
+@pytest.fixture(scope="session")
+def mpirun() -> Path:
+    """The venv's mpirun (PyPI mpich)."""
+    return MPIRUN
+
+
+@pytest.fixture(scope="session")
+def small_drum_args() -> list[str]:
+    """Driver arguments of a short, small 2D cohesive drum: 300 grains, R_d = 30 R, 0.6 s of rotation."""
+    return list(SMALL_DRUM_2D)
+
+
 SMALL_DRUM_2D = ["--preset", "cohesion2d", "--set", "n_grains=300", "--set", "drum_radius=0.03",
                  "--set", "settle_time=0.25", "--set", "run_time=0.6", "--set", "transient_time=0.2",
                  "--set", "dump_interval=0.02"]

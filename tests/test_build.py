@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -36,6 +37,9 @@ def test_import_lammps_after_driver_env_needs_no_ld_library_path(tmp_path):
     """The libmpi.so.12 trap (toolchain.md): the driver's entry point avoids it in a clean process."""
     code = "from driver.lammps_env import new_lammps; l = new_lammps(); print(l.version()); l.close()"
     env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    for passthrough in ("PYTHONPATH", "TRIBODEM_PLUGIN_DIR"):  # developers' source runs
+        if passthrough in os.environ:
+            env[passthrough] = os.environ[passthrough]
     out = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, env=env, timeout=60)
     assert out.returncode == 0, out.stderr
     assert int(out.stdout.strip()) >= 20250722

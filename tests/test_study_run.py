@@ -1,0 +1,176 @@
+"""Studies run for real, locally: kill and resume, failures recorded, collect, plot.
+
+Tiny 2D drums (100-150 grains, under half a second of rotation), each run its own process.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from driver.study_spec import load_study
+
+REPO = Path(__file__).resolve().parents[1]
+TINY = """\
+study: tiny-run
+scenario: drum
+preset: granular2d
+base:
+  n_grains: 100
+  drum_radius: 0.02
+  settle_time: 0.1
+  run_time: 0.3
+  transient_time: 0.1
+sweep:
+  omega_rpm: [20, 40]
+repeats: 2
+results: res
+plots: {results: [theta, sigma_mean]}
+"""
+
+
+def study_cmd(path: Path, *args: str) -> list[str]:
+    return [sys.executable, "-P", "-m", "driver", "study", str(path), *args]
+
+
+def summaries(results: Path) -> dict[str, bytes]:
+    return {p.parents[1].name: p.read_bytes() for p in results.glob("*/run/summary.json")}
+
+
+@pytest.fixture(scope="module")
+def resumed(tmp_path_factory):
+    """The tiny study killed (SIGKILL, whole process group) after its first finished run, then run again."""
+    folder = tmp_path_factory.mktemp("study")
+    path = folder / "tiny.yaml"
+    path.write_text(TINY)
+    results = folder / "res"
+    proc = subprocess.Popen(study_cmd(path, "run", "--jobs", "1", "--quiet"), cwd=folder, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    try:
+        while not summaries(results) and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the study and the run it had started
+        proc.wait(timeout=30)
+    before = summaries(results)
+    rerun = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=folder, capture_output=True, text=True, timeout=300)
+    return {"path": path, "results": results, "before": before, "rerun": rerun, "study": load_study(path)}
+
+
+def test_a_killed_study_resumes_without_redoing_finished_runs(resumed):
+    before, rerun = resumed["before"], resumed["rerun"]
+    assert 1 <= len(before) < 4, "the kill should come after the first run and before the last"
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert f"{len(before)} already complete, {4 - len(before)} to run" in rerun.stdout
+    after = summaries(resumed["results"])
+    assert set(after) == {r.run_id for r in resumed["study"].runs}
+    assert all(after[k] == v for k, v in before.items())  # finished runs untouched
+    index = json.loads((resumed["results"] / "index.json").read_text())
+    assert [r["state"] for r in index["runs"]] == ["complete"] * 4
+
+
+def test_every_run_folder_can_be_rerun_alone(resumed):
+    run = resumed["study"].runs[0]
+    folder = resumed["results"] / run.run_id
+    params = json.loads((folder / "run" / "params.json").read_text())
+    assert params == json.loads(json.dumps(run.resolved))  # the resolved parameters of the plan
+    assert (folder / "run" / "in.drum.lmp").is_file() and (folder / "request.yaml").is_file()
+    launch = json.loads((folder / "launch.json").read_text())
+    assert f"--config {folder / 'request.yaml'}" in launch["command"] and launch["state"] == "complete"
+
+
+def test_collect_makes_one_table_with_parameters_results_and_provenance(resumed):
+    out = subprocess.run(study_cmd(resumed["path"], "collect"), cwd=resumed["path"].parent, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    table = pd.read_csv(resumed["results"] / "results.csv")
+    study = resumed["study"]
+    assert len(table) == 4 and set(table["state"]) == {"complete"}
+    assert sorted(table["seed"]) == sorted(r.seed for r in study.runs)
+    assert sorted(table["omega_rpm"]) == [20, 20, 40, 40]
+    for column in ("theta", "sigma_mean", "delta_theta", "lammps_version", "git_commit", "host", "ranks",
+                   "wall_time", "toolkit_version", "n_grains", "dt", "point_id"):
+        assert column in table, column
+    assert table["theta"].map(math.isfinite).all() and (table["ranks"] == 1).all()
+    assert table["lammps_version"].notna().all() and (table["wall_time"] > 0).all()
+    for row in table.itertuples():
+        summary = json.loads((resumed["results"] / row.run_id / "run" / "summary.json").read_text())
+        assert row.theta == pytest.approx(summary["theta"])
+    assert table.groupby("point_id").size().tolist() == [2, 2]
+    pytest.importorskip("pyarrow")
+    parquet = pd.read_parquet(resumed["results"] / "results.parquet")
+    assert parquet["theta"].tolist() == pytest.approx(table["theta"].tolist())
+
+
+def test_plot_draws_each_result_against_each_swept_parameter(resumed):
+    out = subprocess.run(study_cmd(resumed["path"], "plot"), cwd=resumed["path"].parent, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    for name in ("theta_vs_omega_rpm.png", "sigma_mean_vs_omega_rpm.png"):
+        assert (resumed["results"] / "plots" / name).stat().st_size > 5000
+
+
+def test_a_failing_run_is_recorded_and_the_others_go_on(tmp_path):
+    # dump_interval 5 s: no frame after the transient, so that run's analysis fails
+    path = tmp_path / "fail.yaml"
+    path.write_text(TINY.replace("study: tiny-run", "study: fail").replace("repeats: 2", "repeats: 1")
+                    .replace("  omega_rpm: [20, 40]\n", "  dump_interval: [0.02, 5.0]\n"))
+    out = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1 and "1 failed" in out.stdout, out.stdout + out.stderr
+    index = json.loads((tmp_path / "res" / "index.json").read_text())
+    states = {r["swept"]["dump_interval"]: r for r in index["runs"]}
+    assert states[0.02]["state"] == "complete"
+    assert states[5.0]["state"] == "failed" and "frame" in states[5.0]["error"]
+    good = states[0.02]["run_id"]
+    stamp = (tmp_path / "res" / good / "run" / "summary.json").stat().st_mtime_ns
+    again = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True,
+                           timeout=300)
+    assert "1 already complete, 1 to run" in again.stdout and again.returncode == 1
+    assert (tmp_path / "res" / good / "run" / "summary.json").stat().st_mtime_ns == stamp
+    subprocess.run(study_cmd(path, "collect"), cwd=tmp_path, capture_output=True, timeout=120)
+    table = pd.read_csv(tmp_path / "res" / "results.csv")
+    failed = table[table["state"] == "failed"]
+    assert len(failed) == 1 and "frame" in failed["error"].iloc[0]
+
+
+def has_cohesion_style() -> bool:
+    from driver.lammps_env import new_lammps
+
+    lmp = new_lammps(["-log", "none", "-screen", "none"])
+    try:
+        return bool(lmp.has_style("pair", "cohesion/bond"))
+    finally:
+        lmp.close()
+
+
+def test_quick_cohesion_study_runs_and_plots_theta_with_the_dury_fit(tmp_path):
+    if not has_cohesion_style():
+        pytest.skip("pair cohesion/bond is not in the built plugin yet")
+    path = REPO / "studies" / "cohesion_drum2d.yaml"
+    results = tmp_path / "res"
+    out = subprocess.run(study_cmd(path, "run", "--quick", "--quiet", "--results", str(results)), cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    out = subprocess.run(study_cmd(path, "plot", "--quick", "--results", str(results)), cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    plots = results / "plots"
+    for name in ("theta_vs_omega_rpm.png", "theta_vs_bond.png", "sigma_mean_vs_bond.png", "delta_theta_vs_bond.png",
+                 "sigma_star_profile_by_bond.png"):
+        assert (plots / name).stat().st_size > 5000, name
+    fits = pd.read_csv(plots / "dury_fit.csv")
+    assert sorted(fits["bond"]) == [0, 2] and (fits["c"] >= 0).all()
+    table = pd.read_csv(results / "results.csv")
+    assert len(table) == 8 and set(table["state"]) == {"complete"}
+    assert sorted(table["cohesion_force"].unique())[0] == 0.0  # Bo = 0 runs have no cohesion

@@ -1,0 +1,260 @@
+"""pair coul/patch in real LAMMPS runs: Coulomb's law at the patch positions, torques,
+cut-offs, Newton's third law, energy consistent with force, single(), 1 vs 2 ranks,
+lj and si units (physics.md section 3, "Electrostatics")."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tests.tribo_common import COL_PATCH0, COL_QUAT, generate, quat_to_matrix
+
+KE_SI = 8.9875517923e9
+
+
+def two_grain_deck(x2, *, units="lj", seed=3, p=1.0, cutoff="", q=0.1, radius=0.5):
+    b = 10.0 * radius
+    return f"""
+units {units}
+atom_style sphere
+boundary f f f
+region box block -{b} {b} -{b} {b} -{b} {b}
+create_box 1 box
+create_atoms 1 single 0 0 0
+create_atoms 1 single {x2[0]} {x2[1]} {x2[2]}
+set type 1 diameter {2 * radius}
+set type 1 density 1.0
+pair_style coul/patch tp {cutoff}
+pair_coeff * *
+fix tp all tribo/patch npatch 1 p {p} seed {seed} dq {q} qmax_count 10 presaturate yes electrostatics yes
+thermo_modify norm no
+"""
+
+
+def forces(lmp):
+    n = lmp.extract_global("nlocal")
+    order = np.argsort(lmp.numpy.extract_atom("id")[:n])
+    f = lmp.numpy.extract_atom("f")[:n][order].copy()
+    t = lmp.numpy.extract_atom("torque")[:n][order].copy()
+    return f, t
+
+
+def find_seed_with_signs(sign1, sign2):
+    for seed in range(1, 200):
+        d1, d2 = generate(seed, 1, 1, p=0.5)[2][0], generate(seed, 2, 1, p=0.5)[2][0]
+        if (d1, d2) == (sign1, sign2):
+            return seed
+    raise RuntimeError("no seed")
+
+
+@pytest.mark.parametrize("units,ke", [("lj", 1.0), ("si", KE_SI)])
+@pytest.mark.parametrize("signs", [(1, 1), (1, 0)])
+def test_two_patches_coulomb_force_and_torque(lmp, units, ke, signs):
+    seed = find_seed_with_signs(*signs)
+    radius, q = (0.5, 0.1) if units == "lj" else (0.5e-3, 4e-11)
+    # one patch per grain, saturated: charge +-10 dq at x + R g (identity orientation)
+    g1, g2 = generate(seed, 1, 1)[1][0], generate(seed, 2, 1)[1][0]
+    x2 = np.array([1.1, 0.3, -0.2]) * (2 * radius)
+    ra, rb = radius * g1, x2 + radius * g2
+    d = ra - rb
+    r = np.linalg.norm(d)
+    rc = 2.0 * radius * (1.0 if r < 2 * radius else r / (2 * radius) + 0.5)
+    cut = "rcut/diameter 1.0" if r < 2 * radius else f"rcut {rc}"
+    lmp.commands_string(two_grain_deck(x2, units=units, seed=seed, p=0.5, q=q, radius=radius,
+                                       cutoff=cut))
+    lmp.command("run 0")
+    # Coulomb's constant is LAMMPS' own (si: 8.9876e9, lj: 1)
+    assert np.isclose(lmp.extract_global("qqrd2e"), ke, rtol=1e-5)
+    ke = lmp.extract_global("qqrd2e")
+    qa = 10 * q * (1 if signs[0] else -1)
+    qb = 10 * q * (1 if signs[1] else -1)
+    fexp = ke * qa * qb * d / r ** 3
+    f, t = forces(lmp)
+    assert np.allclose(f[0], fexp, rtol=1e-12, atol=0)
+    assert np.allclose(f[1], -fexp, rtol=1e-12, atol=0)
+    assert np.allclose(t[0], np.cross(ra, fexp), rtol=1e-11, atol=1e-20 * ke)
+    assert np.allclose(t[1], np.cross(rb - x2, -fexp), rtol=1e-11, atol=1e-20 * ke)
+    # energy and single(): compute pair/local p1..p9 = force on i, torque on i, torque on j
+    e = lmp.get_thermo("pe")
+    assert np.isclose(e, ke * qa * qb / r, rtol=1e-12)
+
+
+def test_zero_beyond_cutoff(lmp):
+    seed = find_seed_with_signs(1, 1)
+    g1, g2 = generate(seed, 1, 1)[1][0], generate(seed, 2, 1)[1][0]
+    x2 = np.array([1.2, 0.0, 0.0])
+    r = np.linalg.norm(0.5 * g1 - (x2 + 0.5 * g2))
+    lmp.commands_string(two_grain_deck(x2, seed=seed, p=0.5, cutoff=f"rcut {0.999 * r}"))
+    lmp.command("run 0")
+    f, t = forces(lmp)
+    assert not f.any() and not t.any() and lmp.get_thermo("pe") == 0.0
+    lmp.command(f"pair_style coul/patch tp rcut {1.001 * r}")
+    lmp.command("pair_coeff * *")
+    lmp.command("run 0")
+    assert np.abs(forces(lmp)[0]).max() > 0
+
+
+@pytest.mark.parametrize("cutoff", ["cutoff hard", "cutoff shifted", "cutoff yukawa 0.4"])
+def test_energy_consistent_with_force_and_single(lmp, cutoff):
+    seed = find_seed_with_signs(1, 0)
+    x2 = np.array([0.9, 0.25, 0.1])
+    lmp.commands_string(two_grain_deck(x2, seed=seed, p=0.5, cutoff=f"{cutoff} rcut 1.5"))
+    lmp.command("compute pl all pair/local eng p1 p2 p3 p4 p5 p6 p7 p8 p9")
+    lmp.command("thermo_style custom step pe")
+    lmp.command("thermo_modify norm no")
+    lmp.command("run 0")
+    f, t = forces(lmp)
+    h = 1e-6
+    energies = []
+    for dx in (h, -2 * h):
+        lmp.command(f"displace_atoms all move 0 0 0 units box")
+        lmp.command(f"group two id 2")
+        lmp.command(f"displace_atoms two move {dx} 0 0 units box")
+        lmp.command("run 0")
+        energies.append(lmp.get_thermo("pe"))
+    # grain 2 moved by +h then -h: dU/dx2 = -F2x
+    dudx = (energies[0] - energies[1]) / (2 * h)
+    assert np.isclose(-dudx, f[1][0], rtol=1e-5)
+    lmp.command(f"displace_atoms two move {h} 0 0 units box")
+    lmp.command("run 0")
+    local = lmp.numpy.extract_compute("pl", 2, 2)
+    row = np.atleast_2d(local)[0]
+    # pair/local lists the pair as (i, j) in neighbour-list order: check both ways
+    fi = row[1:4]
+    assert np.isclose(row[0], lmp.get_thermo("pe"), rtol=1e-12)
+    assert np.allclose(fi, f[0], rtol=1e-9) or np.allclose(fi, f[1], rtol=1e-9)
+    assert np.allclose(np.sort(np.concatenate([row[4:7], row[7:10]])),
+                       np.sort(np.concatenate([t[0], t[1]])), rtol=1e-9)
+
+
+MANY_GRAINS = r"""
+import json, sys
+import numpy as np
+from mpi4py import MPI
+from driver.lammps_env import new_lammps
+comm = MPI.COMM_WORLD
+lmp = new_lammps()
+lmp.commands_string('''
+units lj
+atom_style sphere
+boundary p p p
+comm_modify vel yes
+region box block 0 6 0 6 0 6
+create_box 2 box
+CREATE
+set group all density 1.0
+pair_style coul/patch tp CUTOFF
+pair_coeff * *
+fix tp all tribo/patch npatch/type 1 8 npatch/type 2 16 p 0.5 seed 21 dq 0.05 presaturate yes
+fix nve all nve/sphere
+timestep 0.001
+thermo_modify norm no
+run 60
+unfix nve
+run 0
+''')
+def gather(a):
+    parts = comm.gather(np.asarray(a), root=0)
+    return np.concatenate(parts) if comm.rank == 0 else None
+n = lmp.extract_global("nlocal")
+ids = gather(lmp.numpy.extract_atom("id")[:n].copy())
+data = {k: gather(lmp.numpy.extract_atom(k)[:n].copy()) for k in ("x", "f", "torque", "radius")}
+fixarr = gather(lmp.numpy.extract_fix("tp", 1, 2)[:n].copy())
+pe = lmp.get_thermo("pe")
+if comm.rank == 0:
+    o = np.argsort(ids)
+    out = {k: v[o].tolist() for k, v in data.items()}
+    out["fix"] = fixarr[o].tolist()
+    out["id"] = ids[o].tolist()
+    out["pe"] = pe
+    json.dump(out, open("result.json", "w"))
+"""
+
+
+def jittered_lattice(seed=4, L=6.0, m=4):
+    """`create_atoms single` and `set atom` lines: a 4x4x4 lattice with random gaps, every 4th
+    grain large, random spins (the same on any number of ranks, unlike create_atoms random
+    or atom-style random variables)."""
+    rng = np.random.default_rng(seed)
+    lines, spins = [], []
+    a = L / m
+    for k, (i, j, l) in enumerate(np.ndindex(m, m, m)):
+        if k % 3 == 2:
+            continue
+        pos = (np.array([i, j, l]) + 0.5) * a + rng.uniform(-0.08, 0.08, 3)
+        lines.append(f"create_atoms {2 if k % 4 == 0 else 1} single {pos[0]} {pos[1]} {pos[2]}")
+        w = rng.uniform(-20, 20, 3)
+        spins.append(f"set atom {len(lines)} omega {w[0]} {w[1]} {w[2]}")
+    return "\n".join(lines + ["set type 1 diameter 1.0", "set type 2 diameter 1.4"] + spins)
+
+
+def brute_force(res, style, rc_factor, lam=0.3, L=6.0):
+    """Independent O(N^2 n^2) sum over all patch pairs (all periodic images)."""
+    x = np.array(res["x"])
+    rad = np.array(res["radius"])
+    fixarr = np.array(res["fix"])
+    ids = res["id"]
+    n = len(ids)
+    patches = []
+    for k in range(n):
+        npat = 8 if rad[k] < 0.6 else 16
+        g = generate(21, ids[k], npat)[1]
+        rot = quat_to_matrix(fixarr[k, COL_QUAT])
+        q = fixarr[k, COL_PATCH0:COL_PATCH0 + npat]
+        patches.append((rad[k] * (rot @ g.T).T, q))
+    f = np.zeros((n, 3))
+    t = np.zeros((n, 3))
+    energy = 0.0
+    shifts = [L * np.array(s) for s in np.ndindex(3, 3, 3)]
+    pairs = [(a, b, s) for a in range(n) for b in range(a + 1, n) for s in shifts]
+    for a, b, shift in pairs:
+        dx = x[a] - x[b] + shift - L
+        rc = rc_factor * (rad[a] + rad[b])
+        if np.linalg.norm(dx) > rc + rad[a] + rad[b]:
+            continue
+        la, qa = patches[a]
+        lb, qb = patches[b]
+        d = dx + la[:, None, :] - lb[None, :, :]
+        r = np.linalg.norm(d, axis=2)
+        qq = qa[:, None] * qb[None, :] * (r < rc)
+        if style == "hard":
+            fs, e = qq / r ** 3, qq / r
+        else:
+            s = np.exp(-r / lam)
+            fs, e = qq * s * (1 / r ** 2 + 1 / (lam * r)) / r, qq * s / r
+        fab = fs[:, :, None] * d
+        fa = fab.sum(axis=1)
+        fb = -fab.sum(axis=0)
+        f[a] += fa.sum(axis=0)
+        f[b] += fb.sum(axis=0)
+        t[a] += np.cross(la, fa).sum(axis=0)
+        t[b] += np.cross(lb, fb).sum(axis=0)
+        energy += e.sum()
+    return f, t, energy
+
+
+@pytest.mark.parametrize("style,cut", [("hard", "rcut/diameter 1.0"), ("yukawa", "cutoff yukawa 0.3 rcut/diameter 1.2")])
+def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, style, cut):
+    results = {}
+    for nprocs in (1, 2):
+        mpi_python(MANY_GRAINS.replace("CUTOFF", cut).replace("CREATE", jittered_lattice()), nprocs=nprocs)
+        results[nprocs] = json.loads((tmp_path / "result.json").read_text())
+    r1, r2 = results[1], results[2]
+    f1, t1 = np.array(r1["f"]), np.array(r1["torque"])
+    fscale = np.abs(f1).max()
+    assert fscale > 0
+    # the same configuration on 1 and 2 ranks (after 60 steps of spinning) gives the same forces
+    assert np.allclose(np.array(r2["f"]), f1, rtol=0, atol=1e-9 * fscale)
+    assert np.allclose(np.array(r2["torque"]), t1, rtol=0, atol=1e-9 * np.abs(t1).max())
+    # Newton's third law overall, and agreement with the independent sum (patches rotated
+    # by the fix's quaternions)
+    assert np.allclose(f1.sum(axis=0), 0.0, atol=1e-12 * fscale)
+    fb, tb, eb = brute_force(r1, style, 1.0 if style == "hard" else 1.2)
+    assert np.allclose(f1, fb, rtol=0, atol=1e-9 * fscale)
+    assert np.allclose(t1, tb, rtol=0, atol=1e-9 * np.abs(tb).max())
+    assert np.isclose(r1["pe"], eb, rtol=1e-10)
+    # the grains really turned (quaternions away from identity)
+    quats = np.array(r1["fix"])[:, COL_QUAT]
+    assert np.all(np.abs(quats[:, 0]) < 0.9999)

@@ -1,0 +1,209 @@
+"""Unit tests of the patch-model physics (physics.md section 3) through tribodem_physics.so.
+
+No LAMMPS run: the same C++ the plugin uses (tribo_patch_geometry, tribo_transfer,
+tribo_coulomb) is called through ctypes and checked against independent numpy code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.tribo_common import dptr, generate, physics, quat_to_matrix
+
+RULE_ONSET, RULE_EVERY_STEP = 0, 1
+CUT_HARD, CUT_SHIFTED, CUT_YUKAWA = 0, 1, 2
+
+
+# ---------------------------------------------------------------- generators
+
+@pytest.mark.parametrize("n", [8, 32])
+def test_generators_uniform_on_sphere(n):
+    pts = np.concatenate([generate(5, tag, n)[1] for tag in range(1, 1501)])
+    assert np.allclose(np.linalg.norm(pts, axis=1), 1.0)
+    m = len(pts)
+    # uniform on the sphere: mean 0 (sd 1/sqrt(3 m) per component), <x^2> = 1/3
+    assert np.all(np.abs(pts.mean(axis=0)) < 4.0 / np.sqrt(3 * m))
+    assert np.allclose((pts ** 2).mean(axis=0), 1.0 / 3.0, atol=0.02)
+    # z = cos(phi) uniform in [-1, 1]: compare a 10-bin histogram with m/10 per bin
+    hist, _ = np.histogram(pts[:, 2], bins=10, range=(-1, 1))
+    assert np.all(np.abs(hist - m / 10) < 5 * np.sqrt(m / 10))
+
+
+@pytest.mark.parametrize("n,factor", [(8, 0.5), (8, 0.8), (32, 0.5), (32, 0.75)])
+def test_minimum_distance_respected(n, factor):
+    min_angle = factor * np.sqrt(4 * np.pi / n)
+    closest = np.inf
+    for tag in range(1, 301):
+        status, g, _ = generate(9, tag, n, d0_factor=factor)
+        assert status == 0
+        dots = np.clip(g @ g.T, -1, 1)
+        np.fill_diagonal(dots, -1)
+        closest = min(closest, np.arccos(dots.max()))
+    assert closest >= min_angle
+    # rejection really acts: without it, some of 300 x C(n,2) pairs would come closer
+    assert closest < 1.3 * min_angle
+
+
+def test_generators_2d_on_circle():
+    n = 8
+    min_angle = 0.5 * 2 * np.pi / n
+    angles = []
+    for tag in range(1, 1001):
+        _, g, _ = generate(3, tag, n, dim=2)
+        assert np.allclose(g[:, 2], 0.0) and np.allclose(np.linalg.norm(g, axis=1), 1.0)
+        a = np.sort(np.arctan2(g[:, 1], g[:, 0]))
+        gaps = np.diff(np.concatenate([a, [a[0] + 2 * np.pi]]))
+        assert gaps.min() >= min_angle
+        angles.append(a)
+    hist, _ = np.histogram(np.concatenate(angles), bins=8, range=(-np.pi, np.pi))
+    assert np.all(np.abs(hist - 1000) < 5 * np.sqrt(1000))
+
+
+@pytest.mark.parametrize("p", [0.0, 0.2, 0.5, 0.9, 1.0])
+def test_donor_fraction(p):
+    donors = np.concatenate([generate(17, tag, 8, p=p)[2] for tag in range(1, 2001)])
+    m = donors.size
+    assert abs(donors.mean() - p) <= 4 * np.sqrt(p * (1 - p) / m) + 1e-12
+
+
+def test_reproducible_and_distinct():
+    a = generate(1, 42, 8)
+    b = generate(1, 42, 8)
+    c = generate(1, 43, 8)
+    d = generate(2, 42, 8)
+    assert np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2])
+    assert not np.allclose(a[1], c[1]) and not np.allclose(a[1], d[1])
+
+
+def test_infeasible_d0_reported():
+    # caps of angular diameter 1.5 x ideal spacing cannot hold 32 points on a sphere
+    assert generate(1, 1, 32, d0_factor=1.5, max_tries=2000)[0] == 1
+    assert generate(1, 1, 8, dim=2, d0_factor=1.01, max_tries=2000)[0] == 1
+
+
+def test_nearest_patch_matches_great_circle():
+    lib = physics()
+    rng = np.random.default_rng(0)
+    _, g, _ = generate(4, 7, 8)
+    g = np.ascontiguousarray(g)
+    for _ in range(500):
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        expected = np.argmin(np.arccos(np.clip(g @ d, -1, 1)))
+        assert lib.tribodem_nearest_patch(dptr(g), 8, dptr(d)) == expected
+
+
+# ---------------------------------------------------------------- orientation
+
+@pytest.mark.parametrize("dt,nsteps", [(1e-3, 12345), (0.07, 177)])    # series / sin-cos branch
+def test_constant_spin_turns_by_w_t(dt, nsteps):
+    lib = physics()
+    w = np.array([0.3, -1.2, 2.0])
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    lib.tribodem_quat_integrate(dptr(q), dptr(w), dt, nsteps)
+    angle = np.linalg.norm(w) * dt * nsteps
+    axis = w / np.linalg.norm(w)
+    expected = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+    assert abs(np.linalg.norm(q) - 1.0) < 1e-14
+    assert np.allclose(q, expected, atol=1e-10) or np.allclose(q, -expected, atol=1e-10)
+    # the rotation of a body vector is Rodrigues' rotation by |w| t about w
+    v = np.array([0.2, 0.5, -0.7])
+    out = np.zeros(3)
+    lib.tribodem_quat_rotate(dptr(q), dptr(v), dptr(out))
+    rod = (v * np.cos(angle) + np.cross(axis, v) * np.sin(angle)
+           + axis * axis.dot(v) * (1 - np.cos(angle)))
+    assert np.allclose(out, rod, atol=1e-10)
+    assert np.allclose(out, quat_to_matrix(q) @ v, atol=1e-12)
+
+
+def test_quaternion_stays_unit_under_changing_spin():
+    lib = physics()
+    rng = np.random.default_rng(1)
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    for _ in range(2000):
+        w = rng.normal(scale=50.0, size=3)
+        lib.tribodem_quat_integrate(dptr(q), dptr(w), 1e-3, 10)
+    assert abs(np.linalg.norm(q) - 1.0) < 1e-14
+
+
+def test_2d_spin_about_z():
+    lib = physics()
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    w = np.array([0.0, 0.0, 3.0])
+    lib.tribodem_quat_integrate(dptr(q), dptr(w), 1e-4, 5000)
+    out = np.zeros(3)
+    lib.tribodem_quat_rotate(dptr(q), dptr(np.array([1.0, 0.0, 0.0])), dptr(out))
+    assert np.allclose(out, [np.cos(1.5), np.sin(1.5), 0.0], atol=1e-12)
+
+
+# ---------------------------------------------------------------- transfer rule
+
+def test_transfer_direction_table():
+    f = physics().tribodem_transfer_direction
+    cap = 10
+    assert f(1, 0, 0, 0, cap) == 1            # donor A, acceptor B
+    assert f(0, 0, 1, 0, cap) == -1           # acceptor A, donor B
+    assert f(1, 3, 1, 0, cap) == 0            # two donors
+    assert f(0, -3, 0, 0, cap) == 0           # two acceptors
+    assert f(1, 10, 0, -2, cap) == 0          # donor saturated
+    assert f(1, 9, 0, -10, cap) == 0          # acceptor saturated
+    assert f(1, 9, 0, -9, cap) == 1
+    assert f(0, -10, 1, 4, cap) == 0 and f(0, -9, 1, 9, cap) == -1
+
+
+def test_attempt_rules():
+    f = physics().tribodem_attempt_due
+    no_pair = -1
+    assert f(RULE_ONSET, no_pair, 5) == 1       # onset of contact
+    assert f(RULE_ONSET, 5, 5) == 0             # persisting on the same patches
+    assert f(RULE_ONSET, 5, 6) == 1             # a touching patch changed
+    assert f(RULE_EVERY_STEP, 5, 5) == 1
+
+
+# ---------------------------------------------------------------- Coulomb kernels
+
+def patch_force(style, rc, ra, rb, qa, qb, ke=2.5, lam=0.7):
+    lib = physics()
+    f = np.zeros(3)
+    e = np.zeros(1)
+    inside = lib.tribodem_patch_force(style, ke, lam, rc, dptr(np.asarray(ra, float)),
+                                      dptr(np.asarray(rb, float)), qa, qb, dptr(f), dptr(e))
+    return inside, f, e[0]
+
+
+def test_hard_cutoff_is_coulomb():
+    ra, rb = np.array([0.3, 0.1, -0.2]), np.array([-0.4, 0.5, 0.6])
+    d = ra - rb
+    r = np.linalg.norm(d)
+    inside, f, e = patch_force(CUT_HARD, 2.0, ra, rb, 1.5, -0.8)
+    assert inside == 1
+    assert np.allclose(f, 2.5 * 1.5 * -0.8 * d / r ** 3, rtol=1e-14)
+    assert np.isclose(e, 2.5 * 1.5 * -0.8 / r, rtol=1e-14)
+    inside, f, e = patch_force(CUT_HARD, 0.99 * r, ra, rb, 1.5, -0.8)
+    assert inside == 0 and not f.any() and e == 0.0
+
+
+@pytest.mark.parametrize("style", [CUT_HARD, CUT_SHIFTED, CUT_YUKAWA])
+def test_energy_consistent_with_force(style):
+    rc = 2.0
+    rb = np.zeros(3)
+    for r in (0.3, 0.9, 1.6, 1.95):
+        u = np.array([0.6, -0.48, 0.64])
+        h = 1e-6
+        _, f, _ = patch_force(style, rc, r * u, rb, 0.7, 1.3)
+        _, _, ep = patch_force(style, rc, (r + h) * u, rb, 0.7, 1.3)
+        _, _, em = patch_force(style, rc, (r - h) * u, rb, 0.7, 1.3)
+        assert np.isclose(f @ u, -(ep - em) / (2 * h), rtol=1e-6)
+        assert np.allclose(np.cross(f, u), 0.0, atol=1e-12)     # central
+
+
+def test_shifted_force_vanishes_at_cutoff_and_yukawa_screens():
+    rc = 2.0
+    u = np.array([0.0, 0.0, 1.0])
+    _, f, e = patch_force(CUT_SHIFTED, rc, (rc - 1e-9) * u, np.zeros(3), 1.0, 1.0)
+    assert abs(f[2]) < 1e-8 and abs(e) < 1e-8
+    r, lam = 0.8, 0.7
+    _, f, e = patch_force(CUT_YUKAWA, rc, r * u, np.zeros(3), 1.0, 1.0, lam=lam)
+    assert np.isclose(e, 2.5 * np.exp(-r / lam) / r)
+    assert np.isclose(f[2], 2.5 * np.exp(-r / lam) * (1 / r ** 2 + 1 / (lam * r)))
