@@ -53,7 +53,8 @@ def make_parser() -> argparse.ArgumentParser:
         prog="python -m driver",
         description="tribodem: DEM of (tribo)charged granular flows with LAMMPS. "
         "Run under MPI as `mpirun -np N python -m driver SCENARIO ...`.",
-        epilog=f"scenarios:\n{scenario_lines}\n  analyze    re-run the analysis of a run folder",
+        epilog=f"scenarios:\n{scenario_lines}\n  analyze    re-run the analysis of a run folder"
+               "\n  study      parameter studies from one file: plan, run, submit, collect, plot",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", metavar="SCENARIO")
@@ -72,6 +73,9 @@ def make_parser() -> argparse.ArgumentParser:
                        help="write the run folder (deck, parameters, grains) without running it")
     a = sub.add_parser("analyze", help="analyse a finished simulation folder again (summary + plots)")
     a.add_argument("folder", type=Path)
+    from . import study
+
+    study.add_parser(sub)
     return parser
 
 
@@ -96,6 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
+    if args.command == "study":
+        from . import study
+
+        return study.main(args)
     if args.command == "analyze":
         from .session import analyze_folder, is_complete
 

@@ -1,0 +1,248 @@
+"""PNG plots of a parameter study (driver/study.py `plot`): results against swept parameters.
+
+Every point of a figure is one state point of the study: the mean over its repeats (runs that
+share `point_id`), with the sample standard deviation (ddof = 1) as error bar. Curves separate
+the values of the other swept parameters (those zipped with the x parameter vary with it and do
+not separate curves). Theory is drawn beside the data where the study asks for it:
+- "dury": the cohesive Dury model (study_theory.fit_dury_viscosity) fitted to each curve of
+  theta against omega_rpm, c in the legend and in plots/dury_fit.csv;
+- "saturation": |Q|_inf(p) = q_max N_patches 2 min(p, 1 - p) beside the charge against p.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from . import study_theory
+from .io import save_figure_atomic, write_csv_atomic
+
+# results of the drum summary (analysis/summary.py) and their units, for axis labels
+RESULT_LABELS = {
+    "theta": "θ, dynamic angle of repose (deg)",
+    "theta_top": "θ_top (deg)",
+    "theta_bottom": "θ_bottom (deg)",
+    "delta_theta": "Δθ = θ_bottom − θ_top (deg)",
+    "sigma_mean": "⟨σ*⟩, mean interface fluctuation / R",
+    "charge_abs": "|Q|, total transferred charge (nC)",
+    "bond_q": "Bo_q, charged Bond number",
+    "y_over_Rd": "y / R_d (horizontal position in the drum)",
+}
+# charges are stored in C and drawn in nC
+SCALE = {"charge_abs": 1e9, "q_max": 1e9, "dq": 1e9}
+SATURATION_RESULT = "charge_abs"  # summary key of the total |q| over all grain patches (C)
+
+
+def _figure(width: float = 6.4, height: float = 4.6) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def axis_label(name: str, units: dict[str, str]) -> str:
+    if name in RESULT_LABELS:
+        return RESULT_LABELS[name]
+    unit = units.get(name, "-")
+    if name in SCALE and unit == "C":
+        unit = "nC"
+    return f"{name} ({unit})" if unit not in ("", "-") else name
+
+
+def point_means(table: pd.DataFrame, x: str, y: str, series: list[str]) -> pd.DataFrame:
+    """One row per state point: x, the series columns, mean/std/count of y over its repeats."""
+    values = pd.to_numeric(table[y], errors="coerce")
+    frame = table.assign(_y=values).dropna(subset=["_y"])
+    keys = list(dict.fromkeys([x, *series]))
+    grouped = frame.groupby("point_id", sort=False)
+    out = grouped[keys].first()
+    out["mean"] = grouped["_y"].mean()
+    out["std"] = grouped["_y"].std(ddof=1)
+    out["n"] = grouped["_y"].count()
+    return out.reset_index().sort_values(keys)
+
+
+def _series_label(key: tuple, names: list[str]) -> str:
+    return ", ".join(f"{n} = {_fmt(v, n)}" for n, v in zip(names, key))
+
+
+def _fmt(value, name: str = "") -> str:
+    if isinstance(value, (float, np.floating)):
+        return f"{value * SCALE.get(name, 1):.3g}"
+    return str(value)
+
+
+def _groups(points: pd.DataFrame, series: list[str]):
+    if not series:
+        yield (), points
+        return
+    for key, group in points.groupby(series, sort=True, dropna=False):
+        yield (key if isinstance(key, tuple) else (key,)), group
+
+
+def result_figure(table: pd.DataFrame, x: str, y: str, series: list[str], units: dict[str, str], *,
+                  title: str, logx: bool = False, theory: list[str] = (), fits: list | None = None) -> Figure:
+    """y (mean +- std over repeats) against x, one curve per combination of the series columns."""
+    points = point_means(table, x, y, series)
+    if logx:  # e.g. Bo_q = 0 at p = 0 and p = 1 has no place on a log axis
+        points = points[pd.to_numeric(points[x], errors="coerce") > 0]
+    fig = _figure()
+    ax = fig.add_subplot()
+    sx, sy = SCALE.get(x, 1.0), SCALE.get(y, 1.0)
+    for key, group in _groups(points, series):
+        xs = group[x].to_numpy(float) * sx
+        line = ax.errorbar(xs, group["mean"] * sy, yerr=np.nan_to_num(group["std"].to_numpy()) * sy, marker="o",
+                           markersize=4, capsize=3, linestyle="-", linewidth=1,
+                           label=_series_label(key, series) or f"{y}")
+        color = line[0].get_color()
+        rows = table[table["point_id"].isin(group["point_id"])]
+        if "dury" in theory and y == "theta" and x == "omega_rpm":
+            fit = _draw_dury(ax, rows, group, color)
+            if fits is not None and fit:
+                fits.append({**dict(zip(series, key)), **fit})
+        if "saturation" in theory and y == SATURATION_RESULT and x == "p":
+            _draw_saturation(ax, rows, group, color, sy)
+    if logx:
+        ax.set_xscale("log")
+    ax.set_xlabel(axis_label(x, units))
+    ax.set_ylabel(axis_label(y, units))
+    n_rep = int(points["n"].max()) if len(points) else 0
+    ax.set_title(f"{title}\nmean ± std over repeats (up to {n_rep} per point)", fontsize="medium")
+    if len(points):
+        ax.legend(fontsize="x-small", ncols=2 if len(ax.get_lines()) > 8 else 1)
+    return fig
+
+
+def _constant(rows: pd.DataFrame, name: str) -> float:
+    values = pd.to_numeric(rows[name], errors="coerce").unique()
+    if len(values) != 1:
+        raise ValueError(f"{name} varies within one curve ({values}); the theory needs it fixed")
+    return float(values[0])
+
+
+def _draw_dury(ax, rows: pd.DataFrame, group: pd.DataFrame, color) -> dict | None:
+    """Fit c of the cohesive Dury model to this curve's means and draw the model."""
+    try:
+        mu, bond, drum_radius = (_constant(rows, n) for n in ("mu", "bond", "drum_radius"))
+    except ValueError:
+        return None
+    omega = group["omega_rpm"].to_numpy(float) * 2 * math.pi / 60
+    fit = study_theory.fit_dury_viscosity(omega, group["mean"].to_numpy(float), drum_radius, mu, bond)
+    fine = np.linspace(0, max(omega.max(), 1e-9) * 1.1, 60)
+    ax.plot(fine * 60 / (2 * math.pi), study_theory.dury_curve(fine, drum_radius, mu, bond, fit["c"]),
+            linestyle="--", color=color, linewidth=1, alpha=0.8,
+            label=f"Dury (cohesive), c = {fit['c']:.3g} s/m², θ₀ = {fit['theta_0']:.1f}°")
+    return {"mu": mu, "bond": bond, "drum_radius": drum_radius, **fit, "n_points": len(group)}
+
+
+def _draw_saturation(ax, rows: pd.DataFrame, group: pd.DataFrame, color, scale: float) -> None:
+    try:
+        q_max = _constant(rows, "q_max")
+        patches = {study_theory.total_patches(r) for r in rows.to_dict("records")}
+    except (ValueError, KeyError):
+        return
+    if len(patches) != 1:
+        return
+    p = np.linspace(0, 1, 101)
+    ax.plot(p, study_theory.saturation_charge(p, q_max, patches.pop()) * scale, linestyle="--", color=color,
+            linewidth=1, label="|Q|∞ = q_max N_patches 2 min(p, 1−p)")
+
+
+def profile_figure(table: pd.DataFrame, results: Path, spec, swept: list[str], units: dict[str, str],
+                   title: str) -> Figure | None:
+    """Mean over repeats of a per-run profile (e.g. sigma*(y) of interface.csv), one curve per value of `by`."""
+    rows = table
+    fixed = {}
+    for name in swept:
+        if name == spec.by:
+            continue
+        value = spec.at.get(name, sorted(table[name].dropna().unique())[0])
+        fixed[name] = value
+        rows = rows[np.isclose(pd.to_numeric(rows[name], errors="coerce"), float(value))] \
+            if isinstance(value, (int, float)) and not isinstance(value, bool) else rows[rows[name] == value]
+    if rows.empty:
+        return None
+    fig = _figure()
+    ax = fig.add_subplot()
+    for value, group in rows.groupby(spec.by, sort=True):
+        curves = []
+        for run_id in group["run_id"]:
+            path = Path(results) / run_id / "run" / spec.file
+            if path.is_file():
+                data = pd.read_csv(path)
+                if "free_surface" in data:
+                    data = data[data["free_surface"].astype(bool)]
+                curves.append(data[[spec.x, spec.y]].assign(_x=data[spec.x].round(6)))
+        if not curves:
+            continue
+        stacked = pd.concat(curves)
+        stats = stacked.groupby("_x")[spec.y].agg(["mean", "std"]).reset_index()
+        ax.errorbar(stats["_x"], stats["mean"], yerr=np.nan_to_num(stats["std"].to_numpy()), marker="o", markersize=3,
+                    capsize=2, linewidth=1, label=f"{spec.by} = {_fmt(value, spec.by)} ({len(curves)} runs)")
+    ax.set_xlabel(axis_label(spec.x, units))
+    ax.set_ylabel(spec.y if spec.y != "sigma_star" else "σ*(y) = σ / R")
+    at = ", ".join(f"{k} = {_fmt(v, k)}" for k, v in fixed.items())
+    ax.set_title(f"{title}\n{spec.y} profile, mean ± std over repeats" + (f" at {at}" if at else ""),
+                 fontsize="medium")
+    ax.legend(fontsize="x-small")
+    return fig
+
+
+def _figure_name(spec, y: str) -> str:
+    if spec.name is None:
+        return f"{y}_vs_{spec.x}.png"
+    return f"{spec.name}.png" if len(spec.y) == 1 else f"{spec.name}_{y}.png"
+
+
+def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path) -> tuple[list[Path], list[str]]:
+    """Every figure the study asks for, written to outdir; returns (written files, notes)."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    settings = study.settings.plots
+    units = {name: (info.json_schema_extra or {}).get("unit", "-")
+             for name, info in study.scenario.schema.model_fields.items()}
+    swept = study.swept
+    title = study.settings.study
+    written: list[Path] = []
+    notes: list[str] = []
+    fits: list[dict] = []
+
+    def save(fig: Figure | None, name: str) -> None:
+        if fig is not None:
+            save_figure_atomic(fig, outdir / name)
+            written.append(outdir / name)
+
+    def present(column: str) -> bool:
+        if column in table and pd.to_numeric(table[column], errors="coerce").notna().any():
+            return True
+        notes.append(f"'{column}' is not a numeric column of the results; skipped")
+        return False
+
+    for y in settings.results:
+        if not present(y):
+            continue
+        for x in settings.against or swept:
+            if table[x].nunique(dropna=True) < 2:
+                continue  # one value (e.g. a quick variant): nothing to draw against
+            partners = study.zip_partners(x)
+            series = [n for n in swept if n not in partners]
+            save(result_figure(table, x, y, series, units, title=title, theory=settings.theory, fits=fits),
+                 f"{y}_vs_{x}.png")
+    for spec in settings.figures:
+        for y in spec.y:
+            if present(spec.x) and present(y):
+                save(result_figure(table, spec.x, y, spec.series or [], units, title=title, logx=spec.logx,
+                                   theory=settings.theory), _figure_name(spec, y))
+    for spec in settings.profiles:
+        fig = profile_figure(table, results, spec, swept, units, title)
+        if fig is None:
+            notes.append(f"profile of {spec.y} by {spec.by}: no complete run at {spec.at or 'the first values'}")
+        save(fig, f"{spec.y}_profile_by_{spec.by}.png")
+    if fits:
+        write_csv_atomic(outdir / "dury_fit.csv", pd.DataFrame(fits))
+        written.append(outdir / "dury_fit.csv")
+    return written, notes
