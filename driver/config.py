@@ -242,3 +242,89 @@ def build(schema: type[GrainParameters], *layers: dict[str, Any]) -> GrainParame
         return schema(**merged)
     except ValidationError as exc:
         raise ConfigError(describe_error(exc, schema)) from None
+
+
+class RecoaterParameters(GrainParameters):
+    """Powder spreading by a hopper recoater, 2D (disks in x-y, gravity -y), scenarios.md "recoater".
+
+    Lengths of the machine are in mean grain diameters d = 2R (the spec gives them so); the
+    recoater speed is in m/s. `gap`, `speed` and `heap_grains` left null take the spec's values
+    (L/10, L/4 per second) and a heap of `heap_factor` layers' worth of grains; `resolved()` fills them in.
+    """
+
+    scenario: ClassVar[str] = "recoater"
+
+    radius: float = field(0.0015, "m", "mean grain radius R (d = 2R: 3 mm glass beads, a scaled powder)", gt=0)
+    polydispersity: float = field(0.1, "-", "radii uniform in R (1 +- this)", ge=0, lt=0.5)
+    length: float = field(300.0, "d", "container length L in grain diameters", gt=0)
+    depth: float = field(15.0, "d", "container depth h in grain diameters (room for the lowered floor)", gt=0)
+    gap: float | None = field(None, "d", "distance between the two recoater walls (null = L/10)")
+    layer_thickness: float = field(3.0, "d", "floor lowering per pass, the nominal layer thickness")
+    speed: float | None = field(None, "m/s", "recoater sweep speed, both ways (null = L/4 per second)")
+    n_layers: int = field(2, "-", "number of passes (forward and back), one layer each", ge=1)
+    heap_grains: int | None = field(None, "-", "grains in the recoater after each top-up (null = heap_factor layers)")
+    heap_factor: float = field(1.2, "-", "heap size in nominal layers' worth of grains (when heap_grains is null)", ge=1)
+    fill_time: float = field(0.3, "s", "parked phase before each pass: top-up falls in, the floor goes down", gt=0)
+    lower_time: float = field(0.1, "s", "duration of the floor lowering, within fill_time", gt=0)
+    rest_time: float = field(0.1, "s", "parked rest after each pass before the layer is measured", gt=0)
+    dump_interval: float = field(0.2, "s", "time between saved frames of the movie dump", gt=0)
+    thermo_interval: float = field(0.1, "s", "time between thermo lines in the log", gt=0)
+
+    @model_validator(mode="after")
+    def _machine(self) -> "RecoaterParameters":
+        largest = 1 + self.polydispersity  # the largest grain diameter, in d
+        gap = self.gap if self.gap is not None else self.length / 10
+        if gap < 2 * largest:
+            raise ValueError(f"gap = {gap:g} d: must be >= {2 * largest:g} d (two of the largest grains, "
+                             f"diameter {largest:g} d), or the recoater holds no heap")
+        if gap > self.length / 2:
+            raise ValueError(f"gap = {gap:g} d: must be <= length/2 = {self.length / 2:g} d")
+        if self.layer_thickness < largest:
+            raise ValueError(f"layer_thickness = {self.layer_thickness:g} d: must be >= {largest:g} d "
+                             "(the largest grain diameter)")
+        if self.n_layers * self.layer_thickness > self.depth:
+            raise ValueError(f"n_layers = {self.n_layers} of layer_thickness = {self.layer_thickness:g} d need "
+                             f"depth >= {self.n_layers * self.layer_thickness:g} d, got depth = {self.depth:g} d")
+        if self.length < 10 * self.layer_thickness:
+            raise ValueError(f"length = {self.length:g} d: must be >= 10 layer_thickness = "
+                             f"{10 * self.layer_thickness:g} d")
+        if self.speed is not None and not self.speed > 0:
+            raise ValueError(f"speed = {self.speed!r}: must be > 0 m/s (or null for L/4 per second)")
+        if self.heap_grains is not None and self.heap_grains < 1:
+            raise ValueError(f"heap_grains = {self.heap_grains}: must be >= 1 (or null)")
+        if self.lower_time >= self.fill_time:
+            raise ValueError(f"lower_time = {self.lower_time:g} s: must be < fill_time = {self.fill_time:g} s")
+        return self
+
+    @property
+    def diameter(self) -> float:
+        return 2 * self.radius
+
+    @property
+    def max_radius(self) -> float:
+        return self.radius * (1 + self.polydispersity)
+
+    @property
+    def min_radius(self) -> float:
+        return self.radius * (1 - self.polydispersity)
+
+    def layer_grains(self) -> int:
+        """Grains of one nominal layer (L x layer_thickness) at the random packing BED_PACKING[2]."""
+        area = self.length * self.layer_thickness * self.diameter**2
+        grain = math.pi * self.radius**2 * (1 + self.polydispersity**2 / 3)
+        return round(area * geometry.BED_PACKING[2] / grain)
+
+    def resolved(self) -> "RecoaterParameters":
+        """A copy with gap, speed and heap_grains filled in; ConfigError if a phase is shorter than a time step."""
+        dt = self.contact().time_step(self.min_radius, self.steps_per_contact)
+        for name in ("lower_time", "rest_time"):
+            if getattr(self, name) < dt:
+                raise ConfigError(f"{name} = {getattr(self, name):g} s: must be >= one time step dt = {dt:.3g} s")
+        out = self.model_copy()
+        if self.gap is None:
+            object.__setattr__(out, "gap", self.length / 10)
+        if self.speed is None:
+            object.__setattr__(out, "speed", self.length * self.diameter / 4)
+        if self.heap_grains is None:
+            object.__setattr__(out, "heap_grains", math.ceil(self.heap_factor * self.layer_grains()))
+        return out

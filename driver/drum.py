@@ -10,16 +10,13 @@ import numpy as np
 from . import geometry
 from .config import DrumParameters
 from .datafile import write_sphere_data
+from .timing import steps
 
 TEMPLATE = "drum.lmp.j2"
 DECK_NAME = "in.drum.lmp"
 DATA_FILE = "initial.data"
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz"
-
-
-def steps(duration: float, dt: float) -> int:
-    return max(1, round(duration / dt))
 
 
 def derived(params: DrumParameters) -> dict:

@@ -7,8 +7,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from . import drum
-from .config import DrumParameters, GrainParameters
+from . import drum, recoater
+from .config import DrumParameters, GrainParameters, RecoaterParameters
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,13 @@ DRUM_PRESETS: dict[str, dict[str, Any]] = {
                        polydispersity=0.05, omega_rpm=30.0, bond=0.0, ends="periodic"),
 }
 
+RECOATER_PRESETS: dict[str, dict[str, Any]] = {
+    # scenarios.md "recoater": L = 300 d, h = 15 d, gap L/10, L/4 per second, layers of 3 d; a mildly cohesive powder
+    "cohesive": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=1.0),
+    # the same machine with a free-flowing powder (no cohesion)
+    "free": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=0.0),
+}
+
 SCENARIOS: dict[str, Scenario] = {
     "drum": Scenario(
         name="drum",
@@ -61,5 +68,14 @@ SCENARIOS: dict[str, Scenario] = {
         module=drum,
         presets=DRUM_PRESETS,
         default_preset="cohesion2d",
+    ),
+    "recoater": Scenario(
+        name="recoater",
+        summary="2D powder spreading: layer-by-layer surface roughness sigma*/R and packing vs cohesion",
+        schema=RecoaterParameters,
+        module=recoater,
+        presets=RECOATER_PRESETS,
+        default_preset="cohesive",
+        analysis="analysis.recoater:analyze_run",
     ),
 }
