@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import subprocess
 import textwrap
 from pathlib import Path
@@ -179,6 +178,7 @@ def test_toml_study_files_work_too(tmp_path):
     (lambda t: t.replace("repeats: 2", "repeats: 0"), "repeats: 0", "greater than or equal to 1"),
     (lambda t: t.replace("scenario: drum", "scenario: drums"), "scenario:", "unknown scenario 'drums'"),
     (lambda t: t + "cluster: {wall_time: 3h}\n", "cluster:", "wall_time"),
+    (lambda t: t + "cluster:\n  partiton: short\n", "partiton", "unknown key 'cluster.partiton'; allowed: scheduler"),
     (lambda t: t.replace("  omega_rpm: [20, 40]\n", "  omega_rpm: 20\n"), "omega_rpm: 20", "a single value"),
     (lambda t: t.replace("  omega_rpm: [20, 40]\n", "  zip: {mu: [0.1, 0.2], kt_ratio: [0.3]}\n"), "zip:",
      "differ in length"),

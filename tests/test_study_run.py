@@ -11,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -31,6 +30,7 @@ base:
   settle_time: 0.1
   run_time: 0.3
   transient_time: 0.1
+  dump_interval: 0.04
 sweep:
   omega_rpm: [20, 40]
 repeats: 2
@@ -125,14 +125,15 @@ def test_a_failing_run_is_recorded_and_the_others_go_on(tmp_path):
     # dump_interval 5 s: no frame after the transient, so that run's analysis fails
     path = tmp_path / "fail.yaml"
     path.write_text(TINY.replace("study: tiny-run", "study: fail").replace("repeats: 2", "repeats: 1")
-                    .replace("  omega_rpm: [20, 40]\n", "  dump_interval: [0.02, 5.0]\n"))
+                    .replace("  dump_interval: 0.04\n", "")
+                    .replace("  omega_rpm: [20, 40]\n", "  dump_interval: [0.04, 5.0]\n"))
     out = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert out.returncode == 1 and "1 failed" in out.stdout, out.stdout + out.stderr
     index = json.loads((tmp_path / "res" / "index.json").read_text())
     states = {r["swept"]["dump_interval"]: r for r in index["runs"]}
-    assert states[0.02]["state"] == "complete"
+    assert states[0.04]["state"] == "complete"
     assert states[5.0]["state"] == "failed" and "frame" in states[5.0]["error"]
-    good = states[0.02]["run_id"]
+    good = states[0.04]["run_id"]
     stamp = (tmp_path / "res" / good / "run" / "summary.json").stat().st_mtime_ns
     again = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True,
                            timeout=300)

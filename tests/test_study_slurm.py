@@ -31,6 +31,7 @@ base:
   settle_time: 0.1
   run_time: 0.25
   transient_time: 0.08
+  dump_interval: 0.04
 sweep:
   omega_rpm: [25, 45]
 repeats: 1
@@ -38,7 +39,7 @@ ranks: 1
 results: res
 cluster:
   wall_time: "00:05:00"
-  setup: ["echo study task starting"]
+  setup: ["echo study task starting", "sleep 3"]   # keeps the job queued while submit is tried again
 """
 
 
@@ -78,6 +79,8 @@ def test_submit_a_job_array_to_slurm_then_collect(tmp_path):
     job = re.search(r"submitted slurm_0\.sh: job (\d+)", out.stdout).group(1)
     script = (tmp_path / "res" / "batch" / "slurm_0.sh").read_text()
     assert "#SBATCH --array=0-1" in script and "#SBATCH --time=00:05:00" in script
+    twice = subprocess.run([*cmd, "submit"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert twice.returncode == 2 and f"job(s) {job}" in twice.stderr, twice.stdout + twice.stderr
     wait_for(job, TIMEOUT)
 
     # both tasks ran under Slurm, each in its own run folder
