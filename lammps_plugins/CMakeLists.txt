@@ -36,3 +36,13 @@ target_compile_options(tribodemplugin PRIVATE -O3 -Wall -Wextra -Wno-unused-para
 # LAMMPS auto-loads files named *plugin.so from LAMMPS_PLUGIN_PATH.
 set_target_properties(tribodemplugin PROPERTIES PREFIX "" SUFFIX ".so")
 install(TARGETS tribodemplugin LIBRARY DESTINATION lammps_plugins)
+
+# Patch-model physics (tribo_*.h/.cpp) without LAMMPS, for unit tests through ctypes.
+# The name must not end in "plugin.so" (LAMMPS would try to load it as a plugin).
+add_library(tribodem_physics MODULE
+  ${CMAKE_CURRENT_SOURCE_DIR}/tribo_patch_geometry.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/tribodem_physics_capi.cpp)
+target_compile_features(tribodem_physics PRIVATE cxx_std_17)
+target_compile_options(tribodem_physics PRIVATE -O3 -Wall -Wextra)
+set_target_properties(tribodem_physics PROPERTIES PREFIX "" SUFFIX ".so")
+install(TARGETS tribodem_physics LIBRARY DESTINATION lammps_plugins)

@@ -149,6 +149,38 @@ def test_restart_continues_with_same_charges(tmp_path):
     b.close()
 
 
+RESTART_2RANKS = r"""
+import json
+import numpy as np
+from mpi4py import MPI
+from driver.lammps_env import new_lammps
+from tests.tribo_common import gas_deck, gather_state
+comm = MPI.COMM_WORLD
+lmp = new_lammps()
+lmp.commands_string(gas_deck(fix_args="npatch 8 p 0.5 seed 11 dq 1"))
+lmp.command("run 1500")
+lmp.command("write_restart two.restart")
+ids, arr = gather_state(lmp, comm)
+ntr = lmp.extract_fix("tp", 0, 1, 2)
+if comm.rank == 0:
+    json.dump({"ids": ids.tolist(), "arr": arr.tolist(), "ntr": ntr}, open("result.json", "w"))
+"""
+
+
+def test_restart_written_on_2_ranks_read_on_1(mpi_python, tmp_path, lmp):
+    mpi_python(RESTART_2RANKS, nprocs=2)
+    ref = json.loads((tmp_path / "result.json").read_text())
+    deck = gas_deck(fix_args="npatch 8 p 0.5 seed 11 dq 1")
+    lmp.command(f"read_restart {tmp_path / 'two.restart'}")
+    lmp.commands_string("\n".join(line for line in deck.splitlines()
+                                   if line.startswith(("pair_", "timestep", "fix ", "comm_"))))
+    lmp.command("run 0")
+    ids, arr = gather_state(lmp)
+    assert ref["ntr"] > 50 and vec(lmp, VEC_NTRANSFER) == ref["ntr"]
+    assert np.array_equal(ids, np.array(ref["ids"]))
+    assert np.array_equal(arr, np.array(ref["arr"]))
+
+
 # ------------------------------------------------------------- transfer log replay
 
 def replay(log_lines, nsteps, donors, cap, rule, maxpatch):
@@ -214,17 +246,20 @@ def test_log_replay_in_python(lmp, tmp_path, rule):
 # ------------------------------------------------------------- inserted grains, units, 2D
 
 def test_poured_grains_get_patches_and_charge(lmp):
+    # no grain exists when the styles are defined: coul/patch takes the grain size from fix pour;
+    # atom->q mirrors the grains' net charge (atom_style hybrid sphere charge)
     lmp.commands_string("""
 units lj
-atom_style sphere
+atom_style hybrid sphere charge
 boundary p p fm
 comm_modify vel yes
 region box block 0 8 0 8 0 30
 create_box 1 box
-pair_style granular
-pair_coeff * * hooke 2000 0.2 tangential linear_history 571 0.2 0.5 damping mass_velocity
+pair_style hybrid/overlay granular coul/patch tp
+pair_coeff * * granular hooke 2000 0.2 tangential linear_history 571 0.2 0.5 damping mass_velocity
+pair_coeff * * coul/patch
 fix floor all wall/gran granular hooke 2000 0.2 tangential linear_history 571 0.2 0.5 damping mass_velocity zplane 0 NULL
-fix tp all tribo/patch npatch 8 p 0.5 seed 4 dq 1 electrostatics no
+fix tp all tribo/patch npatch 8 p 0.5 seed 4 dq 0.01
 region slab block 0.5 7.5 0.5 7.5 10 29
 fix ins all pour 120 1 4767 region slab diam one 1.0 dens 1 1 vel 0 0 0 0 -2
 fix g all gravity 5.0 vector 0 0 -1
@@ -238,7 +273,12 @@ timestep 0.002
     assert vec(lmp, VEC_NETQ) == 0.0
     charged = np.abs(arr[:, COL_PATCH0:]).sum(axis=1) > 0
     assert charged.sum() > 60
-    check_patch_bounds(ids, arr, 4, 8, 0.5, 1.0)
+    check_patch_bounds(ids, arr, 4, 8, 0.5, 0.01)
+    n = lmp.extract_global("nlocal")
+    order = np.argsort(lmp.numpy.extract_atom("id")[:n])
+    assert np.array_equal(lmp.numpy.extract_atom("q")[:n][order], arr[:, 0])
+    lmp.command("variable e equal ecoul")
+    assert lmp.extract_variable("e") != 0.0      # the poured, charged grains interact
 
 
 def test_si_units_default_quantum(lmp):

@@ -141,6 +141,7 @@ units lj
 atom_style sphere
 boundary p p p
 comm_modify vel yes
+NEWTON
 region box block 0 6 0 6 0 6
 create_box 2 box
 CREATE
@@ -235,11 +236,16 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0):
     return f, t, energy
 
 
-@pytest.mark.parametrize("style,cut", [("hard", "rcut/diameter 1.0"), ("yukawa", "cutoff yukawa 0.3 rcut/diameter 1.2")])
-def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, style, cut):
+@pytest.mark.parametrize("style,cut,newton", [("hard", "rcut/diameter 1.0", "on"),
+                                              ("yukawa", "cutoff yukawa 0.3 rcut/diameter 1.2", "on"),
+                                              ("hard", "rcut/diameter 1.0 every 4", "on"),
+                                              ("hard", "rcut/diameter 1.0", "off")])
+def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, style, cut, newton):
     results = {}
+    script = (MANY_GRAINS.replace("CUTOFF", cut).replace("CREATE", jittered_lattice())
+              .replace("NEWTON", f"newton {newton}"))
     for nprocs in (1, 2):
-        mpi_python(MANY_GRAINS.replace("CUTOFF", cut).replace("CREATE", jittered_lattice()), nprocs=nprocs)
+        mpi_python(script, nprocs=nprocs)
         results[nprocs] = json.loads((tmp_path / "result.json").read_text())
     r1, r2 = results[1], results[2]
     f1, t1 = np.array(r1["f"]), np.array(r1["torque"])
@@ -258,3 +264,41 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, style, cut)
     # the grains really turned (quaternions away from identity)
     quats = np.array(r1["fix"])[:, COL_QUAT]
     assert np.all(np.abs(quats[:, 0]) < 0.9999)
+
+
+def test_multirate_holds_forces_and_measures_their_change():
+    """every K: forces held between refreshes, and the reported change between refreshes
+    equals the one computed from an every-step run. Translation is frozen (no nve) while
+    the fix keeps turning the patches with the grains' spins, so both runs see the same
+    configurations and the patch forces are the only forces."""
+    from driver.lammps_env import new_lammps
+    from tests.tribo_common import gas_deck
+
+    def run(every):
+        lmp = new_lammps()
+        deck = gas_deck(n_side=4, spacing=1.3, pair="coul", spin=20.0,
+                        fix_args="npatch 8 p 0.5 seed 2 dq 0.02 presaturate yes")
+        lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp every {every}\n"))
+        lmp.commands_string("unfix nve\ncompute cp all pair coul/patch\nthermo_style custom step c_cp[1]")
+        forces = []
+        lmp.command("run 0")
+        for _ in range(10):
+            lmp.command("run 1 pre no post no")    # no re-init: the multi-rate clock runs on
+            forces.append(lmp.numpy.extract_atom("f")[:64].copy())
+        stale = lmp.extract_compute("cp", 0, 1)[0]
+        lmp.close()
+        return forces, stale
+
+    exact, stale1 = run(1)
+    held, stale5 = run(5)
+    assert stale1 == 0.0
+    # run 0 refreshes at step 0; steps 1-4 hold those forces, step 5 refreshes, ...
+    assert np.array_equal(held[0], held[3]) and not np.array_equal(exact[0], exact[3])
+    assert np.allclose(held[4], exact[4], rtol=0, atol=1e-12 * np.abs(exact[4]).max())
+    assert np.array_equal(held[4], held[8])
+    f_step0 = held[0]
+    expected = np.sqrt(((exact[4] - f_step0) ** 2).sum() / (exact[4] ** 2).sum())
+    assert expected > 1e-4
+    # the last refresh was at step 10 (run 1 ten times from step 0): compare it with step 5
+    expected10 = np.sqrt(((exact[9] - exact[4]) ** 2).sum() / (exact[9] ** 2).sum())
+    assert np.isclose(stale5, expected10, rtol=1e-8)

@@ -1,0 +1,999 @@
+/* ----------------------------------------------------------------------
+   fix tribo/patch: patch-model triboelectric charging (physics.md section 3)
+
+   Every grain carries n Voronoi surface patches (generators regenerated on
+   demand from seed, atom ID and n: tribo_patch_geometry.h) and a unit
+   quaternion integrated from its angular velocity. Contacts come from the
+   fix's own size-based half neighbour list with newton off (every owned-ghost
+   pair is listed on both ranks). Per step (post_force):
+     1. the owner of the LOWER-ID grain of each contact finds the touching
+        patch on each side (nearest generator to the line of centres, in body
+        frames), consults its memory of the contact and the transfer rule
+        (tribo_transfer.h) and, if a feasible transfer is due, proposes it;
+     2. conflicts: a patch takes part in at most one transfer per step. Every
+        proposal carries a key (lower ID, higher ID) ordered lexicographically;
+        each patch keeps its smallest key (reverse comm with min, then forward
+        comm to ghosts) and a proposal wins when it is the smallest on both of
+        its patches. Losers keep their memory and retry the next step. The
+        smallest proposal always wins, so progress is guaranteed, and the
+        outcome does not depend on the domain decomposition;
+     3. every rank applies the winning transfers to the patches of the grains
+        it owns (a contact won when both grains carry its key), so both sides
+        change together and charge is conserved exactly, with no reverse comm
+        of increments.
+   Patch state is a signed transfer count (charge = count * dq).
+------------------------------------------------------------------------- */
+
+#include "fix_tribo_patch.h"
+
+#include "tribo_patch_geometry.h"
+#include "tribo_transfer.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "memory.h"
+#include "modify.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+#include "pair.h"
+#include "update.h"
+
+#if __has_include("pair_coul_patch.h")
+#include "pair_coul_patch.h"
+#define TRIBO_HAVE_PAIR
+#endif
+
+#include <cmath>
+#include <cstring>
+#include <algorithm>
+#include <limits>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+using namespace TriboDEM;
+
+namespace {
+constexpr int MAX_TRIES = 1000;      // candidates per generator before d_0 is declared infeasible
+constexpr double NO_KEY = 1.0e300;   // "no proposal" in the conflict-resolution keys
+constexpr int MAXCONTACT_STACK = 64;
+constexpr double MAX_KEYED_ID = 9.0e7;
+constexpr double ELEMENTARY_CHARGE_SI = 1.602176634e-19;
+constexpr double DEFAULT_DQ_COULOMB = 4.0e-11;    // physics.md section 3
+enum { COMM_STATE, COMM_BEST };
+enum { NCOL_FIXED = 6 };    // per-atom columns before the patch charges
+}    // namespace
+
+/* ---------------------------------------------------------------------- */
+
+FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
+    ptag(nullptr), pcode(nullptr), npat(nullptr), gentag(nullptr), gen(nullptr),
+    donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), hold_enabled(0), want_positions(0), list(nullptr),
+    comm_mode(COMM_STATE), ntransfer_total(0), ncontact_local(0), vector_step(-1)
+{
+  if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
+    error->all(FLERR, "Fix tribo/patch requires atom style sphere (or a hybrid with sphere): "
+               "grains need radius, omega and torque");
+
+  parse_args(narg, arg);
+  check_feasible();
+
+  ncol = NCOL_FIXED + maxpatch;
+  restart_global = 1;
+  restart_peratom = 1;
+  create_attribute = 1;
+  peratom_flag = 1;
+  size_peratom_cols = ncol;
+  peratom_freq = 1;
+  vector_flag = 1;
+  size_vector = 4 + 2 * atom->ntypes;
+  global_freq = 1;
+  extvector = 0;
+  comm_forward = 4 + maxpatch;
+  comm_reverse = maxpatch;
+  comm_border = 1 + 4 * maxpatch;
+  maxexchange = 5 + maxpatch + 2 * maxcontact + 6;
+
+  grow_arrays(atom->nmax);
+  atom->add_callback(Atom::GROW);
+  atom->add_callback(Atom::RESTART);
+  atom->add_callback(Atom::BORDER);
+
+  // grains present now get their state; Modify then overwrites it from a restart file
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++) {
+    init_atom_state(i);
+    if (presaturate && (atom->mask[i] & groupbit)) presaturate_atom(i);
+  }
+  update_outputs();
+}
+
+/* ---------------------------------------------------------------------- */
+
+FixTriboPatch::~FixTriboPatch()
+{
+  if (copymode) return;
+  atom->delete_callback(id, Atom::GROW);
+  atom->delete_callback(id, Atom::RESTART);
+  atom->delete_callback(id, Atom::BORDER);
+  memory->destroy(quat);
+  memory->destroy(count);
+  memory->destroy(npartner);
+  memory->destroy(ptag);
+  memory->destroy(pcode);
+  memory->destroy(npat);
+  memory->destroy(gentag);
+  memory->destroy(gen);
+  memory->destroy(donor);
+  memory->destroy(best);
+  memory->destroy(out);
+  memory->destroy(hold);
+  if (logfp) fclose(logfp);
+}
+
+/* ----------------------------------------------------------------------
+   fix ID group tribo/patch keyword value ...   (docs/fix_tribo_patch.md)
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::parse_args(int narg, char **arg)
+{
+  const int ntypes = atom->ntypes;
+  npatch_default = 8;
+  npatch_type.assign(ntypes + 1, 0);
+  patch_area = 0.0;
+  maxpatch = 0;
+  pdonor = 0.5;
+  // default quantum 4e-11 C in the deck's charge unit (force->qelectron = e in that unit)
+  dq = DEFAULT_DQ_COULOMB / ELEMENTARY_CHARGE_SI * force->qelectron;
+  cap = 10;
+  qmax_value = 0.0;
+  d0_factor = 0.5;
+  rule = RULE_ONSET;
+  seed = 1;
+  presaturate = 0;
+  electrostatics = 1;
+  maxcontact = 32;
+  log_contacts = 0;
+  std::string logfile;
+  int area_nmax = 0;
+
+  int iarg = 3;
+  auto need = [&](int nvalues, const char *keyword) {
+    if (iarg + nvalues >= narg)
+      error->all(FLERR, "Fix tribo/patch: keyword {} needs {} value(s)", keyword, nvalues);
+  };
+  while (iarg < narg) {
+    const std::string key = arg[iarg];
+    if (key == "npatch") {
+      need(1, "npatch");
+      npatch_default = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (npatch_default < 1)
+        error->all(FLERR, "Fix tribo/patch: npatch must be >= 1, got {}", npatch_default);
+      iarg += 2;
+    } else if (key == "npatch/type") {
+      need(2, "npatch/type");
+      int lo, hi;
+      utils::bounds(FLERR, arg[iarg + 1], 1, ntypes, lo, hi, error);
+      const int n = utils::inumeric(FLERR, arg[iarg + 2], false, lmp);
+      if (n < 1) error->all(FLERR, "Fix tribo/patch: npatch/type count must be >= 1, got {}", n);
+      for (int t = lo; t <= hi; t++) npatch_type[t] = n;
+      iarg += 3;
+    } else if (key == "npatch/area") {
+      need(2, "npatch/area");
+      patch_area = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      area_nmax = utils::inumeric(FLERR, arg[iarg + 2], false, lmp);
+      if (patch_area <= 0.0)
+        error->all(FLERR, "Fix tribo/patch: npatch/area patch area must be > 0, got {}", patch_area);
+      if (area_nmax < 1)
+        error->all(FLERR, "Fix tribo/patch: npatch/area nmax must be >= 1, got {}", area_nmax);
+      iarg += 3;
+    } else if (key == "p") {
+      need(1, "p");
+      pdonor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (pdonor < 0.0 || pdonor > 1.0)
+        error->all(FLERR, "Fix tribo/patch: donor probability p must be in [0,1], got {}", pdonor);
+      iarg += 2;
+    } else if (key == "dq") {
+      need(1, "dq");
+      dq = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (dq <= 0.0) error->all(FLERR, "Fix tribo/patch: charge quantum dq must be > 0, got {}", dq);
+      iarg += 2;
+    } else if (key == "qmax_count") {
+      need(1, "qmax_count");
+      cap = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      qmax_value = 0.0;
+      if (cap < 1) error->all(FLERR, "Fix tribo/patch: qmax_count must be >= 1, got {}", cap);
+      iarg += 2;
+    } else if (key == "qmax") {
+      need(1, "qmax");
+      qmax_value = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (qmax_value <= 0.0) error->all(FLERR, "Fix tribo/patch: qmax must be > 0, got {}", qmax_value);
+      iarg += 2;
+    } else if (key == "d0") {
+      need(1, "d0");
+      d0_factor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (d0_factor < 0.0) error->all(FLERR, "Fix tribo/patch: d0 factor must be >= 0, got {}", d0_factor);
+      iarg += 2;
+    } else if (key == "rule") {
+      need(1, "rule");
+      const std::string value = arg[iarg + 1];
+      if (value == "onset") rule = RULE_ONSET;
+      else if (value == "every-step") rule = RULE_EVERY_STEP;
+      else error->all(FLERR, "Fix tribo/patch: rule must be onset or every-step, got {}", value);
+      iarg += 2;
+    } else if (key == "seed") {
+      need(1, "seed");
+      seed = utils::bnumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (seed <= 0) error->all(FLERR, "Fix tribo/patch: seed must be a positive integer, got {}", seed);
+      iarg += 2;
+    } else if (key == "presaturate") {
+      need(1, "presaturate");
+      presaturate = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+      iarg += 2;
+    } else if (key == "electrostatics") {
+      need(1, "electrostatics");
+      electrostatics = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+      iarg += 2;
+    } else if (key == "maxcontact") {
+      need(1, "maxcontact");
+      maxcontact = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (maxcontact < 1) error->all(FLERR, "Fix tribo/patch: maxcontact must be >= 1, got {}", maxcontact);
+      iarg += 2;
+    } else if (key == "log") {
+      need(1, "log");
+      logfile = arg[iarg + 1];
+      iarg += 2;
+    } else if (key == "log/contacts") {
+      need(1, "log/contacts");
+      log_contacts = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+      iarg += 2;
+    } else {
+      error->all(FLERR, "Fix tribo/patch: unknown keyword {} (allowed: npatch, npatch/type, "
+                 "npatch/area, p, dq, qmax_count, qmax, d0, rule, seed, presaturate, "
+                 "electrostatics, maxcontact, log, log/contacts)", key);
+    }
+  }
+
+  if (qmax_value > 0.0) {
+    // q_max must hold a whole number of quanta: the cap is a transfer count
+    const double ratio = qmax_value / dq;
+    cap = static_cast<int>(std::floor(ratio + 1.0e-9));
+    if (cap < 1)
+      error->all(FLERR, "Fix tribo/patch: qmax {} is smaller than dq {}", qmax_value, dq);
+    if (std::fabs(ratio - cap) > 1.0e-6 * ratio && comm->me == 0)
+      error->warning(FLERR, "Fix tribo/patch: qmax/dq = {} is not an integer; using a cap of {} "
+                     "transfers (q_max = {})", ratio, cap, cap * dq);
+  }
+  if (patch_area > 0.0) maxpatch = area_nmax;
+  else {
+    maxpatch = npatch_default;
+    for (int t = 1; t <= ntypes; t++) maxpatch = std::max(maxpatch, npatch_type[t]);
+  }
+  if (log_contacts && logfile.empty())
+    error->all(FLERR, "Fix tribo/patch: log/contacts yes needs a log file (keyword log)");
+  if (!logfile.empty()) {
+    if (comm->nprocs > 1) logfile += fmt::format(".{}", comm->me);
+    logfp = fopen(logfile.c_str(), "w");
+    if (!logfp) error->one(FLERR, "Fix tribo/patch: cannot open log file {}", logfile);
+    fprintf(logfp, "# fix tribo/patch log: T step ID_lo ID_hi patch_lo patch_hi q_lo q_hi "
+                   "(transfer, charges after); C step ID_lo ID_hi patch_lo patch_hi (contact)\n");
+  }
+}
+
+/* ----------------------------------------------------------------------
+   d_0 feasibility: try the placement for every patch count in use
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::check_feasible()
+{
+  std::vector<int> counts;
+  if (patch_area > 0.0) {
+    for (int n = 1; n <= maxpatch; n++) counts.push_back(n);
+  } else {
+    counts.push_back(npatch_default);
+    for (int t = 1; t <= atom->ntypes; t++)
+      if (npatch_type[t] > 0) counts.push_back(npatch_type[t]);
+  }
+  const int dim = domain->dimension;
+  std::vector<double> g(3 * maxpatch);
+  std::vector<int> d(maxpatch);
+  for (int n : counts) {
+    const double angle = d0_factor * ideal_angular_spacing(n, dim);
+    for (int tag = 1; tag <= 4; tag++)
+      if (generate_patches(seed, tag, n, dim, angle, pdonor, MAX_TRIES, PatchSet{g.data(), d.data()}) !=
+          GENERATE_OK)
+        error->all(FLERR, "Fix tribo/patch: d0 factor {} is infeasible for {} patches per grain "
+                   "(no placement after {} restarts of {} tries per generator); use a smaller d0", d0_factor, n,
+                   GENERATE_RESTARTS, MAX_TRIES);
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixTriboPatch::setmask()
+{
+  return POST_INTEGRATE | PRE_FORCE | POST_FORCE;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixTriboPatch::init()
+{
+  if (!force->pair)
+    error->all(FLERR, "Fix tribo/patch requires a pair style (pair_style hybrid/overlay granular "
+               "... coul/patch {})", id);
+  if (electrostatics) {
+#ifdef TRIBO_HAVE_PAIR
+    auto *coul = dynamic_cast<PairCoulPatch *>(force->pair_match("coul/patch", 1));
+    if (!coul || coul->fix_id() != id)
+      error->all(FLERR, "Fix tribo/patch {} needs its companion pair style: pair_style "
+                 "hybrid/overlay granular ... coul/patch {} (or electrostatics no)", id, id);
+#else
+    error->all(FLERR, "Fix tribo/patch: pair style coul/patch is not available; use electrostatics no");
+#endif
+  }
+  // half list with newton off: the owner of a contact's lower-ID grain always sees it
+  neighbor->add_request(this, NeighConst::REQ_SIZE | NeighConst::REQ_NEWTON_OFF);
+}
+
+void FixTriboPatch::init_list(int, NeighList *ptr)
+{
+  list = ptr;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixTriboPatch::setup_pre_force(int vflag)
+{
+  pre_force(vflag);
+}
+
+void FixTriboPatch::setup(int)
+{
+  update_outputs();
+}
+
+/* ----------------------------------------------------------------------
+   orientation: exact rotation by the half-step angular velocity
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::post_integrate()
+{
+  const double dt = update->dt;
+  double **omega = atom->omega;
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  const bool two_d = domain->dimension == 2;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const double w[3] = {two_d ? 0.0 : omega[i][0], two_d ? 0.0 : omega[i][1], omega[i][2]};
+    quat_integrate(quat[i], w, dt);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   before forces: ghosts get orientations and counts; charged patch positions
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::pre_force(int)
+{
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++) ensure_patches(i);
+  forward_state();
+  if (want_positions) build_patch_cache();
+}
+
+void FixTriboPatch::forward_state()
+{
+  comm_mode = COMM_STATE;
+  comm->forward_comm(this, 4 + maxpatch);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixTriboPatch::build_patch_cache()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  cp_start.resize(nall + 1);
+  cp_x.resize(static_cast<size_t>(nall) * maxpatch);
+  cp_y.resize(cp_x.size());
+  cp_z.resize(cp_x.size());
+  cp_q.resize(cp_x.size());
+  int m = 0;
+  for (int i = 0; i < nall; i++) {
+    cp_start[i] = m;
+    const int n = npat[i];
+    for (int k = 0; k < n; k++) {
+      if (count[i][k] == 0) continue;
+      double v[3];
+      quat_rotate(quat[i], &gen[i][3 * k], v);
+      cp_x[m] = x[i][0] + radius[i] * v[0];
+      cp_y[m] = x[i][1] + radius[i] * v[1];
+      cp_z[m] = x[i][2] + radius[i] * v[2];
+      cp_q[m] = count[i][k] * dq;
+      m++;
+    }
+  }
+  cp_start[nall] = m;
+}
+
+/* ----------------------------------------------------------------------
+   transfers (see the file header for the parallel algorithm)
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::post_force(int)
+{
+  bigint ncontact = 0;
+  detect_contacts(ncontact);
+
+  // one reduction per step: are there proposals anywhere, and the largest ID (key base);
+  // the contact count is reduced only when output asks for it (compute_vector)
+  tagint maxtag = 0;
+  for (int i = 0; i < atom->nlocal; i++) maxtag = std::max(maxtag, atom->tag[i]);
+  double local[2] = {static_cast<double>(attempts.size()), static_cast<double>(maxtag)};
+  double global[2];
+  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_MAX, world);
+  ncontact_local = ncontact;
+  // keys (ID_lo, ID_hi) are encoded in one double: exact while (max ID + 1)^2 < 2^53
+  if (global[1] > MAX_KEYED_ID)
+    error->all(FLERR, "Fix tribo/patch supports atom IDs up to {:.0f}, found {:.0f}", MAX_KEYED_ID,
+               global[1]);
+  if (global[0] > 0.0) resolve_and_apply(global[1] + 1.0);
+  update_outputs();
+}
+
+/* ----------------------------------------------------------------------
+   phase 1: contacts, decided by the owner of the lower-ID grain.
+   The half list with newton off holds every owned-owned pair once and every
+   owned-ghost pair on both ranks, so the owner of the lower ID always sees
+   the contact; a contact whose lower-ID grain is a ghost here is only
+   recorded (its side is updated in phase 3).
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::detect_contacts(bigint &ncontact)
+{
+  attempts.clear();
+  contacts.clear();
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const tagint *tag = atom->tag;
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  const int *numneigh = list->numneigh;
+  int **firstneigh = list->firstneigh;
+
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    if (!(mask[i] & groupbit) || npat[i] == 0) continue;
+    const int *jlist = firstneigh[i];
+    const double xi = x[i][0], yi = x[i][1], zi = x[i][2], ri = radius[i];
+    for (int jj = 0; jj < numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      const double dx = x[j][0] - xi, dy = x[j][1] - yi, dz = x[j][2] - zi;
+      const double radsum = ri + radius[j];
+      if (dx * dx + dy * dy + dz * dz >= radsum * radsum) continue;
+      if (!(mask[j] & groupbit) || npat[j] == 0 || tag[j] == tag[i]) continue;
+      if (tag[i] < tag[j]) contacts.push_back({i, j});
+      else contacts.push_back({j, i});
+    }
+  }
+
+  // decided contacts grouped by their lower-ID grain, whose contact memory is rebuilt
+  // (counting sort: linear in the number of contacts; the order within a grain does not
+  // matter, memory is looked up by partner ID and proposals are resolved by key)
+  first.assign(nlocal + 1, 0);
+  for (const auto &ct : contacts)
+    if (ct.lo < nlocal) first[ct.lo + 1]++;
+  for (int i = 0; i < nlocal; i++) first[i + 1] += first[i];
+  order.resize(first[nlocal]);
+  {
+    std::vector<int> fill(first.begin(), first.end() - 1);
+    for (int c = 0; c < (int) contacts.size(); c++)
+      if (contacts[c].lo < nlocal) order[fill[contacts[c].lo]++] = c;
+  }
+  ncontact = first[nlocal];
+  for (int i = 0; i < nlocal; i++) {
+    if (first[i + 1] > first[i]) settle_grain_contacts(i, order, first[i], first[i + 1]);
+    else npartner[i] = 0;    // all its contacts ended
+  }
+}
+
+/* ----------------------------------------------------------------------
+   contacts order[c0..c1) of owned grain i (the lower ID): touching patches,
+   rule, proposals, and the new contact memory of i
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::settle_grain_contacts(int i, const std::vector<int> &order, size_t c0, size_t c1)
+{
+  double **x = atom->x;
+  const tagint *tag = atom->tag;
+  const int nnew = static_cast<int>(c1 - c0);
+  if (nnew > maxcontact)
+    error->one(FLERR, "Fix tribo/patch: grain {} has {} contacts, more than maxcontact = {}; "
+               "increase maxcontact", tag[i], nnew, maxcontact);
+  tagint newtag[MAXCONTACT_STACK];
+  int newcode[MAXCONTACT_STACK];
+  tagint *ntag = nnew <= MAXCONTACT_STACK ? newtag : new tagint[nnew];
+  int *ncode = nnew <= MAXCONTACT_STACK ? newcode : new int[nnew];
+
+  for (size_t c = c0; c < c1; c++) {
+    Contact &ct = contacts[order[c]];
+    const int j = ct.hi;
+    const int slot = static_cast<int>(c - c0);
+    // contact point on the line of centres: direction n from i, -n from j
+    const double d[3] = {x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2]};
+    const double rinv = 1.0 / std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    const double n[3] = {d[0] * rinv, d[1] * rinv, d[2] * rinv};
+    const double nj[3] = {-n[0], -n[1], -n[2]};
+    double bi[3], bj[3];
+    quat_rotate_inverse(quat[i], n, bi);
+    quat_rotate_inverse(quat[j], nj, bj);
+    const int a = nearest_patch(gen[i], npat[i], bi);
+    const int b = nearest_patch(gen[j], npat[j], bj);
+    const int code = patch_pair_code(a, b, maxpatch);
+
+    int remembered = NO_PAIR;
+    for (int k = 0; k < npartner[i]; k++)
+      if (ptag[i][k] == tag[j]) {
+        remembered = pcode[i][k];
+        break;
+      }
+    ntag[slot] = tag[j];
+    ncode[slot] = remembered;
+    if (logfp && log_contacts)
+      fprintf(logfp, "C " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d\n",
+              update->ntimestep, tag[i], tag[j], a, b);
+    if (attempt_due(rule, remembered, code)) {
+      const int dir = transfer_direction(donor[i][a], count[i][a], donor[j][b], count[j][b], cap);
+      if (dir != 0) attempts.push_back({i, a, j, b, slot, 0.0, dir});
+      else ncode[slot] = code;    // settled without transfer
+    }
+  }
+  npartner[i] = nnew;
+  for (int k = 0; k < nnew; k++) {
+    ptag[i][k] = ntag[k];
+    pcode[i][k] = ncode[k];
+  }
+  if (ntag != newtag) {
+    delete[] ntag;
+    delete[] ncode;
+  }
+}
+
+/* ----------------------------------------------------------------------
+   phases 2 and 3: at most one transfer per patch and step, smallest key wins
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::resolve_and_apply(double keybase)
+{
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const tagint *tag = atom->tag;
+  for (int i = 0; i < nall; i++)
+    for (int k = 0; k < maxpatch; k++) best[i][k] = NO_KEY;
+  for (auto &t : attempts) {
+    t.key = pair_key(tag[t.i], tag[t.j], keybase);
+    best[t.i][t.a] = std::min(best[t.i][t.a], t.key);
+    best[t.j][t.b] = std::min(best[t.j][t.b], t.key);
+  }
+  comm_mode = COMM_BEST;
+  comm->reverse_comm(this, maxpatch);
+  comm->forward_comm(this, maxpatch);
+
+  // the deciding rank settles the memory and logs its winning proposals
+  bigint nwon = 0;
+  for (const auto &t : attempts) {
+    if (best[t.i][t.a] != t.key || best[t.j][t.b] != t.key) continue;    // retry next step
+    pcode[t.i][t.slot] = patch_pair_code(t.a, t.b, maxpatch);
+    nwon++;
+    if (logfp)
+      fprintf(logfp, "T " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d %.17g %.17g\n",
+              update->ntimestep, tag[t.i], tag[t.j], t.a, t.b, (count[t.i][t.a] + t.dir) * dq,
+              (count[t.j][t.b] - t.dir) * dq);
+  }
+  bigint nwon_all = 0;
+  MPI_Allreduce(&nwon, &nwon_all, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  ntransfer_total += nwon_all;
+
+  // every rank applies the winning transfers to the patches of its own grains: a contact
+  // won when both its grains carry its key on one patch each (each owned side of a
+  // contact is listed exactly once on its rank)
+  for (const auto &ct : contacts) {
+    const bool own_lo = ct.lo < nlocal, own_hi = ct.hi < nlocal;
+    const double key = pair_key(tag[ct.lo], tag[ct.hi], keybase);
+    const int a = patch_with_key(ct.lo, key), b = patch_with_key(ct.hi, key);
+    if (a < 0 || b < 0) continue;
+    if (own_lo) count[ct.lo][a] += donor[ct.lo][a] ? 1 : -1;
+    if (own_hi) count[ct.hi][b] += donor[ct.hi][b] ? 1 : -1;
+  }
+  if (logfp) fflush(logfp);
+}
+
+int FixTriboPatch::patch_with_key(int i, double key) const
+{
+  for (int k = 0; k < npat[i]; k++)
+    if (best[i][k] == key) return k;
+  return -1;
+}
+
+/* ----------------------------------------------------------------------
+   patch count of grain i: per type, or from its area (npatch/area)
+------------------------------------------------------------------------- */
+
+int FixTriboPatch::patches_for(int i) const
+{
+  if (!(atom->mask[i] & groupbit)) return 0;
+  if (patch_area > 0.0) {
+    const double r = atom->radius[i];
+    const double area = (domain->dimension == 2) ? 2.0 * M_PI * r : 4.0 * M_PI * r * r;
+    const int n = std::max(1, static_cast<int>(std::lround(area / patch_area)));
+    if (n > maxpatch)
+      error->one(FLERR, "Fix tribo/patch: grain {} of radius {} needs {} patches, more than the "
+                 "npatch/area nmax {}", atom->tag[i], r, n, maxpatch);
+    return n;
+  }
+  const int t = atom->type[i];
+  return npatch_type[t] > 0 ? npatch_type[t] : npatch_default;
+}
+
+/* ----------------------------------------------------------------------
+   (re)generate the derived patch cache of atom i if it is missing or stale
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::ensure_patches(int i)
+{
+  const tagint t = atom->tag[i];
+  if (gentag[i] == t && t != 0) return;
+  const int n = patches_for(i);
+  npat[i] = n;
+  gentag[i] = t;
+  if (n == 0) return;
+  const double angle = d0_factor * ideal_angular_spacing(n, domain->dimension);
+  if (generate_patches(seed, t, n, domain->dimension, angle, pdonor, MAX_TRIES,
+                       PatchSet{gen[i], donor[i]}) != GENERATE_OK)
+    error->one(FLERR, "Fix tribo/patch: d0 factor {} is infeasible for {} patches (grain {})",
+               d0_factor, n, t);
+}
+
+void FixTriboPatch::init_atom_state(int i)
+{
+  quat[i][0] = 1.0;
+  quat[i][1] = quat[i][2] = quat[i][3] = 0.0;
+  for (int k = 0; k < maxpatch; k++) count[i][k] = 0;
+  npartner[i] = 0;
+  gentag[i] = 0;
+  npat[i] = 0;
+}
+
+void FixTriboPatch::presaturate_atom(int i)
+{
+  ensure_patches(i);
+  for (int k = 0; k < npat[i]; k++) count[i][k] = donor[i][k] ? cap : -cap;
+}
+
+/* ----------------------------------------------------------------------
+   per-atom output array and atom->q mirror
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::update_outputs()
+{
+  const int nlocal = atom->nlocal;
+  double *q = atom->q_flag ? atom->q : nullptr;
+  for (int i = 0; i < nlocal; i++) {
+    if (gentag[i] != atom->tag[i] || atom->tag[i] == 0) ensure_patches(i);
+    long long sum = 0;
+    for (int k = 0; k < maxpatch; k++) {
+      sum += count[i][k];
+      out[i][NCOL_FIXED + k] = count[i][k] * dq;
+    }
+    out[i][0] = sum * dq;
+    for (int k = 0; k < 4; k++) out[i][1 + k] = quat[i][k];
+    out[i][5] = npat[i];
+    if (q && (atom->mask[i] & groupbit)) q[i] = sum * dq;
+  }
+  vector_step = -1;
+}
+
+/* ----------------------------------------------------------------------
+   global vector: 1 |Q|, 2 net Q, 3 transfers, 4 contacts,
+   5..4+ntypes net Q per type, 5+ntypes..4+2 ntypes |Q| per type
+------------------------------------------------------------------------- */
+
+double FixTriboPatch::compute_vector(int n)
+{
+  if (vector_step != update->ntimestep) {
+    const int ntypes = atom->ntypes;
+    std::vector<double> local(3 + 2 * ntypes, 0.0);
+    local[2 + 2 * ntypes] = static_cast<double>(ncontact_local);
+    const int *type = atom->type;
+    for (int i = 0; i < atom->nlocal; i++) {
+      if (!(atom->mask[i] & groupbit)) continue;
+      // sums of integer counts are exact in doubles (< 2^53): the net charge of a
+      // conserving run is exactly 0, not just to round-off
+      double net = 0.0, mag = 0.0;
+      for (int k = 0; k < maxpatch; k++) {
+        net += count[i][k];
+        mag += std::abs(count[i][k]);
+      }
+      local[0] += mag;
+      local[1] += net;
+      local[2 + type[i] - 1] += net;
+      local[2 + ntypes + type[i] - 1] += mag;
+    }
+    std::vector<double> global(local.size());
+    MPI_Allreduce(local.data(), global.data(), (int) local.size(), MPI_DOUBLE, MPI_SUM, world);
+    vector_cache.assign(size_vector, 0.0);
+    vector_cache[0] = global[0] * dq;
+    vector_cache[1] = global[1] * dq;
+    vector_cache[2] = static_cast<double>(ntransfer_total);
+    vector_cache[3] = global[2 + 2 * ntypes];
+    for (int t = 0; t < 2 * ntypes; t++) vector_cache[4 + t] = global[2 + t] * dq;
+    vector_step = update->ntimestep;
+  }
+  return vector_cache[n];
+}
+
+/* ----------------------------------------------------------------------
+   per-atom arrays
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::grow_arrays(int nmax)
+{
+  memory->grow(quat, nmax, 4, "tribo/patch:quat");
+  memory->grow(count, nmax, maxpatch, "tribo/patch:count");
+  memory->grow(npartner, nmax, "tribo/patch:npartner");
+  memory->grow(ptag, nmax, maxcontact, "tribo/patch:ptag");
+  memory->grow(pcode, nmax, maxcontact, "tribo/patch:pcode");
+  memory->grow(npat, nmax, "tribo/patch:npat");
+  memory->grow(gentag, nmax, "tribo/patch:gentag");
+  memory->grow(gen, nmax, 3 * maxpatch, "tribo/patch:gen");
+  memory->grow(donor, nmax, maxpatch, "tribo/patch:donor");
+  memory->grow(best, nmax, maxpatch, "tribo/patch:best");
+  memory->grow(out, nmax, ncol, "tribo/patch:out");
+  memory->grow(hold, nmax, 6, "tribo/patch:hold");
+  array_atom = out;
+}
+
+void FixTriboPatch::copy_arrays(int i, int j, int)
+{
+  for (int k = 0; k < 4; k++) quat[j][k] = quat[i][k];
+  for (int k = 0; k < maxpatch; k++) {
+    count[j][k] = count[i][k];
+    donor[j][k] = donor[i][k];
+  }
+  npartner[j] = npartner[i];
+  for (int k = 0; k < npartner[i]; k++) {
+    ptag[j][k] = ptag[i][k];
+    pcode[j][k] = pcode[i][k];
+  }
+  npat[j] = npat[i];
+  gentag[j] = gentag[i];
+  for (int k = 0; k < 3 * maxpatch; k++) gen[j][k] = gen[i][k];
+  for (int k = 0; k < ncol; k++) out[j][k] = out[i][k];
+  for (int k = 0; k < 6; k++) hold[j][k] = hold[i][k];
+}
+
+// a grain created during the run (fix pour, create_atoms): identity orientation, no charge;
+// its patches are generated once its ID is known
+void FixTriboPatch::set_arrays(int i)
+{
+  init_atom_state(i);
+  for (int k = 0; k < ncol; k++) out[i][k] = 0.0;
+  for (int k = 0; k < 6; k++) hold[i][k] = 0.0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+// the state that cannot be derived: orientation, counts, contact memory
+int FixTriboPatch::pack_state(int i, double *buf) const
+{
+  int m = 0;
+  for (int k = 0; k < 4; k++) buf[m++] = quat[i][k];
+  for (int k = 0; k < maxpatch; k++) buf[m++] = ubuf(count[i][k]).d;
+  buf[m++] = ubuf(npartner[i]).d;
+  for (int k = 0; k < npartner[i]; k++) {
+    buf[m++] = ubuf(ptag[i][k]).d;
+    buf[m++] = ubuf(pcode[i][k]).d;
+  }
+  return m;
+}
+
+int FixTriboPatch::unpack_state(int i, const double *buf)
+{
+  int m = 0;
+  for (int k = 0; k < 4; k++) quat[i][k] = buf[m++];
+  for (int k = 0; k < maxpatch; k++) count[i][k] = (int) ubuf(buf[m++]).i;
+  npartner[i] = (int) ubuf(buf[m++]).i;
+  for (int k = 0; k < npartner[i]; k++) {
+    ptag[i][k] = (tagint) ubuf(buf[m++]).i;
+    pcode[i][k] = (int) ubuf(buf[m++]).i;
+  }
+  gentag[i] = 0;    // regenerate the derived cache where the atom lands
+  return m;
+}
+
+int FixTriboPatch::pack_exchange(int i, double *buf)
+{
+  int m = pack_state(i, buf);
+  for (int k = 0; k < 6; k++) buf[m++] = hold[i][k];
+  return m;
+}
+
+int FixTriboPatch::unpack_exchange(int i, double *buf)
+{
+  int m = unpack_state(i, buf);
+  for (int k = 0; k < 6; k++) hold[i][k] = buf[m++];
+  return m;
+}
+
+/* ----------------------------------------------------------------------
+   restart: same values as exchange, size first so other fixes can skip them
+------------------------------------------------------------------------- */
+
+int FixTriboPatch::pack_restart(int i, double *buf)
+{
+  const int m = pack_state(i, &buf[1]);
+  buf[0] = m + 1;
+  return m + 1;
+}
+
+void FixTriboPatch::unpack_restart(int nlocal, int nth)
+{
+  double **extra = atom->extra;
+  int m = 0;
+  for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
+  m++;
+  unpack_state(nlocal, &extra[nlocal][m]);
+  for (int k = 0; k < 6; k++) hold[nlocal][k] = 0.0;
+}
+
+int FixTriboPatch::size_restart(int i)
+{
+  return 6 + maxpatch + 2 * npartner[i];
+}
+
+int FixTriboPatch::maxsize_restart()
+{
+  return 6 + maxpatch + 2 * maxcontact;
+}
+
+/* ----------------------------------------------------------------------
+   borders: ghosts receive the derived patch cache once per reneighbouring
+------------------------------------------------------------------------- */
+
+int FixTriboPatch::pack_border(int n, int *list_send, double *buf)
+{
+  int m = 0;
+  for (int ii = 0; ii < n; ii++) {
+    const int i = list_send[ii];
+    if (i < atom->nlocal) ensure_patches(i);
+    buf[m++] = ubuf(npat[i]).d;
+    for (int k = 0; k < npat[i]; k++) {
+      buf[m++] = gen[i][3 * k];
+      buf[m++] = gen[i][3 * k + 1];
+      buf[m++] = gen[i][3 * k + 2];
+      buf[m++] = ubuf(donor[i][k]).d;
+    }
+  }
+  return m;
+}
+
+int FixTriboPatch::unpack_border(int n, int first, double *buf)
+{
+  int m = 0;
+  for (int i = first; i < first + n; i++) {
+    npat[i] = (int) ubuf(buf[m++]).i;
+    for (int k = 0; k < npat[i]; k++) {
+      gen[i][3 * k] = buf[m++];
+      gen[i][3 * k + 1] = buf[m++];
+      gen[i][3 * k + 2] = buf[m++];
+      donor[i][k] = (int) ubuf(buf[m++]).i;
+    }
+    gentag[i] = atom->tag[i];
+    npartner[i] = 0;
+  }
+  return m;
+}
+
+/* ----------------------------------------------------------------------
+   forward comm: orientation + counts (COMM_STATE) or resolved keys (COMM_BEST)
+------------------------------------------------------------------------- */
+
+int FixTriboPatch::pack_forward_comm(int n, int *list_send, double *buf, int, int *)
+{
+  int m = 0;
+  for (int ii = 0; ii < n; ii++) {
+    const int i = list_send[ii];
+    if (comm_mode == COMM_STATE) {
+      for (int k = 0; k < 4; k++) buf[m++] = quat[i][k];
+      for (int k = 0; k < maxpatch; k++) buf[m++] = count[i][k];
+    } else {
+      for (int k = 0; k < maxpatch; k++) buf[m++] = best[i][k];
+    }
+  }
+  return m;
+}
+
+void FixTriboPatch::unpack_forward_comm(int n, int first, double *buf)
+{
+  int m = 0;
+  for (int i = first; i < first + n; i++) {
+    if (comm_mode == COMM_STATE) {
+      for (int k = 0; k < 4; k++) quat[i][k] = buf[m++];
+      for (int k = 0; k < maxpatch; k++) count[i][k] = static_cast<int>(buf[m++]);
+    } else {
+      for (int k = 0; k < maxpatch; k++) best[i][k] = buf[m++];
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   reverse comm of proposal keys: the owner keeps the smallest
+------------------------------------------------------------------------- */
+
+int FixTriboPatch::pack_reverse_comm(int n, int first, double *buf)
+{
+  int m = 0;
+  for (int i = first; i < first + n; i++)
+    for (int k = 0; k < maxpatch; k++) buf[m++] = best[i][k];
+  return m;
+}
+
+void FixTriboPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
+{
+  int m = 0;
+  for (int ii = 0; ii < n; ii++) {
+    const int i = list_recv[ii];
+    for (int k = 0; k < maxpatch; k++) {
+      best[i][k] = std::min(best[i][k], buf[m]);
+      m++;
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   global restart: transfer total and the parameters the per-atom data depend on
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::write_restart(FILE *fp)
+{
+  if (comm->me != 0) return;
+  double list[4] = {static_cast<double>(ntransfer_total), static_cast<double>(maxpatch),
+                    static_cast<double>(seed), static_cast<double>(maxcontact)};
+  int size = 4 * sizeof(double);
+  fwrite(&size, sizeof(int), 1, fp);
+  fwrite(list, sizeof(double), 4, fp);
+}
+
+void FixTriboPatch::restart(char *buf)
+{
+  auto *list_in = reinterpret_cast<double *>(buf);
+  ntransfer_total = static_cast<bigint>(list_in[0]);
+  if (static_cast<int>(list_in[1]) != maxpatch || static_cast<int>(list_in[3]) != maxcontact)
+    error->all(FLERR, "Fix tribo/patch: restart file has {} patches and maxcontact {} per "
+               "grain, this fix {} and {}: use the same npatch and maxcontact settings",
+               static_cast<int>(list_in[1]), static_cast<int>(list_in[3]), maxpatch, maxcontact);
+  if (static_cast<bigint>(list_in[2]) != seed && comm->me == 0)
+    error->warning(FLERR, "Fix tribo/patch: seed differs from the restart file; patches change");
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixTriboPatch::memory_usage()
+{
+  const double nmax = atom->nmax;
+  double bytes = nmax * 4 * sizeof(double);                          // quat
+  bytes += nmax * maxpatch * (2 * sizeof(int) + 5 * sizeof(double));  // count, donor, gen, best
+  bytes += nmax * (2 * sizeof(int) + sizeof(tagint));                 // npartner, npat, gentag
+  bytes += nmax * maxcontact * (sizeof(tagint) + sizeof(int));        // contact memory
+  bytes += nmax * (ncol + 6) * sizeof(double);                        // output, held forces
+  bytes += cp_x.capacity() * 4 * sizeof(double) + cp_start.capacity() * sizeof(int);
+  return bytes;
+}

@@ -1,0 +1,149 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   fix tribo/patch: patch-model triboelectric charging of grains
+   (physics.md section 3; docs/fix_tribo_patch.md).
+------------------------------------------------------------------------- */
+
+#ifndef LMP_FIX_TRIBO_PATCH_H
+#define LMP_FIX_TRIBO_PATCH_H
+
+#include "fix.h"
+
+#include <cstdio>
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixTriboPatch : public Fix {
+ public:
+  FixTriboPatch(class LAMMPS *, int, char **);
+  ~FixTriboPatch() override;
+  int setmask() override;
+  void init() override;
+  void init_list(int, class NeighList *) override;
+  void setup_pre_force(int) override;
+  void setup(int) override;
+  void post_integrate() override;
+  void pre_force(int) override;
+  void post_force(int) override;
+
+  void grow_arrays(int) override;
+  void copy_arrays(int, int, int) override;
+  void set_arrays(int) override;
+  int pack_exchange(int, double *) override;
+  int unpack_exchange(int, double *) override;
+  int pack_restart(int, double *) override;
+  void unpack_restart(int, int) override;
+  int size_restart(int) override;
+  int maxsize_restart() override;
+  int pack_border(int, int *, double *) override;
+  int unpack_border(int, int, double *) override;
+  int pack_forward_comm(int, int *, double *, int, int *) override;
+  void unpack_forward_comm(int, int, double *) override;
+  int pack_reverse_comm(int, int, double *) override;
+  void unpack_reverse_comm(int, int *, double *) override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
+  double compute_vector(int) override;
+  double memory_usage() override;
+
+  // ---- interface for pair coul/patch ----
+  // World-frame positions and charges of the CHARGED patches of every owned and ghost
+  // grain, refreshed in pre_force(): patches of atom i are entries
+  // [cp_start[i], cp_start[i+1]) of cp_x, cp_y, cp_z, cp_q.
+  const int *cp_start_ptr() const { return cp_start.data(); }
+  const double *cp_x_ptr() const { return cp_x.data(); }
+  const double *cp_y_ptr() const { return cp_y.data(); }
+  const double *cp_z_ptr() const { return cp_z.data(); }
+  const double *cp_q_ptr() const { return cp_q.data(); }
+  void request_patch_positions() { want_positions = 1; }
+  // per-atom force (3) and torque (3) held by pair coul/patch between multi-rate refreshes;
+  // migrates with the atoms (not saved in restarts: the pair refreshes at every run start)
+  double **held_forces()
+  {
+    hold_enabled = 1;
+    return hold;
+  }
+  int max_patches() const { return maxpatch; }
+
+ private:
+  // ---- parameters ----
+  int npatch_default;        // n for every type without npatch/type
+  std::vector<int> npatch_type;    // n per atom type (1..ntypes), 0 = default
+  double patch_area;         // > 0: n = round(area of grain / patch_area) (npatch/area)
+  int maxpatch;              // width of the per-patch arrays
+  double pdonor;             // donor probability p
+  double dq;                 // charge quantum
+  int cap;                   // q_max / dq (count cap)
+  double qmax_value;         // q_max given directly (0 if given as count)
+  double d0_factor;          // d_0 / ideal spacing
+  int rule;                  // TriboDEM::TransferRule
+  bigint seed;
+  int presaturate;           // start with every patch saturated (benchmarks)
+  int electrostatics;        // require pair coul/patch with this fix
+  int maxcontact;            // max contacts remembered per grain
+  int log_contacts;
+  FILE *logfp;
+
+  // ---- per-atom state that migrates and is saved in restarts ----
+  double **quat;      // orientation (w,x,y,z), body -> world
+  int **count;        // signed transfer counts per patch
+  int *npartner;      // contacts with higher-ID partners remembered by this grain
+  tagint **ptag;      // their partner IDs
+  int **pcode;        // touching patch pair of the last settled attempt
+
+  // ---- per-atom derived cache (regenerated from seed and ID, never saved) ----
+  int *npat;          // patch count of the grain (0 outside the group)
+  tagint *gentag;     // ID the cache was generated for (0: not generated)
+  double **gen;       // unit generators, body frame, 3 per patch
+  int **donor;        // donor flag per patch
+  double **best;      // scratch: best attempt key per patch during conflict resolution
+  double **out;       // per-atom output array
+  double **hold;      // see held_forces()
+  int hold_enabled;
+  int ncol;
+
+  // ---- charged-patch cache for the pair style ----
+  std::vector<int> cp_start;
+  std::vector<double> cp_x, cp_y, cp_z, cp_q;
+  int want_positions;
+
+  class NeighList *list;
+  int comm_mode;
+  bigint ntransfer_total;     // transfers since the fix was defined (global)
+  bigint ncontact_local;      // grain-grain contacts decided here at the last step
+  bigint vector_step;         // step of the cached global vector
+  std::vector<double> vector_cache;
+
+  struct Attempt {
+    int i, a, j, b, slot;     // lower-ID grain i (owned) patch a, partner j patch b
+    double key;
+    int dir;                  // +1: i donates, -1: j donates
+  };
+  std::vector<Attempt> attempts;
+  struct Contact {
+    int lo, hi;               // local indices, lo = lower ID
+  };
+  std::vector<Contact> contacts;    // grain-grain contacts in this rank's list this step
+  std::vector<int> first, order;    // contacts grouped by their owned lower-ID grain
+
+  void parse_args(int narg, char **arg);
+  void check_feasible();
+  int patches_for(int i) const;
+  void ensure_patches(int i);
+  void init_atom_state(int i);
+  void presaturate_atom(int i);
+  void detect_contacts(bigint &ncontact);
+  void settle_grain_contacts(int i, const std::vector<int> &order, size_t c0, size_t c1);
+  void resolve_and_apply(double keybase);
+  int patch_with_key(int i, double key) const;
+  void build_patch_cache();
+  void update_outputs();
+  void forward_state();
+  int pack_state(int i, double *buf) const;
+  int unpack_state(int i, const double *buf);
+  double pair_key(tagint lo, tagint hi, double keybase) const { return lo * keybase + hi; }
+};
+
+}    // namespace LAMMPS_NS
+
+#endif

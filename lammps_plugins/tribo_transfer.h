@@ -1,0 +1,42 @@
+/* ----------------------------------------------------------------------
+   Charge transfer rule of the patch model (physics.md section 3).
+   A patch's state is a signed transfer count c: charge = c * dq, donors
+   count up (c >= 0), acceptors count down (c <= 0); |c| <= cap (q_max/dq).
+   No LAMMPS dependency (unit-tested through tribodem_physics.so).
+------------------------------------------------------------------------- */
+
+#ifndef TRIBODEM_TRIBO_TRANSFER_H
+#define TRIBODEM_TRIBO_TRANSFER_H
+
+namespace TriboDEM {
+
+enum TransferRule {
+  RULE_ONSET = 0,        // attempt at contact onset and whenever a touching patch changes
+  RULE_EVERY_STEP = 1    // attempt at every step the two patches touch
+};
+
+// patch-pair memory code of a contact: which patches (a on the lower-ID grain,
+// b on the other) touched when the last attempt was settled; NO_PAIR before any
+inline int patch_pair_code(int a, int b, int maxpatch) { return a * maxpatch + b; }
+constexpr int NO_PAIR = -1;
+
+// Is an attempt due for a contact now touching `code`, given the remembered code?
+inline bool attempt_due(int rule, int remembered, int code)
+{
+  if (rule == RULE_EVERY_STEP) return true;
+  return remembered != code;
+}
+
+// Direction of the transfer between patch A (donor flag donorA, count cA) and patch B:
+// +1: A donates (cA += 1, cB -= 1); -1: B donates; 0: no transfer, because both patches
+// are of the same kind or the donor or the acceptor is saturated (|count| == cap).
+inline int transfer_direction(int donorA, int cA, int donorB, int cB, int cap)
+{
+  if (donorA && !donorB) return (cA < cap && -cB < cap) ? 1 : 0;
+  if (!donorA && donorB) return (cB < cap && -cA < cap) ? -1 : 0;
+  return 0;
+}
+
+}    // namespace TriboDEM
+
+#endif

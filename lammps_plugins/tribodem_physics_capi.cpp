@@ -1,0 +1,72 @@
+/* ----------------------------------------------------------------------
+   Thin C API over the patch-model physics (tribo_patch_geometry.h,
+   tribo_transfer.h, tribo_coulomb.h) for unit tests through ctypes. Built
+   into tribodem_physics.so (no LAMMPS dependency) and, harmlessly, into the
+   plugin as well (the plugin's CMake target globs every .cpp file here).
+------------------------------------------------------------------------- */
+
+#include "tribo_coulomb.h"
+#include "tribo_patch_geometry.h"
+#include "tribo_transfer.h"
+
+#include <cstdint>
+
+using namespace TriboDEM;
+
+extern "C" {
+
+int tribodem_generate_patches(int64_t seed, int64_t tag, int n, int dimension,
+                              double min_angle, double p, int max_tries, double *gen,
+                              int *donor)
+{
+  return generate_patches(seed, tag, n, dimension, min_angle, p, max_tries, PatchSet{gen, donor});
+}
+
+double tribodem_ideal_angular_spacing(int n, int dimension)
+{
+  return ideal_angular_spacing(n, dimension);
+}
+
+int tribodem_nearest_patch(const double *gen, int n, const double *dir)
+{
+  return nearest_patch(gen, n, dir);
+}
+
+void tribodem_quat_rotate(const double *q, const double *v, double *out)
+{
+  quat_rotate(q, v, out);
+}
+
+void tribodem_quat_integrate(double *q, const double *w, double dt, int nsteps)
+{
+  for (int k = 0; k < nsteps; k++) quat_integrate(q, w, dt);
+}
+
+int tribodem_transfer_direction(int donorA, int cA, int donorB, int cB, int cap)
+{
+  return transfer_direction(donorA, cA, donorB, cB, cap);
+}
+
+int tribodem_attempt_due(int rule, int remembered, int code)
+{
+  return attempt_due(rule, remembered, code) ? 1 : 0;
+}
+
+// force on a (3 values) and energy for one patch pair; returns 0 beyond the cut-off
+int tribodem_patch_force(int style, double ke, double lambda, double rc, const double *ra,
+                         const double *rb, double qa, double qb, double *force, double *energy)
+{
+  CoulombKernel kernel;
+  kernel.style = style;
+  kernel.ke = ke;
+  kernel.lambda = lambda;
+  const double d[3] = {ra[0] - rb[0], ra[1] - rb[1], ra[2] - rb[2]};
+  const double r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+  force[0] = force[1] = force[2] = 0.0;
+  *energy = 0.0;
+  if (r2 >= rc * rc) return 0;
+  const double fscale = kernel.force_scale(r2, qa * qb, rc, *energy);
+  for (int k = 0; k < 3; k++) force[k] = fscale * d[k];
+  return 1;
+}
+}
