@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.tribo_common import (COL_NPATCH, COL_PATCH0, COL_QUAT, VEC_ABSQ, VEC_NCONTACT, VEC_NETQ,
+from tribo_common import (COL_NPATCH, COL_PATCH0, COL_QUAT, VEC_ABSQ, VEC_NCONTACT, VEC_NETQ,
                                 VEC_NTRANSFER, VEC_TYPE0, agitate_commands, gas_deck, gather_state,
                                 generate)
 
@@ -48,7 +48,7 @@ import json
 import numpy as np
 from mpi4py import MPI
 from driver.lammps_env import new_lammps
-from tests.tribo_common import gas_deck, gather_state
+from tribo_common import gas_deck, gather_state
 comm = MPI.COMM_WORLD
 lmp = new_lammps()
 lmp.commands_string(gas_deck(n_side=5, spacing=1.6, pair="coul",
@@ -154,7 +154,7 @@ import json
 import numpy as np
 from mpi4py import MPI
 from driver.lammps_env import new_lammps
-from tests.tribo_common import gas_deck, gather_state
+from tribo_common import gas_deck, gather_state
 comm = MPI.COMM_WORLD
 lmp = new_lammps()
 lmp.commands_string(gas_deck(fix_args="npatch 8 p 0.5 seed 11 dq 1"))

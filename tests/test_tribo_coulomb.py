@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from tests.tribo_common import COL_PATCH0, COL_QUAT, generate, quat_to_matrix
+from tribo_common import COL_PATCH0, COL_QUAT, generate, quat_to_matrix
 
 KE_SI = 8.9875517923e9
 
@@ -272,7 +272,7 @@ def test_multirate_holds_forces_and_measures_their_change():
     the fix keeps turning the patches with the grains' spins, so both runs see the same
     configurations and the patch forces are the only forces."""
     from driver.lammps_env import new_lammps
-    from tests.tribo_common import gas_deck
+    from tribo_common import gas_deck
 
     def run(every):
         lmp = new_lammps()

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.tribo_common import dptr, generate, physics, quat_to_matrix
+from tribo_common import dptr, generate, physics, quat_to_matrix
 
 RULE_ONSET, RULE_EVERY_STEP = 0, 1
 CUT_HARD, CUT_SHIFTED, CUT_YUKAWA = 0, 1, 2

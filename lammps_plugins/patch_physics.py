@@ -1,0 +1,59 @@
+"""ctypes binding of tribodem_physics.so: the patch-model physics of the plugin without LAMMPS.
+
+The same C++ code as fix tribo/patch (tribo_patch_geometry.h, tribo_transfer.h, tribo_coulomb.h),
+for unit tests and for the analysis, which regenerates each grain's patches from the seed and
+the atom id instead of storing them (docs/fix_tribo_patch.md).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from pathlib import Path
+
+import numpy as np
+
+from . import plugin_dir
+
+PHYSICS_FILE = "tribodem_physics.so"
+DBL_P = ctypes.POINTER(ctypes.c_double)
+INT_P = ctypes.POINTER(ctypes.c_int)
+
+
+@functools.lru_cache(maxsize=1)
+def physics() -> ctypes.CDLL:
+    """The physics library beside the plugin, with typed signatures."""
+    lib = ctypes.CDLL(str(Path(plugin_dir()) / PHYSICS_FILE))
+    sig = {
+        "tribodem_generate_patches": (ctypes.c_int, [ctypes.c_int64, ctypes.c_int64, ctypes.c_int, ctypes.c_int,
+                                                     ctypes.c_double, ctypes.c_double, ctypes.c_int, DBL_P, INT_P]),
+        "tribodem_ideal_angular_spacing": (ctypes.c_double, [ctypes.c_int, ctypes.c_int]),
+        "tribodem_nearest_patch": (ctypes.c_int, [DBL_P, ctypes.c_int, DBL_P]),
+        "tribodem_quat_rotate": (None, [DBL_P, DBL_P, DBL_P]),
+        "tribodem_quat_integrate": (None, [DBL_P, DBL_P, ctypes.c_double, ctypes.c_int]),
+        "tribodem_transfer_direction": (ctypes.c_int, [ctypes.c_int] * 5),
+        "tribodem_attempt_due": (ctypes.c_int, [ctypes.c_int] * 3),
+        "tribodem_patch_force": (ctypes.c_int, [ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                                                DBL_P, DBL_P, ctypes.c_double, ctypes.c_double, DBL_P, DBL_P]),
+    }
+    for name, (res, args) in sig.items():
+        fn = getattr(lib, name)
+        fn.restype = res
+        fn.argtypes = args
+    return lib
+
+
+def dptr(a: np.ndarray):
+    return a.ctypes.data_as(DBL_P)
+
+
+def generate(seed: int, tag: int, n: int, dim: int = 3, d0_factor: float = 0.5, p: float = 0.5,
+             max_tries: int = 1000):
+    """(status, generators (n,3), donor flags (n,)) exactly as fix tribo/patch makes them."""
+    lib = physics()
+    gen = np.zeros((n, 3))
+    donor = np.zeros(n, dtype=np.intc)
+    angle = d0_factor * lib.tribodem_ideal_angular_spacing(n, dim)
+    status = lib.tribodem_generate_patches(seed, tag, n, dim, angle, p, max_tries, dptr(gen),
+                                           donor.ctypes.data_as(INT_P))
+    return status, gen, donor
