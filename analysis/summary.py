@@ -7,6 +7,9 @@ writes, each atomically (io.py):
 - DIR/interface_cloud.csv: the interface cloud (frame, step, y, z of the top grain per bin);
 - DIR/velocity_profile.csv: per cell depth, d/R_d, s, u_lab, u_rot, spread, samples;
 - DIR/snapshot.png, DIR/interface.png, DIR/sigma.png, DIR/velocity_profile.png;
+- for tribocharged runs also the charge statistics (charge.py): DIR/charge_time.png,
+  DIR/charge_histogram.png, DIR/patches.png and the summary keys Q_transferred, Q_net,
+  Q_by_type, saturation_time, Q_transferred_theory, ...;
 - DIR/summary.json, last: an existing summary.json is removed first, so the file exists only if
   every other output of this analysis was written.
 """
@@ -91,9 +94,16 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
         "sigma.png": plots.sigma_plot(interface),
         "velocity_profile.png": plots.velocity_plot(profile),
     }
+    results = summarize(params, interface, profile)
+    if params.get("tribo"):  # charge statistics of a tribocharged run (analysis.md "Charge")
+        from .charge import analyze_charge
+
+        charge_results, charge_figures = analyze_charge(run_dir, params)
+        results.update(charge_results)
+        figures.update(charge_figures)
     for name, fig in figures.items():
         save_figure_atomic(fig, run_dir / name)
 
-    summary = json_ready(summarize(params, interface, profile))  # non-finite -> None, as in the file
+    summary = json_ready(results)  # non-finite -> None, as in the file
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
     return summary

@@ -67,6 +67,8 @@ class TriboParameters(BaseModel):
     screening: Literal["hard", "shifted", "yukawa"] = field(
         "hard", "-", "hard cut-off, shifted-force cut-off, or Debye/Yukawa screening with the cut-off")
     debye_length: float = field(1.0, "d", "Yukawa screening length in grain diameters (screening = yukawa)", gt=0)
+    patch_softening: float = field(
+        0.5, "R", "Plummer softening length of the patch charges, in grain radii (0 = point charges)", ge=0)
 
     @model_validator(mode="after")
     def _quantum(self) -> "TriboParameters":
@@ -136,10 +138,10 @@ class DrumParameters(TriboParameters, GrainParameters):
         else:
             object.__setattr__(out, "radius", geometry.drum_radius_from_count(fill=self.fill, n_grains=self.n_grains, **kwargs))
         big = out.max_radius
-        if 2 * big * 4 > self.drum_radius:
+        if 4 * big > self.drum_radius:
             raise ConfigError(
                 f"radius = {out.radius:.4g} m: grains too large for drum_radius = {self.drum_radius} m "
-                "(need drum_radius >= 8 largest grain radii)"
+                "(need drum_radius >= 4 largest grain radii)"
             )
         if self.dimension == 3 and self.width < 4 * big:
             raise ConfigError(f"width = {self.width} m: a 3D drum needs width >= 4 largest grain radii ({4 * big:.3g} m)")

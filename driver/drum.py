@@ -10,6 +10,7 @@ import numpy as np
 from . import geometry
 from .config import DrumParameters
 from .datafile import write_sphere_data
+from .tribo import tribo_context
 from .timing import steps
 
 TEMPLATE = "drum.lmp.j2"
@@ -45,16 +46,18 @@ def context(params: DrumParameters) -> dict:
     p = params
     axis_3d = p.dimension == 3
     half = p.drum_radius * 1.02
+    tribo = tribo_context(p)
     return {
         **d,
+        **tribo,
         "scenario": "drum",
-        "title": f"Rotating drum, {p.dimension}D, {p.n_grains} grains, {p.omega_rpm:g} rpm, Bo = {p.bond:g}",
+        "title": f"Rotating drum, {p.dimension}D, {p.n_grains} grains, {p.omega_rpm:g} rpm, Bo = {p.bond:g}"
+                 + (f", tribocharging p = {p.p:g}" if p.tribo else ""),
         "deck_name": DECK_NAME,
         "data_file": DATA_FILE,
         "dump_file": DUMP_FILE,
-        "dump_columns": DUMP_COLUMNS,
+        "dump_columns": DUMP_COLUMNS + (" q" if tribo["tribo"] else ""),
         "dimension": p.dimension,
-        "atom_style": "sphere",
         "boundary": ("p f f" if p.ends == "periodic" else "f f f") if axis_3d else "f f p",
         "steps_per_contact": p.steps_per_contact,
         "skin": 0.3 * p.radius,
@@ -90,5 +93,5 @@ def write_initial_grains(params: DrumParameters, folder: Path) -> Path:
                                           width=params.width, max_radius=params.max_radius, rng=rng)
     box = _box(params, params.drum_radius * 1.02)
     return write_sphere_data(Path(folder) / DATA_FILE, box=box, types=types, radii=radii, density=params.density,
-                             positions=positions, n_types=2 if params.bidisperse else 1,
+                             positions=positions, n_types=2 if params.bidisperse else 1, charge=params.tribo,
                              title=f"tribodem drum: {params.n_grains} grains, seed {params.seed}")

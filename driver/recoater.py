@@ -36,6 +36,7 @@ from .config import RecoaterParameters
 from .datafile import write_sphere_data
 from .render import lammps_number
 from .timing import steps
+from .tribo import tribo_context
 
 TEMPLATE = "recoater.lmp.j2"
 DECK_NAME = "in.recoater.lmp"
@@ -176,6 +177,7 @@ def context(params: RecoaterParameters) -> dict:
     inset = m.dmax / 2
     return {
         **d,
+        **tribo_context(p),  # no tribocharging in the recoater yet: plain atom_style sphere
         "scenario": "recoater",
         "title": (f"Recoater, 2D: L = {p.length:g} d, gap {p.gap:g} d, {p.n_layers} layers of {p.layer_thickness:g} d, "
                   f"{p.speed * 1e3:.4g} mm/s, Bo = {p.bond:g}"),
@@ -184,7 +186,6 @@ def context(params: RecoaterParameters) -> dict:
         "dump_file": DUMP_FILE,
         "dump_columns": DUMP_COLUMNS,
         "dimension": 2,
-        "atom_style": "sphere",
         "boundary": "f f p",
         "steps_per_contact": p.steps_per_contact,
         "skin": 0.3 * p.radius,

@@ -48,6 +48,22 @@ DRUM_PRESETS: dict[str, dict[str, Any]] = {
     # the same drum without cohesion, the reference of the cohesion2d runs
     "granular2d": dict(dimension=2, drum_radius=0.05, radius=0.001, n_grains=1000, fill=None, polydispersity=0.05,
                        omega_rpm=30.0, mu=0.6, bond=0.0),
+    # scenarios.md "drum", 3D tribocharging: 100 identical grains (d = 4 mm), 8 patches,
+    # R_d = 5 d, W = 10/3 d, omega = 2 pi rad/s, dq = 4e-11 C, q_max = 4e-10 C, p = 0.5
+    "tribo-mono": dict(dimension=3, drum_radius=0.02, width=0.04 / 3, n_grains=100, radius=0.002, fill=None,
+                       polydispersity=0.0, omega_rpm=60.0, bond=0.0, ends="periodic", tribo=True, p=0.5,
+                       n_patches=8, dq=4e-11, q_max=4e-10, settle_time=0.3, run_time=6.0, transient_time=1.0,
+                       dump_interval=0.05, thermo_interval=0.05),
+    # bi-disperse: equal numbers of small and large grains, R_L/R_S = 2, 8 and 32 patches, p = 0.3
+    "tribo-bi": dict(dimension=3, drum_radius=0.02, width=0.021, n_grains=60, radius=0.0015, fill=None,
+                     polydispersity=0.0, bidisperse=True, size_ratio=2.0, omega_rpm=60.0, bond=0.0, ends="periodic",
+                     tribo=True, p=0.3, n_patches=8, dq=4e-11, q_max=4e-10, settle_time=0.3, run_time=6.0,
+                     transient_time=1.0, dump_interval=0.05, thermo_interval=0.05),
+    # charged flow: 800 grains, 8 patches, half-filled (R from the fill), 30 rpm, q_max = 0.18 nC, p = 0.5
+    "tribo-flow": dict(dimension=3, drum_radius=0.02, width=0.01, n_grains=800, radius=None, fill=0.5,
+                       polydispersity=0.05, omega_rpm=30.0, bond=0.0, ends="periodic", tribo=True, p=0.5,
+                       n_patches=8, dq=1.8e-11, q_max=1.8e-10, settle_time=0.4, run_time=12.0, transient_time=6.0,
+                       dump_interval=0.02, thermo_interval=0.05),
     # 3D drum, periodic along its axis, half-filled with 2000 grains, no cohesion
     "granular3d": dict(dimension=3, drum_radius=0.025, width=0.01, n_grains=2000, radius=None, fill=0.5,
                        polydispersity=0.05, omega_rpm=30.0, bond=0.0, ends="periodic"),
@@ -67,7 +83,7 @@ SCENARIOS: dict[str, Scenario] = {
         schema=DrumParameters,
         module=drum,
         presets=DRUM_PRESETS,
-        default_preset="cohesion2d",
+        default_preset="tribo-mono",
     ),
     "recoater": Scenario(
         name="recoater",

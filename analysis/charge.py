@@ -1,0 +1,197 @@
+"""Charge statistics of a tribocharged run (analysis.md "Charge"; physics.md sections 3 and 6).
+
+Inputs in a run folder (written by the deck when `tribo` is on):
+- charge.dat: `fix ave/time` of the fix tribo/patch global vector, one row per thermo interval:
+  step, |Q|, net Q, transfers (cumulative), contacts, net Q per type, |Q| per type;
+- dump.lammpstrj: per-frame grain net charge in the `q` column (atom_style hybrid sphere charge);
+- patches.lammpstrj: the final patch state, `id type radius x y z f_tribo[*]` = net charge,
+  quaternion (w x y z), patch count, patch charges.
+
+The patches themselves are not stored: `PatchState` regenerates each grain's generators and
+donor flags from (seed, atom id, patch count) with the plugin's own physics library, exactly as
+fix tribo/patch does, and turns them with the dumped quaternion.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import MDAnalysis as mda
+import numpy as np
+import pandas as pd
+from MDAnalysis.analysis.base import AnalysisBase, Results
+
+from .dump import DrumDumpReader
+
+CHARGE_FILE = "charge.dat"
+PATCH_FILE = "patches.lammpstrj"
+D0_FACTOR = 0.5          # fix tribo/patch default d0 (the decks do not change it)
+SATURATED_FRACTION = 0.95  # saturation time: |Q| first reaches this fraction of its final value
+
+
+def n_types(params: dict) -> int:
+    return 2 if params.get("bidisperse") else 1
+
+
+def patch_counts(params: dict) -> dict[int, int]:
+    """Same rule as driver.tribo.patch_counts, from the resolved parameters."""
+    counts = {1: int(params["n_patches"])}
+    if params.get("bidisperse"):
+        counts[2] = max(1, round(params["n_patches"] * params["size_ratio"] ** 2))
+    return counts
+
+
+def read_charge_log(run_dir: Path, params: dict) -> pd.DataFrame:
+    """charge.dat as a table with named columns and the simulated time (s)."""
+    path = Path(run_dir) / CHARGE_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"no {CHARGE_FILE} in {run_dir} (was the run made with tribo = true?)")
+    types = range(1, n_types(params) + 1)
+    names = (["step", "Q_abs", "Q_net", "transfers", "contacts"] + [f"Q_net_type{t}" for t in types]
+             + [f"Q_abs_type{t}" for t in types])
+    table = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=names)
+    table["time"] = table["step"] * float(params["dt"])
+    return table
+
+
+def saturation_time(time: np.ndarray, q_abs: np.ndarray, fraction: float = SATURATED_FRACTION) -> float:
+    """First time |Q| reaches `fraction` of its final value (nan when no charge moved)."""
+    if q_abs.size == 0 or q_abs[-1] <= 0:
+        return float("nan")
+    return float(time[np.argmax(q_abs >= fraction * q_abs[-1])])
+
+
+def is_saturated(time: np.ndarray, q_abs: np.ndarray, tail: float = 0.2, tolerance: float = 0.02) -> bool:
+    """|Q| changed by less than `tolerance` (relative) over the last `tail` of the run."""
+    if q_abs.size < 3 or q_abs[-1] <= 0:
+        return False
+    start = time[-1] - tail * (time[-1] - time[0])
+    q_then = q_abs[np.searchsorted(time, start)]
+    return bool((q_abs[-1] - q_then) <= tolerance * q_abs[-1])
+
+
+@dataclass
+class Patches:
+    """World-frame patches of every grain of one frame (rows: grains x patches, padded)."""
+
+    ids: np.ndarray        # (N,)
+    types: np.ndarray      # (N,)
+    centres: np.ndarray    # (N, 3)
+    radii: np.ndarray      # (N,)
+    net: np.ndarray        # (N,) grain net charge
+    positions: np.ndarray  # (N, n_max, 3) patch generator points on the surfaces (nan-padded)
+    charges: np.ndarray    # (N, n_max) (nan-padded)
+    donor: np.ndarray      # (N, n_max) bool
+
+
+def rotate(quaternions: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """Rotate (N, k, 3) body vectors by (N, 4) unit quaternions (w, x, y, z)."""
+    w = quaternions[:, None, 0:1]
+    u = quaternions[:, None, 1:4]
+    t = 2.0 * np.cross(u, vectors)
+    return vectors + w * t + np.cross(u, t)
+
+
+class PatchState(AnalysisBase):
+    """The patches of the final frame of patches.lammpstrj, in the world frame.
+
+    results.patches: a `Patches`; results.sign_violations: patches whose charge has the wrong
+    sign for their kind (donors must be >= 0, acceptors <= 0; physics.md section 6).
+    """
+
+    def __init__(self, universe: mda.Universe, params: dict, **kwargs):
+        super().__init__(universe.trajectory, **kwargs)
+        self.universe = universe
+        self.params = params
+        self.counts = patch_counts(params)
+
+    def _prepare(self):
+        self.results = Results()
+
+    def _single_frame(self):
+        from lammps_plugins.patch_physics import generate
+
+        ts = self._ts
+        atoms = self.universe.atoms
+        n_max = max(self.counts.values())
+        col = lambda k: np.asarray(ts.data[f"f_tribo[{k}]"], dtype=float)  # noqa: E731
+        quats = np.column_stack([col(k) for k in (2, 3, 4, 5)])
+        charges = np.column_stack([col(6 + 1 + k) for k in range(n_max)])
+        gens = np.full((len(atoms), n_max, 3), np.nan)
+        donor = np.zeros((len(atoms), n_max), dtype=bool)
+        seed, p, dim = int(self.params["seed"]), float(self.params["p"]), int(self.params["dimension"])
+        for row, (tag, typ) in enumerate(zip(atoms.ids, atoms.types.astype(int))):
+            n = self.counts[typ]
+            status, g, d = generate(seed, int(tag), n, dim=dim, d0_factor=D0_FACTOR, p=p)
+            if status != 0:
+                raise RuntimeError(f"patch regeneration failed for grain {tag} (status {status})")
+            gens[row, :n], donor[row, :n] = g, d.astype(bool)
+            charges[row, n:] = np.nan
+        radii = np.asarray(ts.data["radius"], dtype=float)
+        centres = ts.positions.astype(float)
+        positions = centres[:, None, :] + radii[:, None, None] * rotate(quats, np.nan_to_num(gens))
+        positions[np.isnan(gens)] = np.nan
+        self.results.patches = Patches(ids=atoms.ids.copy(), types=atoms.types.astype(int), centres=centres,
+                                       radii=radii, net=col(1), positions=positions, charges=charges, donor=donor)
+        wrong = np.where(donor, charges < 0, charges > 0) & np.isfinite(charges)
+        self.results.sign_violations = int(wrong.sum())
+
+    def _conclude(self):
+        pass
+
+
+def open_patches(run_dir: Path, params: dict) -> mda.Universe:
+    path = Path(run_dir) / PATCH_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"no {PATCH_FILE} in {run_dir}")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Guessed all Masses")
+        # DrumDumpReader keeps the simulation's coordinates (the stock reader shifts the box corner to 0)
+        return mda.Universe(str(path), topology_format="LAMMPSDUMP", format=DrumDumpReader, additional_columns=True,
+                            convert_units=False, dt=float(params["dt"]))
+
+
+def theory_saturation(params: dict, types: np.ndarray) -> float:
+    """|Q|_inf = q_max (total patches) 2 min(p, 1-p), physics.md section 6."""
+    counts = patch_counts(params)
+    total = sum(counts[int(t)] for t in types)
+    p = float(params["p"])
+    return float(params["q_max"]) * total * 2 * min(p, 1 - p)
+
+
+def charge_summary(params: dict, log: pd.DataFrame, state: PatchState) -> dict:
+    patches = state.results.patches
+    time, q_abs = log["time"].to_numpy(), log["Q_abs"].to_numpy()
+    theory = theory_saturation(params, patches.types)
+    by_type = {str(t): float(log[f"Q_net_type{t}"].iloc[-1]) for t in range(1, n_types(params) + 1)}
+    return {
+        "Q_transferred": float(q_abs[-1]),
+        "Q_net": float(log["Q_net"].iloc[-1]),
+        "Q_by_type": by_type,
+        "saturation_time": saturation_time(time, q_abs),
+        "saturated": is_saturated(time, q_abs),
+        "Q_transferred_theory": theory,
+        "Q_transferred_over_theory": float(q_abs[-1] / theory) if theory > 0 else None,
+        "n_transfers": int(log["transfers"].iloc[-1]),
+        "grain_charge_std": float(np.std(patches.net)),
+        "grain_charge_max_abs": float(np.max(np.abs(patches.net))),
+        "patch_sign_violations": state.results.sign_violations,
+        "patch_charge_max_abs": float(np.nanmax(np.abs(patches.charges))),
+    }
+
+
+def analyze_charge(run_dir: Path, params: dict) -> tuple[dict, dict]:
+    """(summary entries, figures) of the charge analysis of a run folder."""
+    from . import charge_plots
+
+    log = read_charge_log(run_dir, params)
+    state = PatchState(open_patches(run_dir, params), params).run()
+    summary = charge_summary(params, log, state)
+    figures = {
+        "charge_time.png": charge_plots.charge_vs_time(log, params, summary),
+        "charge_histogram.png": charge_plots.grain_charge_histogram(state.results.patches, params),
+        "patches.png": charge_plots.patch_snapshot(state.results.patches, params),
+    }
+    return summary, figures

@@ -1,0 +1,98 @@
+"""Plots of the charge analysis: |Q|(t) and net charge per type with the theory, the histogram of
+grain charges, and a snapshot of the grains with their donor (red) and acceptor (blue) patches."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import PatchCollection  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+from .dump import SECTION_COLUMNS  # noqa: E402
+
+NANO = 1e9  # plots in nC
+TYPE_NAMES = {1: "small", 2: "large"}
+
+
+def _type_label(t: int, params: dict) -> str:
+    return f"type {t} ({TYPE_NAMES[t]})" if params.get("bidisperse") else "all grains"
+
+
+def charge_vs_time(log, params: dict, summary: dict):
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
+    t = log["time"].to_numpy()
+    top.plot(t, log["Q_abs"] * NANO, color="k", label="|Q| = sum of |q| over all patches")
+    top.axhline(summary["Q_transferred_theory"] * NANO, color="tab:red", ls="--",
+                label=r"theory $|Q|_\infty = q_{max}\,(\sum n)\,2\min(p,1-p)$")
+    if np.isfinite(summary["saturation_time"]):
+        top.axvline(summary["saturation_time"], color="gray", ls=":",
+                    label=f"95 % of final |Q| at t = {summary['saturation_time']:.2f} s")
+    top.set_ylabel("transferred charge |Q| (nC)")
+    top.set_title(f"Tribocharging: p = {params['p']:g}, q_max = {params['q_max'] * NANO:.3g} nC, "
+                  f"{params['n_grains']} grains")
+    top.legend(fontsize=8, loc="lower right")
+    for k in range(1, 3) if params.get("bidisperse") else ():
+        bottom.plot(t, log[f"Q_net_type{k}"] * NANO, label=f"net charge, {_type_label(k, params)}")
+    bottom.plot(t, log["Q_net"] * NANO, color="k", lw=0.8, label="net charge, all grains")
+    bottom.axhline(0.0, color="tab:red", ls="--", lw=1, label="theory: total stays 0 (grain-grain transfers)")
+    bottom.set_xlabel("time t (s)")
+    bottom.set_ylabel("net charge Q (nC)")
+    bottom.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def grain_charge_histogram(patches, params: dict):
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    q = patches.net * NANO
+    span = max(np.abs(q).max(), 1e-12)
+    bins = np.linspace(-span, span, 31)
+    for t in np.unique(patches.types):
+        ax.hist(q[patches.types == t], bins=bins, alpha=0.6, label=_type_label(int(t), params))
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("grain net charge Q_i (nC)")
+    ax.set_ylabel("number of grains")
+    ax.set_title(f"Grain charges at the end of the run (mean {q.mean():.3g} nC, std {q.std():.3g} nC)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def patch_snapshot(patches, params: dict):
+    """Cross-section: grains coloured by net charge; their patches on the visible side as dots,
+    red for donors and blue for acceptors, the dot size growing with |q|."""
+    iy, iz = SECTION_COLUMNS[int(params["dimension"])]
+    fig, ax = plt.subplots(figsize=(7.2, 6.4))
+    q = patches.net * NANO
+    vmax = max(np.abs(q).max(), 1e-12)
+    circles = PatchCollection([Circle((c[iy], c[iz]), r) for c, r in zip(patches.centres, patches.radii)],
+                              cmap="coolwarm", edgecolor="0.3", linewidth=0.3)
+    circles.set_array(q)
+    circles.set_clim(-vmax, vmax)
+    ax.add_collection(circles)
+    fig.colorbar(circles, ax=ax, shrink=0.8, label="grain net charge (nC)")
+    pos = patches.positions
+    visible = np.isfinite(pos[..., 0])
+    if int(params["dimension"]) == 3:  # the half of each sphere facing the viewer on +x
+        visible &= pos[..., 0] >= patches.centres[:, None, 0]
+    qmax = float(params["q_max"])
+    size = 4 + 26 * np.clip(np.abs(np.nan_to_num(patches.charges)) / qmax, 0, 1)
+    for kind, colour in ((True, "red"), (False, "blue")):
+        sel = visible & (patches.donor == kind)
+        ax.scatter(pos[..., iy][sel], pos[..., iz][sel], s=size[sel], c=colour, edgecolors="white", linewidths=0.3,
+                   label="donor patches" if kind else "acceptor patches", zorder=3)
+    wall = Circle((0, 0), float(params["drum_radius"]), fill=False, color="k", lw=1.5)
+    ax.add_patch(wall)
+    lim = 1.05 * float(params["drum_radius"])
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("y (m), horizontal")
+    ax.set_ylabel("z (m), vertical")
+    ax.set_title("Grains (colour: net charge) and their patches at the end\n(dot size: |q| / q_max)")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    return fig
