@@ -29,13 +29,13 @@ RESULT_LABELS = {
     "theta_bottom": "θ_bottom (deg)",
     "delta_theta": "Δθ = θ_bottom − θ_top (deg)",
     "sigma_mean": "⟨σ*⟩, mean interface fluctuation / R",
-    "charge_abs": "|Q|, total transferred charge (nC)",
+    "Q_transferred": "|Q|, total transferred charge (nC)",
     "bond_q": "Bo_q, charged Bond number",
     "y_over_Rd": "y / R_d (horizontal position in the drum)",
 }
 # charges are stored in C and drawn in nC
-SCALE = {"charge_abs": 1e9, "q_max": 1e9, "dq": 1e9}
-SATURATION_RESULT = "charge_abs"  # summary key of the total |q| over all grain patches (C)
+SCALE = {"Q_transferred": 1e9, "q_max": 1e9, "dq": 1e9}
+SATURATION_RESULT = "Q_transferred"  # summary key of the total |q| over all grain patches (C)
 
 
 def _figure(width: float = 6.4, height: float = 4.6) -> Figure:

@@ -41,7 +41,7 @@ cluster:
   scheduler: slurm
   wall_time: auto
 plots:
-  results: [charge_abs]          # summary key: sum of |q| over all grain patches at the end (C)
+  results: [Q_transferred]          # summary key: sum of |q| over all grain patches at the end (C)
   theory: [saturation]
 quick:
   base: {settle_time: 0.05, run_time: 0.2, transient_time: 0.05}
