@@ -35,17 +35,23 @@ REQUIRED_PARAMS = ("scenario", "dimension", "drum_radius", "radius", "omega", "g
 SECTION_COLUMNS = {2: (0, 1), 3: (1, 2)}
 
 
-def load_params(run_dir: str | os.PathLike) -> dict:
-    """Read DIR/params.json and check the keys the analysis needs."""
+def read_params(run_dir: str | os.PathLike, scenario: str, required: tuple[str, ...]) -> dict:
+    """DIR/params.json of a `scenario` run, checked for the keys an analysis needs."""
     path = Path(run_dir) / PARAMS_FILE
     if not path.is_file():
         raise FileNotFoundError(f"no {PARAMS_FILE} in run folder {run_dir}")
     params = json.loads(path.read_text())
-    missing = [key for key in REQUIRED_PARAMS if key not in params]
+    missing = [key for key in required if key not in params]
     if missing:
         raise ValueError(f"{path}: missing parameter(s) {', '.join(missing)}")
-    if params["scenario"] != "drum":
-        raise ValueError(f"{path}: scenario is {params['scenario']!r}; the drum analysis needs 'drum'")
+    if params["scenario"] != scenario:
+        raise ValueError(f"{path}: scenario is {params['scenario']!r}; the {scenario} analysis needs {scenario!r}")
+    return params
+
+
+def load_params(run_dir: str | os.PathLike) -> dict:
+    """Read DIR/params.json of a drum run and check the keys the analysis needs."""
+    params = read_params(run_dir, "drum", REQUIRED_PARAMS)
     section_columns(params["dimension"])  # validates dimension
     return params
 

@@ -22,7 +22,6 @@ DIR/summary.json (sigma_star per layer, sigma_mean, packing per layer ...).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass
@@ -34,10 +33,10 @@ import pandas as pd
 from MDAnalysis.analysis.base import AnalysisBase
 from MDAnalysis.coordinates.memory import MemoryReader
 
+from .dump import read_params
 from .interface import highest_per_bin
 from .io import save_figure_atomic, write_csv_atomic, write_json_atomic
 
-PARAMS_FILE = "params.json"
 SUMMARY_FILE = "summary.json"
 REQUIRED_PARAMS = ("scenario", "radius", "diameter", "container_length", "layer_m", "n_layers", "bond",
                    "pass_end_steps", "layer_dumps", "floor_levels", "dt")
@@ -50,16 +49,7 @@ OUTPUT_FILES = ("layers.csv", "profiles.csv", "bed.png", "sigma.png", SUMMARY_FI
 
 def load_params(run_dir: str | os.PathLike) -> dict:
     """DIR/params.json of a recoater run, with the keys the analysis needs."""
-    path = Path(run_dir) / PARAMS_FILE
-    if not path.is_file():
-        raise FileNotFoundError(f"no {PARAMS_FILE} in run folder {run_dir}")
-    params = json.loads(path.read_text())
-    missing = [key for key in REQUIRED_PARAMS if key not in params]
-    if missing:
-        raise ValueError(f"{path}: missing parameter(s) {', '.join(missing)}")
-    if params["scenario"] != "recoater":
-        raise ValueError(f"{path}: scenario is {params['scenario']!r}; the recoater analysis needs 'recoater'")
-    return params
+    return read_params(run_dir, "recoater", REQUIRED_PARAMS)
 
 
 @dataclass
