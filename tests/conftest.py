@@ -29,7 +29,10 @@ def run_python_mpi(code: str, nprocs: int, cwd: Path, timeout: float = 300) -> s
     script = Path(cwd) / f"mpi_script_{nprocs}.py"
     script.write_text(textwrap.dedent(code))
     cmd = [str(MPIRUN), "-np", str(nprocs), sys.executable, str(script)]
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=os.environ.copy())
+    env = os.environ.copy()
+    # the snippets import the shared helpers of tests/ (tribo_common.py), as pytest's pythonpath does
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(Path(__file__).parent), env.get("PYTHONPATH")) if p)
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
     if proc.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     return proc

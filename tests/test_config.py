@@ -100,7 +100,7 @@ def test_config_file_yaml_and_toml_and_precedence(tmp_path):
     (tmp_path / "a.toml").write_text("omega_rpm = 12.5\nbond = 1.0\n")
     args = make_parser().parse_args(["drum", "--config", str(tmp_path / "a.toml"), "--set", "bond=3"])
     params, preset = resolve_parameters(SCENARIOS["drum"], args)
-    assert (params.omega_rpm, params.bond, preset) == (12.5, 3.0, "cohesion2d")
+    assert (params.omega_rpm, params.bond, preset) == (12.5, 3.0, SCENARIOS["drum"].default_preset)
 
 
 def test_help_lists_scenarios_presets_and_parameters_with_units(driver_cli):
