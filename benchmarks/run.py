@@ -5,7 +5,14 @@
 Each case is rendered by the driver (`--render-only`), then run by the wheel's `lmp` under
 `mpirun -np N`; the speed is atoms x steps / loop time of the rotation phase (the last `run`),
 from LAMMPS' own "Loop time" line. All cases run in one invocation, so the ratios reported
-(cohesion / plain, 2 ranks / 1 rank) compare like with like on a shared, noisy machine.
+(cohesion / plain, tribocharging / none, 2 ranks / 1 rank) compare like with like on a shared,
+noisy machine.
+
+Tribocharging cases: the `tribo-mono` drum (3D, periodic axis, p = 0.5, 8 patches, hard patch
+cut-off one diameter, Plummer softening) with 800 and 8000 grains (radius from fill = 0.5), with
+tribocharging (fix tribo/patch + pair coul/patch) and without (tribo=false, the same grains and
+contact model). With it, every patch starts saturated (`presaturate yes` added to the rendered
+fix line: the driver has no parameter for it), the worst case for the patch forces.
 """
 
 from __future__ import annotations
@@ -31,18 +38,41 @@ CASES = {
     "drum3d_plain": ("granular3d", {}),
     "drum3d_cohesion": ("granular3d", {"bond": 2.0}),
 }
+TRIBO_GRAINS = (800, 8000)
+for _n in TRIBO_GRAINS:
+    for _on in (True, False):
+        CASES[f"tribo{_n}_{'on' if _on else 'off'}"] = (
+            "tribo-mono", {"n_grains": _n, "radius": "null", "fill": 0.5, "tribo": str(_on).lower()})
 TIMING = {"settle_time": 0.15, "run_time": 0.4, "transient_time": 0.1}
 QUICK = {"settle_time": 0.05, "run_time": 0.1, "transient_time": 0.02}
+# tribocharging drums: small grains (dt ~ 1e-5 s at 8000 grains), so short physical times: the
+# grains (inserted all over the drum) have mostly fallen into the lower half after 0.05 s, and the
+# rotation phase measured is ~500 steps at 8000 grains and ~650 at 800 (larger grains, larger dt)
+TRIBO_TIMING = {"settle_time": 0.05, "transient_time": 0.001}
+TRIBO_RUN_TIME = {800: 0.02, 8000: 0.005}
+TRIBO_QUICK = {"settle_time": 0.005, "run_time": 0.002, "transient_time": 0.0005}
+FIX_TRIBO = re.compile(r"^(fix\s+\S+\s+\S+\s+tribo/patch)", re.MULTILINE)
 
 
-def render(case: str, folder: Path, timing: dict) -> Path:
+def render(case: str, folder: Path, quick: bool) -> Path:
     preset, overrides = CASES[case]
+    tribo = case.startswith("tribo")
+    if tribo:
+        timing = TRIBO_QUICK if quick else {**TRIBO_TIMING, "run_time": TRIBO_RUN_TIME[overrides["n_grains"]]}
+    else:
+        timing = QUICK if quick else TIMING
     sets = [f"{k}={v}" for k, v in {**overrides, **timing}.items()]
     args = [sys.executable, "-P", "-m", "driver", "drum", "--preset", preset, "--render-only", "--out", str(folder)]
     for item in sets:
         args += ["--set", item]
     subprocess.run(args, check=True, capture_output=True, text=True)
-    return folder / "in.drum.lmp"
+    deck = folder / "in.drum.lmp"
+    if tribo and overrides["tribo"] == "true":
+        text, count = FIX_TRIBO.subn(r"\1 presaturate yes", deck.read_text())
+        if count != 1:
+            raise RuntimeError(f"{case}: expected one fix tribo/patch command in {deck}, found {count}")
+        deck.write_text(text)
+    return deck
 
 
 def speed(deck: Path, ranks: int) -> dict:
@@ -69,7 +99,7 @@ def main(argv=None) -> int:
     results: dict = {}
     with tempfile.TemporaryDirectory(prefix="tribodem-bench-") as tmp:
         for case in args.cases:
-            deck = render(case, Path(tmp) / case, QUICK if args.quick else TIMING)
+            deck = render(case, Path(tmp) / case, args.quick)
             results[case] = {str(r): speed(deck, r) for r in (1, 2)}
             line = ", ".join(f"{r} rank(s): {v['atom_steps_per_second'] / 1e6:.2f} M atom-steps/s" for r, v in results[case].items())
             print(f"{case:<18} {line}", flush=True)
@@ -82,7 +112,23 @@ def main(argv=None) -> int:
         for case in (plain, coh):
             if case in results:
                 ratios[f"speedup_2ranks_{case}"] = rate(case, 2) / rate(case, 1)
-    report = {"machine": machine(), "quick": args.quick, "cases": results, "ratios": ratios}
+    n = TRIBO_GRAINS[-1]
+    for grains in TRIBO_GRAINS:
+        on, off = f"tribo{grains}_on", f"tribo{grains}_off"
+        if on in results and off in results:
+            key = "tribo_over_plain" if grains == n else f"tribo_over_plain_{grains}"
+            ratios[key] = rate(off, 1) / rate(on, 1)  # cost ratio, 1 rank
+        for case, key in ((on, f"speedup_2ranks_{grains}"), (off, f"speedup_2ranks_{grains}_off")):
+            if case in results:
+                ratios[key] = rate(case, 2) / rate(case, 1)
+    notes = {
+        "tribo": "tribo<N>_on/off: preset tribo-mono with n_grains=N, radius from fill=0.5; _on has fix tribo/patch "
+                 "(p=0.5, 8 patches) + pair coul/patch (hard cut-off 1 diameter, soften/radius 0.5) with "
+                 "'presaturate yes' added to the rendered fix line (every patch charged at q_max: the worst case), "
+                 "_off is tribo=false. tribo_over_plain = cost ratio on/off at the largest N, 1 rank; "
+                 "speedup_2ranks_<N> = tribocharging on, 2 ranks over 1.",
+    }
+    report = {"machine": machine(), "quick": args.quick, "cases": results, "ratios": ratios, "notes": notes}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp_out = args.out.with_suffix(".tmp")
     tmp_out.write_text(json.dumps(report, indent=2) + "\n")

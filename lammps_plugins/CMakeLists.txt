@@ -33,6 +33,8 @@ target_include_directories(tribodemplugin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${
 target_compile_definitions(tribodemplugin PRIVATE LAMMPS_SMALLBIG LAMMPS_VERSION_STRING="${LAMMPS_VERSION_STRING}")
 target_compile_features(tribodemplugin PRIVATE cxx_std_17)
 target_compile_options(tribodemplugin PRIVATE -O3 -Wall -Wextra -Wno-unused-parameter)
+# pair coul/patch: its Coulomb kernel loops vectorise only without errno from sqrt
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/pair_coul_patch.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 # LAMMPS auto-loads files named *plugin.so from LAMMPS_PLUGIN_PATH.
 set_target_properties(tribodemplugin PROPERTIES PREFIX "" SUFFIX ".so")
 install(TARGETS tribodemplugin LIBRARY DESTINATION lammps_plugins)

@@ -52,14 +52,17 @@ int tribodem_attempt_due(int rule, int remembered, int code)
   return attempt_due(rule, remembered, code) ? 1 : 0;
 }
 
-// force on a (3 values) and energy for one patch pair; returns 0 beyond the cut-off
-int tribodem_patch_force(int style, double ke, double lambda, double rc, const double *ra,
-                         const double *rb, double qa, double qb, double *force, double *energy)
+// force on a (3 values) and energy for one patch pair, Plummer softening eps (0: pure
+// Coulomb); returns 0 beyond the cut-off
+int tribodem_patch_force_soft(int style, double ke, double lambda, double eps, double rc,
+                              const double *ra, const double *rb, double qa, double qb,
+                              double *force, double *energy)
 {
   CoulombKernel kernel;
   kernel.style = style;
   kernel.ke = ke;
   kernel.lambda = lambda;
+  kernel.eps = eps;
   const double d[3] = {ra[0] - rb[0], ra[1] - rb[1], ra[2] - rb[2]};
   const double r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
   force[0] = force[1] = force[2] = 0.0;
@@ -68,5 +71,12 @@ int tribodem_patch_force(int style, double ke, double lambda, double rc, const d
   const double fscale = kernel.force_scale(r2, qa * qb, rc, *energy);
   for (int k = 0; k < 3; k++) force[k] = fscale * d[k];
   return 1;
+}
+
+// the same without softening
+int tribodem_patch_force(int style, double ke, double lambda, double rc, const double *ra,
+                         const double *rb, double qa, double qb, double *force, double *energy)
+{
+  return tribodem_patch_force_soft(style, ke, lambda, 0.0, rc, ra, rb, qa, qb, force, energy);
 }
 }
