@@ -35,6 +35,8 @@ def physics() -> ctypes.CDLL:
         "tribodem_attempt_due": (ctypes.c_int, [ctypes.c_int] * 3),
         "tribodem_patch_force": (ctypes.c_int, [ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_double,
                                                 DBL_P, DBL_P, ctypes.c_double, ctypes.c_double, DBL_P, DBL_P]),
+        "tribodem_patch_force_soft": (ctypes.c_int, [ctypes.c_int] + [ctypes.c_double] * 4
+                                      + [DBL_P, DBL_P, ctypes.c_double, ctypes.c_double, DBL_P, DBL_P]),
     }
     for name, (res, args) in sig.items():
         fn = getattr(lib, name)

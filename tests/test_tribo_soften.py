@@ -4,12 +4,11 @@ independent numpy formulas, and the pair style in LAMMPS runs."""
 
 from __future__ import annotations
 
-import ctypes
 
 import numpy as np
 import pytest
 
-from tribo_common import DBL_P, dptr, generate, physics
+from tribo_common import dptr, generate, physics
 
 CUT_HARD, CUT_SHIFTED, CUT_YUKAWA = 0, 1, 2
 KE, LAM = 2.5, 0.7
@@ -18,9 +17,6 @@ KE, LAM = 2.5, 0.7
 def soft_force(style, rc, eps, ra, rb, qa=0.7, qb=1.3, lam=LAM):
     lib = physics()
     fn = lib.tribodem_patch_force_soft
-    fn.restype = ctypes.c_int
-    fn.argtypes = [ctypes.c_int] + [ctypes.c_double] * 4 + [DBL_P, DBL_P, ctypes.c_double, ctypes.c_double,
-                                                            DBL_P, DBL_P]
     f = np.zeros(3)
     e = np.zeros(1)
     inside = fn(style, KE, lam, eps, rc, dptr(np.asarray(ra, float)), dptr(np.asarray(rb, float)), qa, qb,
