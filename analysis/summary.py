@@ -100,6 +100,10 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
 
         charge_results, charge_figures = analyze_charge(run_dir, params)
         results.update(charge_results)
+        if params.get("wall", "none") != "none":  # charged drum wall (fix tribo/wall)
+            from .wall import wall_summary
+
+            results.update(wall_summary(run_dir))
         figures.update(charge_figures)
     for name, fig in figures.items():
         save_figure_atomic(fig, run_dir / name)

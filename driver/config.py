@@ -78,7 +78,22 @@ class TriboParameters(BaseModel):
         return self
 
 
-class DrumParameters(TriboParameters, GrainParameters):
+class WallParameters(BaseModel):
+    """A charged container wall (physics.md section 4; fix tribo/wall, docs/fix_tribo_wall.md):
+    wall patches with donor density p_D, insulating or grounded; needs `tribo`."""
+
+    p_D: float = field(0.5, "-", "donor density of the container wall patches", ge=0, le=1)
+    wall: Literal["none", "insulating", "grounded"] = field(
+        "none", "-", "container wall patches: none, insulating (they keep their charge) or grounded metal "
+        "(never charged; image charges)")
+    wall_patch_area: float | None = field(
+        None, "m^2", "area of a wall patch (null = the grain patch area 4 pi R^2 / n_patches)", gt=0)
+    wall_softening: float = field(
+        0.5, "R", "Plummer softening of the wall-patch and image forces, in grain radii (0 = point charges, "
+        "whose image diverges at the wall)", ge=0)
+
+
+class DrumParameters(WallParameters, TriboParameters, GrainParameters):
     """Rotating drum, 2D (disks in the x-y plane) or 3D (axis along x), scenarios.md "drum"."""
 
     scenario: ClassVar[str] = "drum"
@@ -110,6 +125,9 @@ class DrumParameters(TriboParameters, GrainParameters):
                 "n_grains, radius, fill: give exactly two of them (set the third to null), "
                 f"got {'none' if len(unset) == 3 else 'all three' if not unset else 'only one'}"
             )
+        if self.wall != "none" and (not self.tribo or self.dimension != 3):
+            raise ValueError(f"wall = {self.wall!r}: a charged drum wall needs tribo = true and dimension = 3 "
+                             f"(got tribo = {str(self.tribo).lower()}, dimension = {self.dimension}); or wall = 'none'")
         if self.transient_time >= self.run_time:
             raise ValueError(f"transient_time = {self.transient_time}: must be < run_time = {self.run_time} s")
         return self
@@ -330,3 +348,62 @@ class RecoaterParameters(GrainParameters):
         if self.heap_grains is None:
             object.__setattr__(out, "heap_grains", math.ceil(self.heap_factor * self.layer_grains()))
         return out
+
+
+class TubeParameters(WallParameters, TriboParameters, GrainParameters):
+    """Closed inclined tube, scenarios.md "tube": grains dropped at the upper end slide and roll down,
+    charging against the tube wall (physics.md section 4, fix tribo/wall); axis along x, lower end
+    cap at x = 0, upper cap at x = L, gravity tilted by `angle` from the horizontal."""
+
+    scenario: ClassVar[str] = "tube"
+
+    tribo: bool = field(True, "-", "patch tribocharging of the grains (fix tribo/patch + pair coul/patch)")
+    p: float = field(0.0, "-", "donor density of the grain patches", ge=0, le=1)
+    p_D: float = field(1.0, "-", "donor density of the tube wall patches", ge=0, le=1)
+    wall: Literal["grounded", "insulating"] = field(
+        "grounded", "-", "grounded metal tube (image charges) or insulating tube (wall patches keep charge)")
+    angle: float = field(30.0, "deg", "tilt of the tube axis from the horizontal", ge=0, le=90)
+    tube_radius: float = field(0.005, "m", "inner radius R_d of the tube", gt=0)
+    length_factor: float = field(1.0, "-", "tube length L / L_0, L_0 = 10 R_d", gt=0)
+    n_grains: int = field(150, "-", "number of grains dropped at the upper end", ge=1)
+    radius: float = field(0.001, "m", "grain radius R (mono-disperse)", gt=0)
+    cup_length: float = field(8.0, "R", "the 'Faraday cup': grains within this distance of the lower end cap", gt=0)
+    time_limit: float = field(2.0, "s", "longest simulated time (the run stops earlier once all grains rest)", gt=0)
+    rest_speed: float = field(0.005, "m/s", "grains rest when their RMS speed stays below this", gt=0)
+    rest_window: float = field(0.05, "s", "the RMS speed is averaged over this time", gt=0)
+    dump_interval: float = field(0.02, "s", "time between saved frames", gt=0)
+    thermo_interval: float = field(0.01, "s", "time between thermo lines and charge records", gt=0)
+
+    @property
+    def length(self) -> float:
+        """L = length_factor * L_0, L_0 = 10 R_d (m)."""
+        return self.length_factor * 10 * self.tube_radius
+
+    @property
+    def max_radius(self) -> float:
+        return self.radius
+
+    @property
+    def min_radius(self) -> float:
+        return self.radius
+
+    def drop_zone(self) -> float:
+        """Axial length at the upper end that holds the grains on a lattice (m)."""
+        from .tube_geometry import drop_zone
+
+        return drop_zone(n_grains=self.n_grains, tube_radius=self.tube_radius, radius=self.radius)
+
+    def resolved(self) -> "TubeParameters":
+        """The parameters themselves, or ConfigError when the grains do not fit the tube."""
+        if self.tube_radius < 2.5 * self.radius:
+            raise ConfigError(f"tube_radius = {self.tube_radius} m: must be >= 2.5 grain radii "
+                              f"({2.5 * self.radius:.3g} m)")
+        zone = self.drop_zone()
+        room = self.length - self.cup_length * self.radius
+        if zone > room:
+            raise ConfigError(
+                f"length_factor = {self.length_factor}: the tube (L = {self.length:.4g} m) is too short for "
+                f"{self.n_grains} grains: they need {zone:.4g} m at the upper end above the cup "
+                f"({self.cup_length:g} R), i.e. length_factor >= "
+                f"{(zone + self.cup_length * self.radius) / (10 * self.tube_radius):.3g}")
+        return self.model_copy()

@@ -12,6 +12,7 @@ from .config import DrumParameters
 from .datafile import write_sphere_data
 from .tribo import tribo_context
 from .timing import steps
+from .wall import wall_context
 
 TEMPLATE = "drum.lmp.j2"
 DECK_NAME = "in.drum.lmp"
@@ -50,6 +51,7 @@ def context(params: DrumParameters) -> dict:
     return {
         **d,
         **tribo,
+        **wall_context(p),
         "scenario": "drum",
         "title": f"Rotating drum, {p.dimension}D, {p.n_grains} grains, {p.omega_rpm:g} rpm, Bo = {p.bond:g}"
                  + (f", tribocharging p = {p.p:g}" if p.tribo else ""),

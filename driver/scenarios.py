@@ -7,8 +7,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from . import drum, recoater
-from .config import DrumParameters, GrainParameters, RecoaterParameters
+from . import drum, recoater, tube
+from .config import DrumParameters, GrainParameters, RecoaterParameters, TubeParameters
 
 
 @dataclass(frozen=True)
@@ -69,11 +69,22 @@ DRUM_PRESETS: dict[str, dict[str, Any]] = {
                        polydispersity=0.05, omega_rpm=30.0, bond=0.0, ends="periodic"),
 }
 
+# tribo-mono's drum with a charged wall (physics.md section 4): grains p = 0.3, wall patches p_D = 0.7,
+# insulating (--set wall=grounded for a metal drum): the grains end negative, the wall positive
+DRUM_PRESETS["tribo-wall"] = dict(DRUM_PRESETS["tribo-mono"], p=0.3, p_D=0.7, wall="insulating")
+
 RECOATER_PRESETS: dict[str, dict[str, Any]] = {
     # scenarios.md "recoater": L = 300 d, h = 15 d, gap L/10, L/4 per second, layers of 3 d; a mildly cohesive powder
     "cohesive": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=1.0),
     # the same machine with a free-flowing powder (no cohesion)
     "free": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=0.0),
+}
+
+TUBE_PRESETS: dict[str, dict[str, Any]] = {
+    # scenarios.md "tube" defaults: p = 0, p_D = 1 (all transfers grain-tube), grounded metal tube
+    "grounded": dict(p=0.0, p_D=1.0, wall="grounded"),
+    # the same tube made of an insulator: its patches keep their charge
+    "insulating": dict(p=0.0, p_D=1.0, wall="insulating"),
 }
 
 SCENARIOS: dict[str, Scenario] = {
@@ -93,5 +104,14 @@ SCENARIOS: dict[str, Scenario] = {
         presets=RECOATER_PRESETS,
         default_preset="cohesive",
         analysis="analysis.recoater:analyze_run",
+    ),
+    "tube": Scenario(
+        name="tube",
+        summary="closed inclined tube: grains dropped at the upper end charge against the (grounded) wall",
+        schema=TubeParameters,
+        module=tube,
+        presets=TUBE_PRESETS,
+        default_preset="grounded",
+        analysis="analysis.tube:analyze_run",
     ),
 }

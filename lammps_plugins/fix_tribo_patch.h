@@ -65,6 +65,20 @@ class FixTriboPatch : public Fix {
   }
   int max_patches() const { return maxpatch; }
 
+  // ---- interface for fix tribo/wall (grain-wall transfers, wall electrostatics) ----
+  // Per-atom patch state of owned grains (valid after this fix's pre_force); fix tribo/wall
+  // changes only count[][] of grains it owns and then calls refresh_outputs() on every rank.
+  int **patch_counts() { return count; }
+  int **patch_donors() const { return donor; }
+  double **patch_generators() const { return gen; }
+  double **orientations() const { return quat; }
+  const int *patch_numbers() const { return npat; }
+  int count_cap() const { return cap; }
+  double charge_quantum() const { return dq; }
+  int transfer_rule() const { return rule; }
+  // collective: per-atom outputs and atom->q after counts were changed from outside
+  void refresh_outputs() { update_outputs(); }
+
  private:
   // ---- parameters ----
   int npatch_default;        // n for every type without npatch/type

@@ -19,6 +19,10 @@
 #include "fix_tribo_patch.h"
 #define TRIBODEM_HAVE_TRIBO_PATCH
 #endif
+#if __has_include("fix_tribo_wall.h")
+#include "fix_tribo_wall.h"
+#define TRIBODEM_HAVE_TRIBO_WALL
+#endif
 
 using namespace LAMMPS_NS;
 
@@ -59,6 +63,13 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.name = "tribo/patch";
   plugin.info = "Patch-model triboelectric charging of grains (tribodem)";
   plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboPatch>;
+  (*register_plugin)(&plugin, lmp);
+#endif
+#ifdef TRIBODEM_HAVE_TRIBO_WALL
+  plugin.style = "fix";
+  plugin.name = "tribo/wall";
+  plugin.info = "Charged container walls (wall patches, image charges) for tribo/patch grains (tribodem)";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboWall>;
   (*register_plugin)(&plugin, lmp);
 #endif
 }

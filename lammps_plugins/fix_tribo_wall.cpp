@@ -1,0 +1,757 @@
+/* ----------------------------------------------------------------------
+   fix tribo/wall: charged container walls (physics.md section 4)
+
+   The wall is a cylinder about a coordinate axis with optional flat end
+   caps (the geometry of the `region cylinder` the deck gives to fix
+   wall/gran/region, which keeps the contact mechanics), turning about its
+   axis by the angle of an equal-style variable. It carries a structured
+   patch tessellation fixed in its own frame (tribo_wall_geometry.h), each
+   patch a donor with probability p_D (regenerated from the seed).
+
+   Per step (post_force, after fix tribo/patch's grain-grain transfers):
+     1. each rank finds the wall contacts of the grains it owns (overlap
+        with the side or a cap), the touching wall patch (cell of the
+        contact point in the wall frame) and grain patch (nearest generator
+        to the direction of the wall in the body frame), and applies the
+        transfer rule of tribo_transfer.h against the grain's memory of
+        that contact (one remembered patch pair per wall part); a grain
+        proposes at most one wall transfer per step;
+     2. insulating wall: the wall patch counts are replicated on every
+        rank; all proposals (wall patch, grain ID, direction) are gathered
+        and on each wall patch the proposal of the smallest grain ID wins
+        (one transfer per wall patch and step, independent of the domain
+        decomposition); every rank applies the winners to its copy of the
+        wall and the owners to their grains, so grain + wall charge is
+        conserved exactly in integer counts; losers retry the next step.
+        Grounded wall: the wall is re-neutralised, its patches never hold
+        charge, so every proposal is applied;
+     3. electrostatics: insulating: Coulomb's law between charged wall
+        patches (at their centres) and charged grain patches, with the cut-
+        off options of pair coul/patch (tribo_coulomb.h); grounded: each
+        charged grain patch feels its image -q mirrored across the plane
+        tangent to the wall at its nearest wall point, cut off on the
+        patch-image distance 2h. Forces act at the patch: torques follow.
+------------------------------------------------------------------------- */
+
+#include "fix_tribo_wall.h"
+
+#include "fix_tribo_patch.h"
+#include "tribo_patch_geometry.h"
+#include "tribo_transfer.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "input.h"
+#include "memory.h"
+#include "modify.h"
+#include "update.h"
+#include "variable.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+using namespace TriboDEM;
+
+namespace {
+constexpr int SIZE_VECTOR = 11;
+constexpr int MAX_GRID_CELLS = 1 << 20;    // bound on the lookup grid of charged wall patches
+}    // namespace
+
+/* ---------------------------------------------------------------------- */
+
+FixTriboWall::FixTriboWall(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), tribo(nullptr), theta_index(-1), theta(0.0), mem(nullptr),
+    ntransfer_total(0), ncontact_local(0), vector_step(-1)
+{
+  if (domain->dimension != 3)
+    error->all(FLERR, "Fix tribo/wall supports 3D systems only (dimension 3)");
+  if (!atom->radius_flag || !atom->torque_flag)
+    error->all(FLERR, "Fix tribo/wall requires atom style sphere: grains need radius and torque");
+  parse_args(narg, arg);
+
+  tess.build(cyl, patch_area);
+  const int n = tess.npatch();
+  wdonor.resize(n);
+  for (int k = 0; k < n; k++) wdonor[k] = wall_patch_donor(seed, k, pD);
+  wcount.assign(n, 0);
+
+  restart_global = 1;
+  restart_peratom = 1;
+  create_attribute = 1;
+  vector_flag = 1;
+  size_vector = SIZE_VECTOR;
+  array_flag = 1;
+  size_array_rows = n;
+  size_array_cols = 6;
+  extarray = 0;
+  global_freq = 1;
+  extvector = 0;
+  maxexchange = NMEM;
+  for (double &v : flocal) v = 0.0;
+
+  grow_arrays(atom->nmax);
+  atom->add_callback(Atom::GROW);
+  atom->add_callback(Atom::RESTART);
+  for (int i = 0; i < atom->nlocal; i++) set_arrays(i);
+}
+
+FixTriboWall::~FixTriboWall()
+{
+  if (copymode) return;
+  atom->delete_callback(id, Atom::GROW);
+  atom->delete_callback(id, Atom::RESTART);
+  memory->destroy(mem);
+}
+
+/* ----------------------------------------------------------------------
+   fix ID group tribo/wall TRIBO-ID cylinder DIM C1 C2 RADIUS LO HI keyword value ...
+------------------------------------------------------------------------- */
+
+void FixTriboWall::parse_args(int narg, char **arg)
+{
+  if (narg < 11 || strcmp(arg[4], "cylinder") != 0)
+    error->all(FLERR, "Fix tribo/wall: expected fix ID group tribo/wall TRIBO-FIX-ID cylinder "
+               "DIM C1 C2 RADIUS LO HI [keyword value ...]");
+  tribo_id = arg[3];
+  tribo = dynamic_cast<FixTriboPatch *>(modify->get_fix_by_id(tribo_id));
+  if (!tribo)
+    error->all(FLERR, "Fix tribo/wall: {} is not a fix tribo/patch (define fix tribo/patch "
+               "before fix tribo/wall)", tribo_id);
+
+  const std::string dim = arg[5];
+  if (dim != "x" && dim != "y" && dim != "z")
+    error->all(FLERR, "Fix tribo/wall: cylinder axis must be x, y or z, got {}", dim);
+  cyl.axis = dim[0] - 'x';
+  // C1 C2 as in region cylinder: the first and second of the other coordinates in x, y, z order
+  const int other[3][2] = {{1, 2}, {0, 2}, {0, 1}};
+  cyl.centre[other[cyl.axis][0]] = utils::numeric(FLERR, arg[6], false, lmp);
+  cyl.centre[other[cyl.axis][1]] = utils::numeric(FLERR, arg[7], false, lmp);
+  cyl.radius = utils::numeric(FLERR, arg[8], false, lmp);
+  if (cyl.radius <= 0.0) error->all(FLERR, "Fix tribo/wall: cylinder radius must be > 0, got {}", cyl.radius);
+  parse_bound(arg[9], 0);
+  parse_bound(arg[10], 1);
+  if (cyl.hi <= cyl.lo)
+    error->all(FLERR, "Fix tribo/wall: cylinder LO {} must be below HI {}", cyl.lo, cyl.hi);
+
+  pD = 0.5;
+  patch_area = 0.0;
+  grounded = 0;
+  electrostatics = 1;
+  seed = 1;
+  rcut_value = 0.0;
+  rcut_factor = 1.0;
+  soften_value = soften_factor = 0.0;
+  kernel.style = CUT_HARD;
+
+  int iarg = 11;
+  auto need = [&](int nvalues, const char *keyword) {
+    if (iarg + nvalues >= narg)
+      error->all(FLERR, "Fix tribo/wall: keyword {} needs {} value(s)", keyword, nvalues);
+  };
+  while (iarg < narg) {
+    const std::string key = arg[iarg];
+    if (key == "pD") {
+      need(1, "pD");
+      pD = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (pD < 0.0 || pD > 1.0)
+        error->all(FLERR, "Fix tribo/wall: wall donor density pD must be in [0,1], got {}", pD);
+      iarg += 2;
+    } else if (key == "patch_area") {
+      need(1, "patch_area");
+      patch_area = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (patch_area <= 0.0)
+        error->all(FLERR, "Fix tribo/wall: patch_area must be > 0, got {}", patch_area);
+      iarg += 2;
+    } else if (key == "type") {
+      need(1, "type");
+      const std::string value = arg[iarg + 1];
+      if (value == "grounded") grounded = 1;
+      else if (value == "insulating") grounded = 0;
+      else error->all(FLERR, "Fix tribo/wall: type must be grounded or insulating, got {}", value);
+      iarg += 2;
+    } else if (key == "cutoff") {
+      need(1, "cutoff");
+      const std::string value = arg[iarg + 1];
+      if (value == "hard") kernel.style = CUT_HARD;
+      else if (value == "shifted") kernel.style = CUT_SHIFTED;
+      else if (value == "yukawa") {
+        need(2, "cutoff yukawa");
+        kernel.style = CUT_YUKAWA;
+        kernel.lambda = utils::numeric(FLERR, arg[iarg + 2], false, lmp);
+        if (kernel.lambda <= 0.0)
+          error->all(FLERR, "Fix tribo/wall: yukawa screening length must be > 0, got {}", kernel.lambda);
+        iarg++;
+      } else
+        error->all(FLERR, "Fix tribo/wall: cutoff must be hard, shifted or yukawa LAMBDA, got {}", value);
+      iarg += 2;
+    } else if (key == "rcut") {
+      need(1, "rcut");
+      rcut_value = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (rcut_value <= 0.0) error->all(FLERR, "Fix tribo/wall: rcut must be > 0, got {}", rcut_value);
+      rcut_factor = 0.0;
+      iarg += 2;
+    } else if (key == "rcut/diameter") {
+      need(1, "rcut/diameter");
+      rcut_factor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (rcut_factor <= 0.0)
+        error->all(FLERR, "Fix tribo/wall: rcut/diameter must be > 0, got {}", rcut_factor);
+      rcut_value = 0.0;
+      iarg += 2;
+    } else if (key == "soften") {
+      need(1, "soften");
+      soften_value = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (soften_value < 0.0) error->all(FLERR, "Fix tribo/wall: soften must be >= 0, got {}", soften_value);
+      soften_factor = 0.0;
+      iarg += 2;
+    } else if (key == "soften/radius") {
+      need(1, "soften/radius");
+      soften_factor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (soften_factor < 0.0)
+        error->all(FLERR, "Fix tribo/wall: soften/radius must be >= 0, got {}", soften_factor);
+      soften_value = 0.0;
+      iarg += 2;
+    } else if (key == "rotate") {
+      need(1, "rotate");
+      if (!utils::strmatch(arg[iarg + 1], "^v_"))
+        error->all(FLERR, "Fix tribo/wall: rotate needs an equal-style variable v_NAME (wall angle "
+                   "in radians about +axis), got {}", arg[iarg + 1]);
+      theta_name = arg[iarg + 1] + 2;
+      iarg += 2;
+    } else if (key == "seed") {
+      need(1, "seed");
+      seed = utils::bnumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (seed <= 0) error->all(FLERR, "Fix tribo/wall: seed must be a positive integer, got {}", seed);
+      iarg += 2;
+    } else if (key == "electrostatics") {
+      need(1, "electrostatics");
+      electrostatics = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+      iarg += 2;
+    } else {
+      error->all(FLERR, "Fix tribo/wall: unknown keyword {} (allowed: pD, patch_area, type, cutoff, "
+                 "rcut, rcut/diameter, soften, soften/radius, rotate, seed, electrostatics)", key);
+    }
+  }
+  if (patch_area <= 0.0)
+    error->all(FLERR, "Fix tribo/wall: keyword patch_area (wall patch area, > 0) is required");
+}
+
+// LO/HI: a number (a flat cap there) or INF/EDGE (open end at the box bound)
+void FixTriboWall::parse_bound(const char *arg, int end)
+{
+  double &value = end ? cyl.hi : cyl.lo;
+  if (strcmp(arg, "INF") == 0 || strcmp(arg, "EDGE") == 0) {
+    value = end ? domain->boxhi[cyl.axis] : domain->boxlo[cyl.axis];
+    cyl.cap[end] = false;
+  } else {
+    value = utils::numeric(FLERR, arg, false, lmp);
+    cyl.cap[end] = true;
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixTriboWall::setmask()
+{
+  return POST_FORCE;
+}
+
+void FixTriboWall::init()
+{
+  tribo = dynamic_cast<FixTriboPatch *>(modify->get_fix_by_id(tribo_id));
+  if (!tribo) error->all(FLERR, "Fix tribo/wall: fix tribo/patch {} no longer exists", tribo_id);
+  // the grain-grain transfers of a step must be settled before the wall's (counts of
+  // owned grains are current, ghost counts are refreshed by tribo/patch next step)
+  if (modify->find_fix(tribo_id) > modify->find_fix(id))
+    error->all(FLERR, "Fix tribo/wall {} must be defined after its fix tribo/patch {}", id, tribo_id);
+  if (!theta_name.empty()) {
+    theta_index = input->variable->find(theta_name.c_str());
+    if (theta_index < 0)
+      error->all(FLERR, "Fix tribo/wall: rotate variable {} does not exist", theta_name);
+    if (!input->variable->equalstyle(theta_index))
+      error->all(FLERR, "Fix tribo/wall: rotate variable {} must be equal-style", theta_name);
+  }
+  kernel.ke = force->qqrd2e;
+}
+
+void FixTriboWall::setup(int)
+{
+  update_theta();
+  compute_forces();
+  vector_step = -1;
+}
+
+void FixTriboWall::update_theta()
+{
+  theta = theta_index >= 0 ? input->variable->compute_equal(theta_index) : 0.0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixTriboWall::post_force(int)
+{
+  update_theta();
+  find_proposals();
+  const bigint nwon = apply_transfers();
+  ntransfer_total += nwon;
+  // collective: every rank refreshes, so tribo/patch's outputs stay consistent everywhere
+  if (nwon > 0) tribo->refresh_outputs();
+  compute_forces();
+  vector_step = -1;
+}
+
+/* ----------------------------------------------------------------------
+   phase 1: wall contacts of owned grains, transfer rule, proposals
+------------------------------------------------------------------------- */
+
+void FixTriboWall::find_proposals()
+{
+  proposals.clear();
+  ncontact_local = 0;
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const int *mask = atom->mask;
+  int **count = tribo->patch_counts();
+  int **donor = tribo->patch_donors();
+  double **gen = tribo->patch_generators();
+  double **quat = tribo->orientations();
+  const int *npat = tribo->patch_numbers();
+  const int cap = tribo->count_cap();
+  const int rule = tribo->transfer_rule();
+  const int maxp = tribo->max_patches();
+
+  for (int i = 0; i < atom->nlocal; i++) {
+    const bool active = (mask[i] & groupbit) && npat[i] > 0;
+    bool proposed = false;
+    for (int part = 0; part < NPART; part++) {
+      int *m = &mem[i][2 * part];
+      WallPoint p;
+      if (!active || !wall_point(cyl, part, x[i], p) || p.h >= radius[i]) {
+        m[0] = m[1] = -1;    // no contact with this part: the next touch is an onset
+        continue;
+      }
+      ncontact_local++;
+      const int w = tess.patch_at(part, p.w, p.rho, p.phi - theta);
+      // touching grain patch: direction from the centre to the wall, in the body frame
+      const double out[3] = {-p.n[0], -p.n[1], -p.n[2]};
+      double body[3];
+      quat_rotate_inverse(quat[i], out, body);
+      const int a = nearest_patch(gen[i], npat[i], body);
+      const int code = patch_pair_code(w, a, maxp);
+      const int remembered = m[0] < 0 ? NO_PAIR : patch_pair_code(m[0], m[1], maxp);
+      if (!attempt_due(rule, remembered, code) || proposed) continue;
+      const int dir = transfer_direction(donor[i][a], count[i][a], wdonor[w], grounded ? 0 : wcount[w], cap);
+      if (dir == 0) {    // settled without transfer
+        m[0] = w;
+        m[1] = a;
+        continue;
+      }
+      proposals.push_back({i, part, w, a, dir});
+      proposed = true;    // one wall transfer per grain and step: the others retry
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   phase 2: resolve and apply; returns the number of transfers (global)
+------------------------------------------------------------------------- */
+
+bigint FixTriboWall::apply_transfers()
+{
+  if (grounded) {
+    for (const auto &p : proposals) apply_won(p);
+    bigint nlocal_won = proposals.size(), nall = 0;
+    MPI_Allreduce(&nlocal_won, &nall, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+    return nall;
+  }
+
+  // insulating: gather (wall patch, grain ID, direction) of every proposal
+  const tagint *tag = atom->tag;
+  std::vector<long long> mine;
+  mine.reserve(3 * proposals.size());
+  for (const auto &p : proposals) {
+    mine.push_back(p.w);
+    mine.push_back(tag[p.i]);
+    mine.push_back(p.dir);
+  }
+  int nmine = static_cast<int>(mine.size());
+  std::vector<int> counts(comm->nprocs), displs(comm->nprocs, 0);
+  MPI_Allgather(&nmine, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+  int ntotal = 0;
+  for (int r = 0; r < comm->nprocs; r++) {
+    displs[r] = ntotal;
+    ntotal += counts[r];
+  }
+  if (ntotal == 0) return 0;
+  std::vector<long long> all(ntotal);
+  MPI_Allgatherv(mine.data(), nmine, MPI_LONG_LONG, all.data(), counts.data(), displs.data(),
+                 MPI_LONG_LONG, world);
+
+  // on each wall patch the smallest grain ID wins (same answer on every rank)
+  const int nprop = ntotal / 3;
+  std::vector<int> order(nprop);
+  for (int k = 0; k < nprop; k++) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](int u, int v) {
+    if (all[3 * u] != all[3 * v]) return all[3 * u] < all[3 * v];
+    return all[3 * u + 1] < all[3 * v + 1];
+  });
+  std::vector<std::pair<long long, long long>> winners;    // (wall patch, grain ID), sorted
+  for (int k = 0; k < nprop; k++) {
+    const int u = order[k];
+    if (k > 0 && all[3 * order[k - 1]] == all[3 * u]) continue;
+    wcount[all[3 * u]] -= static_cast<int>(all[3 * u + 2]);
+    winners.emplace_back(all[3 * u], all[3 * u + 1]);
+  }
+  for (const auto &p : proposals)
+    if (std::binary_search(winners.begin(), winners.end(),
+                           std::make_pair(static_cast<long long>(p.w), static_cast<long long>(tag[p.i]))))
+      apply_won(p);
+  return static_cast<bigint>(winners.size());
+}
+
+// the grain side of a won transfer (dir +1: the grain patch donates) and the contact memory
+void FixTriboWall::apply_won(const Proposal &p)
+{
+  tribo->patch_counts()[p.i][p.a] += p.dir;
+  mem[p.i][2 * p.part] = p.w;
+  mem[p.i][2 * p.part + 1] = p.a;
+}
+
+/* ----------------------------------------------------------------------
+   phase 3: wall electrostatics on owned grains
+------------------------------------------------------------------------- */
+
+void FixTriboWall::compute_forces()
+{
+  for (double &v : flocal) v = 0.0;
+  if (!electrostatics) return;
+  if (grounded) image_forces();
+  else wall_patch_forces();
+}
+
+double FixTriboWall::cutoff_of(double radius) const
+{
+  return rcut_value > 0.0 ? rcut_value : rcut_factor * 2.0 * radius;
+}
+
+// Plummer softening length^2 of grain i's patches (tribo_coulomb.h: the same softened laws as
+// pair coul/patch, hard: F = k_e q q' r / (r^2 + eps^2)^(3/2))
+double FixTriboWall::soften2_of(double radius) const
+{
+  const double eps = soften_value > 0.0 ? soften_value : soften_factor * radius;
+  return eps * eps;
+}
+
+void FixTriboWall::add_patch_force(int i, const double *xa, const double *f)
+{
+  double **x = atom->x;
+  double **fa = atom->f;
+  double **torque = atom->torque;
+  const double r[3] = {xa[0] - x[i][0], xa[1] - x[i][1], xa[2] - x[i][2]};
+  for (int d = 0; d < 3; d++) {
+    fa[i][d] += f[d];
+    flocal[d] += f[d];
+  }
+  torque[i][0] += r[1] * f[2] - r[2] * f[1];
+  torque[i][1] += r[2] * f[0] - r[0] * f[2];
+  torque[i][2] += r[0] * f[1] - r[1] * f[0];
+}
+
+// grounded wall (physics.md section 4): image -q across the tangent plane at the nearest wall
+// point, at distance 2h; force k_e q (-q) / (2h)^2 along the normal, i.e. towards the wall
+void FixTriboWall::image_forces()
+{
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const int *mask = atom->mask;
+  int **count = tribo->patch_counts();
+  double **gen = tribo->patch_generators();
+  double **quat = tribo->orientations();
+  const int *npat = tribo->patch_numbers();
+  const double dq = tribo->charge_quantum();
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(mask[i] & groupbit) || npat[i] == 0) continue;
+    const double rc = cutoff_of(radius[i]), eps2 = soften2_of(radius[i]);
+    kernel.eps = std::sqrt(eps2);
+    WallPoint pc;
+    // every patch is at least h_centre - R from the wall: skip grains whose images are all beyond r_cut
+    if (nearest_wall_point(cyl, x[i], pc) < 0 || 2.0 * (pc.h - radius[i]) >= rc) continue;
+    for (int k = 0; k < npat[i]; k++) {
+      if (count[i][k] == 0) continue;
+      double g[3], xa[3];
+      quat_rotate(quat[i], &gen[i][3 * k], g);
+      for (int d = 0; d < 3; d++) xa[d] = x[i][d] + radius[i] * g[d];
+      WallPoint p;
+      // point charges: a patch at or beyond the wall (overlap) has no image outside the metal
+      // and is skipped; softened charges pass continuously through h = 0
+      if (nearest_wall_point(cyl, xa, p) < 0 || (eps2 == 0.0 && p.h <= 0.0)) continue;
+      const double dist = 2.0 * p.h;
+      if (std::fabs(dist) >= rc) continue;
+      const double q = count[i][k] * dq;
+      double energy;
+      const double fs = kernel.force_scale(dist * dist, -q * q, rc, energy);
+      const double f[3] = {fs * dist * p.n[0], fs * dist * p.n[1], fs * dist * p.n[2]};
+      add_patch_force(i, xa, f);
+      flocal[3] += 0.5 * energy;    // the image moves with the charge: half the pair energy
+    }
+  }
+}
+
+// insulating wall: charged wall patches (at their centres, turning with the wall) act on the
+// charged grain patches within r_cut; the charged wall patches are binned on a grid of cell
+// size max(r_cut + R) over this rank's grains, so each grain visits only nearby cells
+void FixTriboWall::wall_patch_forces()
+{
+  const double dq = tribo->charge_quantum();
+  std::vector<double> wx, wq;
+  for (int k = 0; k < tess.npatch(); k++) {
+    if (wcount[k] == 0) continue;
+    double p[3];
+    tess.world_position(cyl, k, theta, p);
+    wx.insert(wx.end(), p, p + 3);
+    wq.push_back(wcount[k] * dq);
+  }
+  const int nw = static_cast<int>(wq.size());
+  if (nw == 0) return;
+
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const int *mask = atom->mask;
+  int **count = tribo->patch_counts();
+  double **gen = tribo->patch_generators();
+  double **quat = tribo->orientations();
+  const int *npat = tribo->patch_numbers();
+  double reach = 0.0;
+  for (int i = 0; i < atom->nlocal; i++)
+    if ((mask[i] & groupbit) && npat[i] > 0) reach = std::max(reach, cutoff_of(radius[i]) + radius[i]);
+  if (reach == 0.0) return;
+
+  // grid over the bounding box of the charged wall patches
+  double lo[3], hi[3];
+  for (int d = 0; d < 3; d++) lo[d] = hi[d] = wx[d];
+  for (int k = 1; k < nw; k++)
+    for (int d = 0; d < 3; d++) {
+      lo[d] = std::min(lo[d], wx[3 * k + d]);
+      hi[d] = std::max(hi[d], wx[3 * k + d]);
+    }
+  double cell = reach;
+  int nc[3];
+  for (;;) {
+    for (int d = 0; d < 3; d++) nc[d] = 1 + static_cast<int>((hi[d] - lo[d]) / cell);
+    if (static_cast<double>(nc[0]) * nc[1] * nc[2] <= MAX_GRID_CELLS) break;
+    cell *= 2.0;
+  }
+  auto cell_index = [&](const double *p, int d) {
+    return std::min(nc[d] - 1, std::max(0, static_cast<int>((p[d] - lo[d]) / cell)));
+  };
+  std::vector<int> start(nc[0] * nc[1] * nc[2] + 1, 0), sorted(nw);
+  std::vector<int> home(nw);
+  for (int k = 0; k < nw; k++) {
+    const double *p = &wx[3 * k];
+    home[k] = (cell_index(p, 2) * nc[1] + cell_index(p, 1)) * nc[0] + cell_index(p, 0);
+    start[home[k] + 1]++;
+  }
+  for (size_t c = 1; c < start.size(); c++) start[c] += start[c - 1];
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int k = 0; k < nw; k++) sorted[fill[home[k]]++] = k;
+  }
+
+  std::vector<double> xa;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(mask[i] & groupbit) || npat[i] == 0) continue;
+    const double rc = cutoff_of(radius[i]), rc2 = rc * rc, eps2 = soften2_of(radius[i]);
+    kernel.eps = std::sqrt(eps2);
+    const double ri = rc + radius[i];
+    int clo[3], chi[3];
+    bool outside = false;
+    for (int d = 0; d < 3; d++) {
+      clo[d] = static_cast<int>(std::floor((x[i][d] - ri - lo[d]) / cell));
+      chi[d] = static_cast<int>(std::floor((x[i][d] + ri - lo[d]) / cell));
+      if (chi[d] < 0 || clo[d] >= nc[d]) outside = true;
+      clo[d] = std::max(clo[d], 0);
+      chi[d] = std::min(chi[d], nc[d] - 1);
+    }
+    if (outside) continue;
+    // charged patches of grain i (world positions)
+    xa.clear();
+    std::vector<double> qa;
+    for (int k = 0; k < npat[i]; k++) {
+      if (count[i][k] == 0) continue;
+      double g[3];
+      quat_rotate(quat[i], &gen[i][3 * k], g);
+      for (int d = 0; d < 3; d++) xa.push_back(x[i][d] + radius[i] * g[d]);
+      qa.push_back(count[i][k] * dq);
+    }
+    if (qa.empty()) continue;
+    for (int cz = clo[2]; cz <= chi[2]; cz++)
+      for (int cy = clo[1]; cy <= chi[1]; cy++)
+        for (int cx = clo[0]; cx <= chi[0]; cx++) {
+          const int c = (cz * nc[1] + cy) * nc[0] + cx;
+          for (int s = start[c]; s < start[c + 1]; s++) {
+            const int k = sorted[s];
+            const double *pw = &wx[3 * k];
+            for (size_t a = 0; a < qa.size(); a++) {
+              const double r[3] = {xa[3 * a] - pw[0], xa[3 * a + 1] - pw[1], xa[3 * a + 2] - pw[2]};
+              const double r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+              if (r2 >= rc2 || r2 + eps2 == 0.0) continue;
+              double energy;
+              const double fs = kernel.force_scale(r2, qa[a] * wq[k], rc, energy);
+              const double f[3] = {fs * r[0], fs * r[1], fs * r[2]};
+              add_patch_force(i, &xa[3 * a], f);
+              flocal[3] += energy;
+            }
+          }
+        }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   global vector (docs/fix_tribo_wall.md):
+   1 wall net charge, 2 grain net charge (group), 3 their sum, 4 grain-wall
+   transfers, 5 grain-wall contacts, 6 wall patches, 7 mean wall patch area,
+   8-10 wall electrostatic force on the grains, 11 its energy
+------------------------------------------------------------------------- */
+
+double FixTriboWall::compute_vector(int n)
+{
+  if (vector_step != update->ntimestep) {
+    const double dq = tribo->charge_quantum();
+    int **count = tribo->patch_counts();
+    const int *npat = tribo->patch_numbers();
+    // integer counts summed in doubles are exact (< 2^53): grain + wall is exactly 0
+    double local[6] = {0.0, static_cast<double>(ncontact_local), flocal[0], flocal[1], flocal[2], flocal[3]};
+    for (int i = 0; i < atom->nlocal; i++) {
+      if (!(atom->mask[i] & groupbit)) continue;
+      for (int k = 0; k < npat[i]; k++) local[0] += count[i][k];
+    }
+    double global[6];
+    MPI_Allreduce(local, global, 6, MPI_DOUBLE, MPI_SUM, world);
+    double wall = 0.0;
+    for (int c : wcount) wall += c;
+    vector_cache = {wall * dq,
+                    global[0] * dq,
+                    (wall + global[0]) * dq,
+                    static_cast<double>(ntransfer_total),
+                    global[1],
+                    static_cast<double>(tess.npatch()),
+                    tess.mean_area(),
+                    global[2],
+                    global[3],
+                    global[4],
+                    global[5]};
+    vector_step = update->ntimestep;
+  }
+  return vector_cache[n];
+}
+
+/* ----------------------------------------------------------------------
+   global array, one row per wall patch: 1 charge, 2 donor flag, 3-5 world position of its
+   centre (turning with the wall), 6 area
+------------------------------------------------------------------------- */
+
+double FixTriboWall::compute_array(int row, int col)
+{
+  if (col == 0) return wcount[row] * tribo->charge_quantum();
+  if (col == 1) return wdonor[row];
+  if (col == 5) return tess.area(row);
+  double x[3];
+  tess.world_position(cyl, row, theta, x);
+  return x[col - 2];
+}
+
+/* ----------------------------------------------------------------------
+   per-atom contact memory: migrates and is saved in restarts
+------------------------------------------------------------------------- */
+
+void FixTriboWall::grow_arrays(int nmax)
+{
+  memory->grow(mem, nmax, NMEM, "tribo/wall:mem");
+}
+
+void FixTriboWall::copy_arrays(int i, int j, int)
+{
+  for (int k = 0; k < NMEM; k++) mem[j][k] = mem[i][k];
+}
+
+void FixTriboWall::set_arrays(int i)
+{
+  for (int k = 0; k < NMEM; k++) mem[i][k] = -1;
+}
+
+int FixTriboWall::pack_exchange(int i, double *buf)
+{
+  for (int k = 0; k < NMEM; k++) buf[k] = ubuf(mem[i][k]).d;
+  return NMEM;
+}
+
+int FixTriboWall::unpack_exchange(int i, double *buf)
+{
+  for (int k = 0; k < NMEM; k++) mem[i][k] = (int) ubuf(buf[k]).i;
+  return NMEM;
+}
+
+int FixTriboWall::pack_restart(int i, double *buf)
+{
+  buf[0] = NMEM + 1;
+  for (int k = 0; k < NMEM; k++) buf[1 + k] = ubuf(mem[i][k]).d;
+  return NMEM + 1;
+}
+
+void FixTriboWall::unpack_restart(int nlocal, int nth)
+{
+  double **extra = atom->extra;
+  int m = 0;
+  for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
+  m++;
+  for (int k = 0; k < NMEM; k++) mem[nlocal][k] = (int) ubuf(extra[nlocal][m + k]).i;
+}
+
+int FixTriboWall::size_restart(int)
+{
+  return NMEM + 1;
+}
+
+int FixTriboWall::maxsize_restart()
+{
+  return NMEM + 1;
+}
+
+/* ----------------------------------------------------------------------
+   global restart: transfer total, wall size and seed, wall patch counts
+------------------------------------------------------------------------- */
+
+void FixTriboWall::write_restart(FILE *fp)
+{
+  if (comm->me != 0) return;
+  std::vector<double> list = {static_cast<double>(ntransfer_total), static_cast<double>(tess.npatch()),
+                              static_cast<double>(seed)};
+  for (int c : wcount) list.push_back(c);
+  int size = static_cast<int>(list.size() * sizeof(double));
+  fwrite(&size, sizeof(int), 1, fp);
+  fwrite(list.data(), sizeof(double), list.size(), fp);
+}
+
+void FixTriboWall::restart(char *buf)
+{
+  auto *list = reinterpret_cast<double *>(buf);
+  const int n = static_cast<int>(list[1]);
+  if (n != tess.npatch())
+    error->all(FLERR, "Fix tribo/wall: restart file has {} wall patches, this fix {}: use the same "
+               "cylinder and patch_area", n, tess.npatch());
+  if (static_cast<bigint>(list[2]) != seed && comm->me == 0)
+    error->warning(FLERR, "Fix tribo/wall: seed differs from the restart file; wall donors change");
+  ntransfer_total = static_cast<bigint>(list[0]);
+  for (int k = 0; k < n; k++) wcount[k] = static_cast<int>(list[3 + k]);
+}
+
+double FixTriboWall::memory_usage()
+{
+  return static_cast<double>(atom->nmax) * NMEM * sizeof(int) +
+      2.0 * tess.npatch() * sizeof(int);
+}

@@ -1,0 +1,90 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   fix tribo/wall: charged container walls for fix tribo/patch grains
+   (physics.md section 4; docs/fix_tribo_wall.md).
+------------------------------------------------------------------------- */
+
+#ifndef LMP_FIX_TRIBO_WALL_H
+#define LMP_FIX_TRIBO_WALL_H
+
+#include "fix.h"
+
+#include "tribo_coulomb.h"
+#include "tribo_wall_geometry.h"
+
+#include <string>
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixTriboWall : public Fix {
+ public:
+  FixTriboWall(class LAMMPS *, int, char **);
+  ~FixTriboWall() override;
+  int setmask() override;
+  void init() override;
+  void setup(int) override;
+  void post_force(int) override;
+  double compute_vector(int) override;
+  double compute_array(int, int) override;
+
+  void grow_arrays(int) override;
+  void copy_arrays(int, int, int) override;
+  void set_arrays(int) override;
+  int pack_exchange(int, double *) override;
+  int unpack_exchange(int, double *) override;
+  int pack_restart(int, double *) override;
+  void unpack_restart(int, int) override;
+  int size_restart(int) override;
+  int maxsize_restart() override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
+  double memory_usage() override;
+
+ private:
+  enum { NMEM = 2 * TriboDEM::NPART };    // per part: wall patch, grain patch (-1: none)
+
+  std::string tribo_id;
+  class FixTriboPatch *tribo;
+  TriboDEM::WallCylinder cyl;
+  TriboDEM::WallTessellation tess;
+  double pD, patch_area;
+  int grounded, electrostatics;
+  bigint seed;
+  TriboDEM::CoulombKernel kernel;
+  double rcut_value, rcut_factor;    // one of them > 0
+  double soften_value, soften_factor;    // Plummer softening length: value, or factor * R_i
+  std::string theta_name;
+  int theta_index;
+  double theta;
+
+  std::vector<int> wdonor, wcount;   // wall patches (replicated on every rank)
+  int **mem;                         // per grain: remembered touching pair per wall part
+
+  bigint ntransfer_total;
+  bigint ncontact_local;
+  double flocal[4];                  // wall electrostatic force (3) and energy on owned grains
+  bigint vector_step;
+  std::vector<double> vector_cache;
+
+  struct Proposal {
+    int i, part, w, a, dir;
+  };
+  std::vector<Proposal> proposals;
+
+  void parse_args(int narg, char **arg);
+  void parse_bound(const char *arg, int end);
+  void update_theta();
+  void find_proposals();
+  bigint apply_transfers();
+  void apply_won(const Proposal &p);
+  void compute_forces();
+  void image_forces();
+  void wall_patch_forces();
+  double cutoff_of(double radius) const;
+  double soften2_of(double radius) const;
+  void add_patch_force(int i, const double *xa, const double *f);
+};
+
+}    // namespace LAMMPS_NS
+
+#endif

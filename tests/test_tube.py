@@ -1,0 +1,147 @@
+"""Tube scenario (scenarios.md "tube"): parameters and bad input, the deck (tilt in gravity,
+closed cylinder, charged wall, stop rule), and short real runs on 2 ranks with their summary."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from driver import tube
+from driver.config import ConfigError, TubeParameters, build
+from driver.render import render
+from driver.run import deck_commands
+
+# A small tube for real runs: 30 grains of 1 mm in a 4 mm tube, L = 4 cm, at most 0.15 s.
+SHORT = ["--set", "n_grains=30", "--set", "tube_radius=0.004", "--set", "time_limit=0.15",
+         "--set", "dump_interval=0.05", "--set", "angle=40"]
+
+
+def params(**values) -> TubeParameters:
+    return build(TubeParameters, values).resolved()
+
+
+def test_defaults_follow_the_spec():
+    p = params()
+    assert (p.n_grains, p.p, p.p_D, p.wall) == (150, 0.0, 1.0, "grounded")
+    assert p.length == pytest.approx(10 * p.tube_radius)         # L_0 = 10 R_d
+    from driver.wall import wall_patch_area
+
+    assert wall_patch_area(p) == pytest.approx(4 * math.pi * p.radius ** 2 / 8)
+
+
+@pytest.mark.parametrize("setting, name", [("angle=95", "angle"), ("angle=-1", "angle"), ("p_D=1.5", "p_D"),
+                                           ("p_D=-0.1", "p_D"), ("wall=copper", "wall")])
+def test_bad_input_exits_2_and_writes_nothing(driver_cli, tmp_path, setting, name):
+    out = tmp_path / "run"
+    proc = driver_cli("tube", "--set", setting, "--out", str(out))
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith(f"error: {name} = "), proc.stderr
+    assert proc.stderr.count("\n") == 1
+    assert not out.exists()
+
+
+def test_a_tube_too_short_for_the_grains_is_refused(driver_cli, tmp_path):
+    with pytest.raises(ConfigError, match="too short for 150 grains"):
+        params(length_factor=0.3)
+    out = tmp_path / "run"
+    proc = driver_cli("tube", "--set", "length_factor=0.3", "--out", str(out))
+    assert proc.returncode == 2 and "length_factor = 0.3" in proc.stderr and not out.exists()
+    params(length_factor=0.6)                                    # long enough
+
+
+def test_grains_start_in_the_drop_zone_without_overlap(tmp_path):
+    p = params()
+    tube.write_initial_grains(p, tmp_path)
+    lines = (tmp_path / tube.DATA_FILE).read_text().splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("Atoms")) + 1
+    rows = [line.split() for line in lines[start:] if line.strip()]
+    x = np.array([[float(v) for v in r[2:5]] for r in rows])
+    assert len(x) == 150
+    assert x[:, 0].max() + p.radius < p.length                   # below the upper cap
+    assert x[:, 0].min() - p.radius > p.cup_length * p.radius    # above the cup
+    assert (np.hypot(x[:, 1], x[:, 2]) + p.radius < p.tube_radius).all()
+    d = np.linalg.norm(x[:, None] - x[None], axis=2) + np.eye(len(x))
+    assert d.min() >= 2 * p.radius
+
+
+@pytest.mark.parametrize("angle, expected", [(0, (0, 0, -1)), (30, (-0.5, 0, -math.sqrt(3) / 2)), (90, (-1, 0, 0))])
+def test_deck_tilts_gravity_and_closes_the_tube(angle, expected):
+    p = params(angle=angle)
+    deck = render(tube.TEMPLATE, tube.context(p))
+    commands = deck_commands(deck)
+    grav = next(c for c in commands if c.startswith("fix") and " gravity " in c).split()
+    assert np.allclose([float(v) for v in grav[-3:]], expected, atol=1e-12)
+    region = next(c for c in commands if c.startswith("region") and " tube " in c)
+    assert "cylinder x 0 0 ${tube_radius} 0 ${tube_length}" in region and "INF" not in region
+    wall = next(c for c in commands if "tribo/wall" in c)
+    assert "type grounded" in wall and "pD ${p_D}" in wall and "soften/radius 0.5" in wall
+    assert any(c.startswith("fix") and " halt " in c and "error continue" in c for c in commands)
+    assert any(c.startswith("run") and c.endswith("upto") for c in commands)
+
+
+def run_short(driver_cli, tmp_path, *extra):
+    out = tmp_path / "tube"
+    proc = driver_cli("tube", *SHORT, *extra, "--out", str(out), "--quiet", nprocs=2, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return out, json.loads((out / "summary.json").read_text()), json.loads((out / "params.json").read_text())
+
+
+def test_short_grounded_tube_on_two_ranks(driver_cli, tmp_path):
+    out, s, prm = run_short(driver_cli, tmp_path)
+    assert s["n_grains"] == 30 and s["n_cup"] + s["n_stuck"] + s["n_elsewhere"] == 30
+    # p = 0, p_D = 1: every transfer is grain-wall and moves -dq onto a grain; the wall stays neutral
+    assert s["transfers_grain_wall"] > 10 and s["transfers_grain_grain"] == 0
+    assert s["Q_all"] == pytest.approx(-4e-11 * s["transfers_grain_wall"], rel=1e-12)
+    assert s["Q_wall"] == 0.0
+    assert s["Q_all"] <= s["Q_cup"] <= 0.0
+    assert 0 < s["run_time"] <= 0.15 + 1e-9
+    assert s["n_cup"] > 0                                        # 40 deg: grains reach the lower end
+    for name in ("final.png", "charge_time.png", "grains.csv"):
+        assert (out / name).is_file()
+
+
+def test_short_insulating_tube_conserves_charge(driver_cli, tmp_path):
+    out, s, prm = run_short(driver_cli, tmp_path, "--preset", "insulating")
+    assert s["wall"] == "insulating" and s["transfers_grain_wall"] > 10
+    assert s["Q_wall"] == pytest.approx(-s["Q_all"], abs=1e-21)
+    assert s["Q_all"] < 0
+
+
+# ----------------------------------------------------------------------------- the study
+
+@pytest.mark.parametrize("name, axis, values", [("tube_angle", "angle", [5, 15, 30, 45, 60, 80]),
+                                                ("tube_length", "length_factor", [0.75, 1.0, 2.0, 3.0])])
+def test_tube_studies_are_valid_full_and_quick(name, axis, values):
+    from pathlib import Path
+
+    from driver.study_spec import load_study
+
+    path = Path(__file__).parents[1] / "studies" / f"{name}.yaml"
+    study = load_study(path)
+    assert sorted(run.swept[axis] for run in study.runs) == values
+    assert study.settings.ranks == 2
+    assert len(load_study(path, quick=True).runs) == 2
+
+
+def test_tube_study_charge_plot(tmp_path):
+    import pandas as pd
+
+    from analysis.tube_study import charge_figure, main
+
+    rows = [dict(angle=a, Q_all=-a * 1e-9, Q_cup=-a * 2e-10, state="complete") for a in (10, 20, 40)]
+    rows.append(dict(angle=40, Q_all=-50e-9, Q_cup=-9e-9, state="complete"))    # a repeat
+    table = pd.DataFrame(rows)
+    fig = charge_figure(table, "angle")
+    (ax,) = fig.axes
+    lines = ax.get_lines()
+    means = [line.get_ydata() for line in lines if line.get_marker() == "o"]
+    assert np.allclose(means[0], [-10, -20, -45]) and np.allclose(means[1], [-2, -4, -8.5])
+    for folder, col in (("a", "angle"), ("l", "length_factor")):
+        (tmp_path / folder).mkdir()
+        table.rename(columns={"angle": col}).to_csv(tmp_path / folder / "results.csv", index=False)
+    assert main([str(tmp_path / "a"), str(tmp_path / "l")]) == 0
+    assert (tmp_path / "a/plots/charge_vs_angle.png").is_file()
+    assert (tmp_path / "l/plots/charge_vs_length.png").is_file()
