@@ -41,10 +41,7 @@
 #include "pair.h"
 #include "update.h"
 
-#if __has_include("pair_coul_patch.h")
 #include "pair_coul_patch.h"
-#define TRIBO_HAVE_PAIR
-#endif
 
 #include <cmath>
 #include <cstring>
@@ -326,14 +323,10 @@ void FixTriboPatch::init()
     error->all(FLERR, "Fix tribo/patch requires a pair style (pair_style hybrid/overlay granular "
                "... coul/patch {})", id);
   if (electrostatics) {
-#ifdef TRIBO_HAVE_PAIR
     auto *coul = dynamic_cast<PairCoulPatch *>(force->pair_match("coul/patch", 1));
     if (!coul || coul->fix_id() != id)
       error->all(FLERR, "Fix tribo/patch {} needs its companion pair style: pair_style "
                  "hybrid/overlay granular ... coul/patch {} (or electrostatics no)", id, id);
-#else
-    error->all(FLERR, "Fix tribo/patch: pair style coul/patch is not available; use electrostatics no");
-#endif
   }
   // half list with newton off: the owner of a contact's lower-ID grain always sees it
   neighbor->add_request(this, NeighConst::REQ_SIZE | NeighConst::REQ_NEWTON_OFF);

@@ -10,19 +10,10 @@
 #include "lammps.h"
 #include "pair.h"
 
-#include "pair_cohesion_bond.h"
-#if __has_include("pair_coul_patch.h")
-#include "pair_coul_patch.h"
-#define TRIBODEM_HAVE_COUL_PATCH
-#endif
-#if __has_include("fix_tribo_patch.h")
 #include "fix_tribo_patch.h"
-#define TRIBODEM_HAVE_TRIBO_PATCH
-#endif
-#if __has_include("fix_tribo_wall.h")
 #include "fix_tribo_wall.h"
-#define TRIBODEM_HAVE_TRIBO_WALL
-#endif
+#include "pair_cohesion_bond.h"
+#include "pair_coul_patch.h"
 
 using namespace LAMMPS_NS;
 
@@ -44,32 +35,19 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.version = LAMMPS_VERSION_STRING;
   plugin.author = "tribodem developers";
   plugin.handle = handle;
+  auto add = [&](const char *style, const char *name, const char *info) {
+    plugin.style = style;
+    plugin.name = name;
+    plugin.info = info;
+    (*register_plugin)(&plugin, lmp);
+  };
 
-  plugin.style = "pair";
-  plugin.name = "cohesion/bond";
-  plugin.info = "Bond-number cohesion between grains (tribodem)";
   plugin.creator.v1 = (lammpsplugin_factory1 *) &create_pair<PairCohesionBond>;
-  (*register_plugin)(&plugin, lmp);
-
-#ifdef TRIBODEM_HAVE_COUL_PATCH
-  plugin.style = "pair";
-  plugin.name = "coul/patch";
-  plugin.info = "Coulomb forces between charged surface patches of grains (tribodem)";
+  add("pair", "cohesion/bond", "Bond-number cohesion between grains (tribodem)");
   plugin.creator.v1 = (lammpsplugin_factory1 *) &create_pair<PairCoulPatch>;
-  (*register_plugin)(&plugin, lmp);
-#endif
-#ifdef TRIBODEM_HAVE_TRIBO_PATCH
-  plugin.style = "fix";
-  plugin.name = "tribo/patch";
-  plugin.info = "Patch-model triboelectric charging of grains (tribodem)";
+  add("pair", "coul/patch", "Coulomb forces between charged surface patches of grains (tribodem)");
   plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboPatch>;
-  (*register_plugin)(&plugin, lmp);
-#endif
-#ifdef TRIBODEM_HAVE_TRIBO_WALL
-  plugin.style = "fix";
-  plugin.name = "tribo/wall";
-  plugin.info = "Charged container walls (wall patches, image charges) for tribo/patch grains (tribodem)";
+  add("fix", "tribo/patch", "Patch-model triboelectric charging of grains (tribodem)");
   plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboWall>;
-  (*register_plugin)(&plugin, lmp);
-#endif
+  add("fix", "tribo/wall", "Charged container walls (wall patches, image charges) for tribo/patch grains (tribodem)");
 }

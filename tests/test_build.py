@@ -9,7 +9,7 @@ from pathlib import Path
 
 import lammps_plugins
 
-EXPECTED_STYLES = {("pair", "cohesion/bond"), ("pair", "coul/patch"), ("fix", "tribo/patch")}
+EXPECTED_STYLES = {("pair", "cohesion/bond"), ("pair", "coul/patch"), ("fix", "tribo/patch"), ("fix", "tribo/wall")}
 
 
 def test_plugin_folder_holds_the_module():
