@@ -48,10 +48,10 @@ def read_charge_log(run_dir: Path, params: dict) -> pd.DataFrame:
     path = Path(run_dir) / CHARGE_FILE
     if not path.is_file():
         raise FileNotFoundError(f"no {CHARGE_FILE} in {run_dir} (was the run made with tribo = true?)")
-    types = range(1, n_types(params) + 1)
-    names = (["step", "Q_abs", "Q_net", "transfers", "contacts"] + [f"Q_net_type{t}" for t in types]
-             + [f"Q_abs_type{t}" for t in types])
-    table = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=names)
+    table = pd.read_csv(path, sep=r"\s+", comment="#", header=None)
+    types = range(1, (table.shape[1] - 5) // 2 + 1)  # the fix's vector: 4 + 2 x (number of atom types)
+    table.columns = (["step", "Q_abs", "Q_net", "transfers", "contacts"] + [f"Q_net_type{t}" for t in types]
+                     + [f"Q_abs_type{t}" for t in types])
     table["time"] = table["step"] * float(params["dt"])
     return table
 

@@ -289,5 +289,11 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     save_figure_atomic(recoater_plots.bed(universe, params, profile, layer_of), run_dir / "bed.png")
     save_figure_atomic(recoater_plots.sigma_vs_layer(table), run_dir / "sigma.png")
     summary = summarize(params, table, profile)
+    if params.get("tribo"):  # grain-grain tribocharging: the charge moved while spreading
+        from .charge import read_charge_log
+
+        log = read_charge_log(run_dir, params)
+        summary.update(Q_transferred=float(log["Q_abs"].iloc[-1]), Q_net=float(log["Q_net"].iloc[-1]),
+                       n_transfers=int(log["transfers"].iloc[-1]))
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
     return summary

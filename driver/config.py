@@ -264,7 +264,7 @@ def build(schema: type[GrainParameters], *layers: dict[str, Any]) -> GrainParame
         raise ConfigError(describe_error(exc, schema)) from None
 
 
-class RecoaterParameters(GrainParameters):
+class RecoaterParameters(TriboParameters, GrainParameters):
     """Powder spreading by a hopper recoater, 2D (disks in x-y, gravity -y), scenarios.md "recoater".
 
     Lengths of the machine are in mean grain diameters d = 2R (the spec gives them so); the

@@ -177,14 +177,14 @@ def context(params: RecoaterParameters) -> dict:
     inset = m.dmax / 2
     return {
         **d,
-        **tribo_context(p),  # no tribocharging in the recoater yet: plain atom_style sphere
+        **tribo_context(p, absolute_cutoff=True),  # grain-grain tribocharging (tribo = true); walls uncharged
         "scenario": "recoater",
         "title": (f"Recoater, 2D: L = {p.length:g} d, gap {p.gap:g} d, {p.n_layers} layers of {p.layer_thickness:g} d, "
                   f"{p.speed * 1e3:.4g} mm/s, Bo = {p.bond:g}"),
         "deck_name": DECK_NAME,
         "data_file": DATA_FILE,
         "dump_file": DUMP_FILE,
-        "dump_columns": DUMP_COLUMNS,
+        "dump_columns": DUMP_COLUMNS + (" q" if p.tribo else ""),
         "dimension": 2,
         "boundary": "f f p",
         "steps_per_contact": p.steps_per_contact,
@@ -235,5 +235,5 @@ def write_initial_grains(params: RecoaterParameters, folder: Path) -> Path:
     if top > m.blade_top:
         raise ValueError(f"initial heap {top:.4g} m high does not fit the recoater ({m.blade_top:.4g} m)")
     return write_sphere_data(Path(folder) / DATA_FILE, box=m.box(1.1 * p.max_radius), types=types, radii=radii,
-                             density=p.density, positions=positions, n_types=2,
+                             density=p.density, positions=positions, n_types=2, charge=p.tribo,
                              title=f"tribodem recoater: initial heap of {p.heap_grains} grains, seed {p.seed}")

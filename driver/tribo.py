@@ -20,8 +20,12 @@ def patch_counts(params) -> dict[int, int]:
     return counts
 
 
-def tribo_context(params) -> dict[str, Any]:
-    """Variables of the `tribo` parts of templates/base.lmp.j2 (tribo False for plain decks)."""
+def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
+    """Variables of the `tribo` parts of templates/base.lmp.j2 (tribo False for plain decks).
+
+    absolute_cutoff: give coul/patch one r_cut (coulomb_cutoff mean diameters) instead of
+    `rcut/diameter`, for decks whose atom types have no grains when the run starts (the
+    recoater's top-up type): LAMMPS cannot size their neighbour cut-off from the grains."""
     if not getattr(params, "tribo", False):
         return {"tribo": False, "coulomb": False, "atom_style": "sphere"}
     counts = patch_counts(params)
@@ -29,7 +33,9 @@ def tribo_context(params) -> dict[str, Any]:
             else "npatch/type " + " ".join(f"{t} {n}" for t, n in counts.items()))
     style = {"hard": "cutoff hard", "shifted": "cutoff shifted",
              "yukawa": f"cutoff yukawa {params.debye_length * 2 * params.radius:.12g}"}[params.screening]
-    coulomb_style = f"{style} rcut/diameter {params.coulomb_cutoff:.12g}"
+    cutoff = (f"rcut {params.coulomb_cutoff * 2 * params.radius:.12g}" if absolute_cutoff
+              else f"rcut/diameter {params.coulomb_cutoff:.12g}")
+    coulomb_style = f"{style} {cutoff}"
     if params.patch_softening > 0:
         coulomb_style += f" soften/radius {params.patch_softening:.12g}"
     return {

@@ -230,3 +230,18 @@ def test_one_short_real_layer_on_two_ranks(driver_cli, tmp_path):
     assert "cohesion/bond" in (out / recoater.DECK_NAME).read_text()
     frames = (out / "layer_001.lammpstrj").read_text().count("ITEM: TIMESTEP")
     assert frames == 1 and (out / "bed.png").is_file() and (out / "sigma.png").is_file()
+
+
+def test_a_tribocharged_layer_on_two_ranks(driver_cli, tmp_path):
+    """tribo = true: the grains charge against each other while the recoater spreads them."""
+    out = tmp_path / "tribo"
+    proc = driver_cli("recoater", *SHORT_LAYER, "--set", "tribo=true", "--set", "p=0.5", "--out", str(out),
+                      "--quiet", nprocs=2, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    deck = (out / recoater.DECK_NAME).read_text()
+    assert "atom_style      hybrid sphere charge" in deck and "tribo/patch" in deck and "coul/patch" in deck
+    summary = json.loads((out / "summary.json").read_text())
+    params = json.loads((out / "params.json").read_text())
+    assert summary["Q_transferred"] > 0
+    # |Q| counts every transfer twice (donor +dq, acceptor -dq) among the grains still present
+    assert summary["Q_transferred"] <= 2 * params["dq"] * summary["n_transfers"] * (1 + 1e-9)
