@@ -14,7 +14,7 @@ from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
-RUN_COMMAND = re.compile(r"^\s*run\s+(\S+)\s*$")
+RUN_COMMAND = re.compile(r"^\s*run\s+(\S+)(\s+upto)?\s*$")
 
 
 def deck_commands(text: str) -> list[str]:
@@ -85,7 +85,11 @@ def _steps_of(lmp, argument: str) -> int | None:
 
 
 def execute_deck(lmp, text: str, progress: RunProgress | None = None, chunk: int | None = None) -> float:
-    """Execute a deck on an existing instance (collective: every rank calls it). Returns loop seconds."""
+    """Execute a deck on an existing instance (collective: every rank calls it). Returns loop seconds.
+
+    `run N` and `run N upto` are chunked; a run that `fix halt` ends early (its chunk stops short
+    of its last step) ends the whole run command, as it would under `lmp -in`, and the deck goes on.
+    """
     loop_seconds = 0.0
     for command in deck_commands(text):
         match = RUN_COMMAND.match(command)
@@ -94,6 +98,8 @@ def execute_deck(lmp, text: str, progress: RunProgress | None = None, chunk: int
             lmp.command(command)
             continue
         start = int(lmp.get_thermo("step"))
+        if match.group(2):  # upto: N is the last timestep, not a count
+            steps = max(0, steps - start)
         size = chunk or max(200, steps // 100)
         done = 0
         t0 = time.perf_counter()
@@ -101,9 +107,12 @@ def execute_deck(lmp, text: str, progress: RunProgress | None = None, chunk: int
             n = min(size, steps - done)
             pre = "yes" if done == 0 else "no"
             lmp.command(f"run {n} start {start} stop {start + steps} pre {pre} post no")
-            done += n
+            reached = int(lmp.get_thermo("step")) - start
             if progress is not None:
-                progress.advance(n)
+                progress.advance(reached - done)
+            if reached < done + n:  # halted (fix halt) inside this chunk
+                break
+            done = reached
         loop_seconds += time.perf_counter() - t0
     return loop_seconds
 
