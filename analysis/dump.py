@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import MDAnalysis as mda
+from MDAnalysis.analysis.base import AnalysisBase
 from MDAnalysis.coordinates.LAMMPS import DumpReader
 
 PARAMS_FILE = "params.json"
@@ -148,3 +149,15 @@ def analysis_frames(universe: mda.Universe, params: dict) -> np.ndarray:
         raise ValueError(f"no dump frame at or after analysis_start_step={start} "
                          f"(the dump's {steps.size} frame(s) end at step {last})")
     return frames
+
+
+class DrumMeasurement(AnalysisBase):
+    """Base of the drum measurements: the trajectory, its atoms and the drum geometry of params."""
+
+    def __init__(self, universe: mda.Universe, params: dict, **kwargs):
+        super().__init__(universe.trajectory, **kwargs)
+        self._atoms = universe.atoms
+        self.drum_radius = float(params["drum_radius"])
+        self.radius = float(params["radius"])
+        self.dimension = int(params["dimension"])
+        self.omega = float(params["omega"])

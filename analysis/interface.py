@@ -27,9 +27,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from MDAnalysis.analysis.base import AnalysisBase
 
-from .dump import cross_section
+from .dump import DrumMeasurement, cross_section
 from .geometry import fit_line, lifted_side, repose_angle
 
 COVERAGE_MIN = 0.95
@@ -64,7 +63,7 @@ def wall_height(y_outer: np.ndarray, drum_radius: float) -> np.ndarray:
     return np.sqrt(np.clip(drum_radius**2 - y_outer**2, 0.0, None))
 
 
-class InterfaceAnalysis(AnalysisBase):
+class InterfaceAnalysis(DrumMeasurement):
     """Interface cloud, theta, theta_top, theta_bottom and sigma*(y) of a drum run.
 
     Parameters: `universe` (from dump.open_run), `params` (the run's params.json: drum_radius,
@@ -81,12 +80,7 @@ class InterfaceAnalysis(AnalysisBase):
     """
 
     def __init__(self, universe, params: dict, **kwargs):
-        super().__init__(universe.trajectory, **kwargs)
-        self._atoms = universe.atoms
-        self.drum_radius = float(params["drum_radius"])
-        self.radius = float(params["radius"])
-        self.dimension = int(params["dimension"])
-        self.omega = float(params["omega"])
+        super().__init__(universe, params, **kwargs)
         self.side = lifted_side(self.omega)
         if not (self.radius > 0 and self.drum_radius > 2 * self.radius):
             raise ValueError(f"need 0 < radius < drum_radius / 2, got radius={self.radius}, "

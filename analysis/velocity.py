@@ -26,9 +26,8 @@ import math
 
 import numpy as np
 import pandas as pd
-from MDAnalysis.analysis.base import AnalysisBase
 
-from .dump import cross_section
+from .dump import DrumMeasurement, cross_section
 from .geometry import InterfaceAxes, lifted_side, solid_body_parallel
 
 
@@ -40,7 +39,7 @@ def depth_edges(s_midpoint: float, drum_radius: float, radius: float) -> np.ndar
     return width * np.arange(k_lo, k_hi + 1, dtype=np.float64)
 
 
-class VelocityProfile(AnalysisBase):
+class VelocityProfile(DrumMeasurement):
     """Mean interface-parallel velocity vs depth below the interface, lab and rotating frame.
 
     Parameters: `universe`, `params` (drum_radius, radius, omega, dimension), and the interface
@@ -55,12 +54,7 @@ class VelocityProfile(AnalysisBase):
     """
 
     def __init__(self, universe, params: dict, slope: float, intercept: float, **kwargs):
-        super().__init__(universe.trajectory, **kwargs)
-        self._atoms = universe.atoms
-        self.drum_radius = float(params["drum_radius"])
-        self.radius = float(params["radius"])
-        self.dimension = int(params["dimension"])
-        self.omega = float(params["omega"])
+        super().__init__(universe, params, **kwargs)
         self.axes = InterfaceAxes(float(slope), float(intercept), self.drum_radius, lifted_side(self.omega))
 
     def _prepare(self):
