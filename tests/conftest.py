@@ -66,6 +66,34 @@ def driver_cli(tmp_path):
     return runner
 
 
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    """Callable running `python -m driver ARGS --quiet` on 2 ranks into a fresh folder; returns
+    the run folder, after checking that the run succeeded (module scope: one run per test file)."""
+
+    def runner(name: str, args: list[str], nprocs: int = 2) -> Path:
+        folder = tmp_path_factory.mktemp(name)
+        out = run_driver([*args, "--quiet", "--out", "run"], folder, nprocs=nprocs)
+        assert out.returncode == 0, out.stdout + out.stderr
+        return folder / "run"
+
+    return runner
+
+
+def assert_rejected(proc: subprocess.CompletedProcess, parameter: str, folder: Path) -> None:
+    """Bad input: exit 2, one line `error: PARAMETER = ...` on stderr, and no run folder written."""
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith(f"error: {parameter} = "), proc.stderr
+    assert proc.stderr.count("\n") == 1
+    assert not Path(folder).exists()
+
+
+@pytest.fixture(scope="session")
+def rejected():
+    """`assert_rejected` as a fixture (conftest is not importable under --import-mode=importlib)."""
+    return assert_rejected
+
+
 @pytest.fixture(scope="session")
 def mpirun() -> Path:
     """The venv's mpirun (PyPI mpich)."""

@@ -73,11 +73,11 @@ def test_time_step_resolves_a_contact_in_twenty_steps():
     assert model.time_step(0.001, 20) == pytest.approx(model.contact_time(m_eff) / 20)
 
 
-def test_cli_error_exits_2_and_writes_nothing(driver_cli, tmp_path):
+def test_cli_error_exits_2_and_writes_nothing(driver_cli, rejected, tmp_path):
     out = driver_cli("drum", "--set", "omega_rpm=-3", "--out", "run")
-    assert out.returncode == 2
+    rejected(out, "omega_rpm", tmp_path / "run")
     assert out.stderr.strip() == "error: omega_rpm = -3: must be greater than or equal to 0 [rpm]"
-    assert not (tmp_path / "run").exists() and not (tmp_path / "runs").exists()
+    assert not (tmp_path / "runs").exists()
 
 
 def test_cli_error_under_mpi_is_printed_once(driver_cli):

@@ -16,12 +16,8 @@ PLOTS = ("snapshot.png", "interface.png", "sigma.png", "velocity_profile.png")
 
 
 @pytest.fixture(scope="module")
-def drum_run(tmp_path_factory, mpirun, small_drum_args):
-    folder = tmp_path_factory.mktemp("drum")
-    out = subprocess.run([str(mpirun), "-np", "2", sys.executable, "-P", "-m", "driver", "drum", *small_drum_args,
-                          "--quiet", "--out", "run"], cwd=folder, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout + out.stderr
-    return folder / "run"
+def drum_run(finished_run, small_drum_args):
+    return finished_run("drum", ["drum", *small_drum_args])
 
 
 @pytest.mark.mpi

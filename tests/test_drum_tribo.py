@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -107,12 +105,8 @@ SHORT_TRIBO = ["--preset", "tribo-mono", "--set", "settle_time=0.2", "--set", "r
 
 
 @pytest.fixture(scope="module")
-def tribo_run(tmp_path_factory, mpirun):
-    folder = tmp_path_factory.mktemp("tribo")
-    out = subprocess.run([str(mpirun), "-np", "2", sys.executable, "-P", "-m", "driver", "drum", *SHORT_TRIBO,
-                          "--quiet", "--out", "run"], cwd=folder, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout + out.stderr
-    return folder / "run"
+def tribo_run(finished_run):
+    return finished_run("tribo", ["drum", *SHORT_TRIBO])
 
 
 @pytest.mark.mpi

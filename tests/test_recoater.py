@@ -60,13 +60,11 @@ def test_a_phase_shorter_than_a_time_step_is_refused():
 
 @pytest.mark.parametrize("setting, name", [("gap=0.5", "gap"), ("layer_thickness=0.5", "layer_thickness"),
                                            ("speed=0", "speed"), ("speed=-1", "speed")])
-def test_bad_input_through_the_cli_exits_2_and_writes_nothing(driver_cli, tmp_path, setting, name):
+def test_bad_input_through_the_cli_exits_2_and_writes_nothing(driver_cli, rejected, tmp_path, setting, name):
     out = tmp_path / "run"
     proc = driver_cli("recoater", "--set", setting, "--out", str(out))
-    assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.startswith(f"error: {name} = "), proc.stderr
-    assert "must be" in proc.stderr and proc.stderr.count("\n") == 1
-    assert not out.exists() and not (tmp_path / "runs").exists()
+    rejected(proc, name, out)
+    assert "must be" in proc.stderr and not (tmp_path / "runs").exists()
 
 
 # ----------------------------------------------------------------------------- deck

@@ -34,13 +34,10 @@ def test_defaults_follow_the_spec():
 
 @pytest.mark.parametrize("setting, name", [("angle=95", "angle"), ("angle=-1", "angle"), ("p_D=1.5", "p_D"),
                                            ("p_D=-0.1", "p_D"), ("wall=copper", "wall")])
-def test_bad_input_exits_2_and_writes_nothing(driver_cli, tmp_path, setting, name):
+def test_bad_input_exits_2_and_writes_nothing(driver_cli, rejected, tmp_path, setting, name):
     out = tmp_path / "run"
     proc = driver_cli("tube", "--set", setting, "--out", str(out))
-    assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.startswith(f"error: {name} = "), proc.stderr
-    assert proc.stderr.count("\n") == 1
-    assert not out.exists()
+    rejected(proc, name, out)
 
 
 def test_a_tube_too_short_for_the_grains_is_refused(driver_cli, tmp_path):
