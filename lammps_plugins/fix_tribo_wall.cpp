@@ -469,11 +469,8 @@ void FixTriboWall::image_forces()
   double **x = atom->x;
   const double *radius = atom->radius;
   const int *mask = atom->mask;
-  int **count = tribo->patch_counts();
-  double **gen = tribo->patch_generators();
-  double **quat = tribo->orientations();
   const int *npat = tribo->patch_numbers();
-  const double dq = tribo->charge_quantum();
+  std::vector<double> xa, qa;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(mask[i] & groupbit) || npat[i] == 0) continue;
     const double rc = cutoff_of(radius[i]), eps2 = soften2_of(radius[i]);
@@ -481,24 +478,42 @@ void FixTriboWall::image_forces()
     WallPoint pc;
     // every patch is at least h_centre - R from the wall: skip grains whose images are all beyond r_cut
     if (nearest_wall_point(cyl, x[i], pc) < 0 || 2.0 * (pc.h - radius[i]) >= rc) continue;
-    for (int k = 0; k < npat[i]; k++) {
-      if (count[i][k] == 0) continue;
-      double g[3], xa[3];
-      quat_rotate(quat[i], &gen[i][3 * k], g);
-      for (int d = 0; d < 3; d++) xa[d] = x[i][d] + radius[i] * g[d];
+    charged_patches(i, xa, qa);
+    for (size_t a = 0; a < qa.size(); a++) {
       WallPoint p;
       // point charges: a patch at or beyond the wall (overlap) has no image outside the metal
       // and is skipped; softened charges pass continuously through h = 0
-      if (nearest_wall_point(cyl, xa, p) < 0 || (eps2 == 0.0 && p.h <= 0.0)) continue;
+      if (nearest_wall_point(cyl, &xa[3 * a], p) < 0 || (eps2 == 0.0 && p.h <= 0.0)) continue;
       const double dist = 2.0 * p.h;
       if (std::fabs(dist) >= rc) continue;
-      const double q = count[i][k] * dq;
+      const double q = qa[a];
       double energy;
       const double fs = kernel.force_scale(dist * dist, -q * q, rc, energy);
       const double f[3] = {fs * dist * p.n[0], fs * dist * p.n[1], fs * dist * p.n[2]};
-      add_patch_force(i, xa, f);
+      add_patch_force(i, &xa[3 * a], f);
       flocal[3] += 0.5 * energy;    // the image moves with the charge: half the pair energy
     }
+  }
+}
+
+// world positions (xa, 3 per patch) and charges (qa) of the charged patches of grain i
+void FixTriboWall::charged_patches(int i, std::vector<double> &xa, std::vector<double> &qa) const
+{
+  double **x = atom->x;
+  const double ri = atom->radius[i];
+  int **count = tribo->patch_counts();
+  double **gen = tribo->patch_generators();
+  double **quat = tribo->orientations();
+  const int n = tribo->patch_numbers()[i];
+  const double dq = tribo->charge_quantum();
+  xa.clear();
+  qa.clear();
+  for (int k = 0; k < n; k++) {
+    if (count[i][k] == 0) continue;
+    double g[3];
+    quat_rotate(quat[i], &gen[i][3 * k], g);
+    for (int d = 0; d < 3; d++) xa.push_back(x[i][d] + ri * g[d]);
+    qa.push_back(count[i][k] * dq);
   }
 }
 
@@ -522,9 +537,6 @@ void FixTriboWall::wall_patch_forces()
   double **x = atom->x;
   const double *radius = atom->radius;
   const int *mask = atom->mask;
-  int **count = tribo->patch_counts();
-  double **gen = tribo->patch_generators();
-  double **quat = tribo->orientations();
   const int *npat = tribo->patch_numbers();
   double reach = 0.0;
   for (int i = 0; i < atom->nlocal; i++)
@@ -562,7 +574,7 @@ void FixTriboWall::wall_patch_forces()
     for (int k = 0; k < nw; k++) sorted[fill[home[k]]++] = k;
   }
 
-  std::vector<double> xa;
+  std::vector<double> xa, qa;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(mask[i] & groupbit) || npat[i] == 0) continue;
     const double rc = cutoff_of(radius[i]), rc2 = rc * rc, eps2 = soften2_of(radius[i]);
@@ -578,16 +590,7 @@ void FixTriboWall::wall_patch_forces()
       chi[d] = std::min(chi[d], nc[d] - 1);
     }
     if (outside) continue;
-    // charged patches of grain i (world positions)
-    xa.clear();
-    std::vector<double> qa;
-    for (int k = 0; k < npat[i]; k++) {
-      if (count[i][k] == 0) continue;
-      double g[3];
-      quat_rotate(quat[i], &gen[i][3 * k], g);
-      for (int d = 0; d < 3; d++) xa.push_back(x[i][d] + radius[i] * g[d]);
-      qa.push_back(count[i][k] * dq);
-    }
+    charged_patches(i, xa, qa);
     if (qa.empty()) continue;
     for (int cz = clo[2]; cz <= chi[2]; cz++)
       for (int cy = clo[1]; cy <= chi[1]; cy++)
