@@ -26,6 +26,7 @@ from MDAnalysis.analysis.base import AnalysisBase, Results
 from .dump import DrumDumpReader
 
 CHARGE_FILE = "charge.dat"
+MULTIRATE_FILE = "coulomb_multirate.dat"
 PATCH_FILE = "patches.lammpstrj"
 D0_FACTOR = 0.5          # fix tribo/patch default d0 (the decks do not change it)
 SATURATED_FRACTION = 0.95  # saturation time: |Q| first reaches this fraction of its final value
@@ -182,6 +183,19 @@ def charge_summary(params: dict, log: pd.DataFrame, state: PatchState) -> dict:
     }
 
 
+def multirate_summary(run_dir: Path, params: dict) -> dict:
+    """The error of the multi-rate patch forces (coulomb_every = K > 1): the RMS change of the
+    grains' patch forces between refreshes relative to their RMS, at the last refresh and its
+    mean over the run (docs/pair_coul_patch.md, "Multi-rate update"); empty for K = 1."""
+    if int(params.get("coulomb_every", 1)) <= 1 or not params.get("coulomb", True):
+        return {}
+    path = Path(run_dir) / MULTIRATE_FILE
+    table = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=["step", "last", "mean"])
+    return {"coulomb_every": int(params["coulomb_every"]),
+            "coulomb_force_change_last": float(table["last"].iloc[-1]),
+            "coulomb_force_change_mean": float(table["mean"].iloc[-1])}
+
+
 def analyze_charge(run_dir: Path, params: dict) -> tuple[dict, dict]:
     """(summary entries, figures) of the charge analysis of a run folder."""
     from . import charge_plots
@@ -189,6 +203,7 @@ def analyze_charge(run_dir: Path, params: dict) -> tuple[dict, dict]:
     log = read_charge_log(run_dir, params)
     state = PatchState(open_patches(run_dir, params), params).run()
     summary = charge_summary(params, log, state)
+    summary.update(multirate_summary(run_dir, params))
     figures = {
         "charge_time.png": charge_plots.charge_vs_time(log, params, summary),
         "charge_histogram.png": charge_plots.grain_charge_histogram(state.results.patches, params),

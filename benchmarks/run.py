@@ -23,6 +23,7 @@ import json
 import os
 import platform
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -39,10 +40,14 @@ CASES = {
     "drum3d_cohesion": ("granular3d", {"bond": 2.0}),
 }
 TRIBO_GRAINS = (800, 8000)
+MULTIRATE_EVERY = 10    # the multi-rate case: patch forces every K steps (pair coul/patch every K)
 for _n in TRIBO_GRAINS:
-    for _on in (True, False):
-        CASES[f"tribo{_n}_{'on' if _on else 'off'}"] = (
-            "tribo-mono", {"n_grains": _n, "radius": "null", "fill": 0.5, "tribo": str(_on).lower()})
+    for _name, _tribo in (("on", {"tribo": "true"}), ("off", {"tribo": "false"}),
+                          (f"every{MULTIRATE_EVERY}", {"tribo": "true", "coulomb_every": MULTIRATE_EVERY})):
+        CASES[f"tribo{_n}_{_name}"] = ("tribo-mono", {"n_grains": _n, "radius": "null", "fill": 0.5, **_tribo})
+# tribo-mono's charges are for its 2 mm grains; the smaller grains of these drums get the same
+# surface charge density (dq, q_max proportional to R^2: a material's saturation density)
+TRIBO_MONO_RADIUS, TRIBO_MONO_DQ = 0.002, 4e-11
 TIMING = {"settle_time": 0.15, "run_time": 0.4, "transient_time": 0.1}
 QUICK = {"settle_time": 0.05, "run_time": 0.1, "transient_time": 0.02}
 # tribocharging drums: small grains (dt ~ 1e-5 s at 8000 grains), so short physical times: the
@@ -61,12 +66,14 @@ def render(case: str, folder: Path, quick: bool) -> Path:
         timing = TRIBO_QUICK if quick else {**TRIBO_TIMING, "run_time": TRIBO_RUN_TIME[overrides["n_grains"]]}
     else:
         timing = QUICK if quick else TIMING
-    sets = [f"{k}={v}" for k, v in {**overrides, **timing}.items()]
-    args = [sys.executable, "-P", "-m", "driver", "drum", "--preset", preset, "--render-only", "--out", str(folder)]
-    for item in sets:
-        args += ["--set", item]
-    subprocess.run(args, check=True, capture_output=True, text=True)
-    deck = folder / "in.drum.lmp"
+    settings = {**overrides, **timing}
+    if tribo:
+        # the grain radius follows from the fill: render once to learn it, then scale the charges
+        radius = json.loads((render_deck(preset, settings, folder) / "params.json").read_text())["radius"]
+        dq = TRIBO_MONO_DQ * (radius / TRIBO_MONO_RADIUS) ** 2
+        shutil.rmtree(folder)
+        settings.update(dq=f"{dq:.6g}", q_max=f"{10 * float(f'{dq:.6g}'):.6g}")
+    deck = render_deck(preset, settings, folder) / "in.drum.lmp"
     if tribo and overrides["tribo"] == "true":
         text, count = FIX_TRIBO.subn(r"\1 presaturate yes", deck.read_text())
         if count != 1:
@@ -75,14 +82,35 @@ def render(case: str, folder: Path, quick: bool) -> Path:
     return deck
 
 
+def render_deck(preset: str, settings: dict, folder: Path) -> Path:
+    args = [sys.executable, "-P", "-m", "driver", "drum", "--preset", preset, "--render-only", "--out", str(folder)]
+    for key, value in settings.items():
+        args += ["--set", f"{key}={value}"]
+    subprocess.run(args, check=True, capture_output=True, text=True)
+    return folder
+
+
 def speed(deck: Path, ranks: int) -> dict:
     cmd = [str(BIN / "mpirun"), "-np", str(ranks), str(BIN / "lmp"), "-in", deck.name, "-log", "log.lammps", "-screen", "none"]
     subprocess.run(cmd, cwd=deck.parent, check=True, capture_output=True, text=True)
-    loops = LOOP.findall((deck.parent / "log.lammps").read_text())
-    seconds, procs, steps, atoms = loops[-1]
+    log = (deck.parent / "log.lammps").read_text()
+    seconds, procs, steps, atoms = LOOP.findall(log)[-1]
     seconds, steps, atoms = float(seconds), int(steps), int(atoms)
-    return {"ranks": ranks, "atoms": atoms, "steps": steps, "loop_seconds": seconds,
-            "atom_steps_per_second": atoms * steps / seconds}
+    result = {"ranks": ranks, "atoms": atoms, "steps": steps, "loop_seconds": seconds,
+              "atom_steps_per_second": atoms * steps / seconds}
+    if "c_coul_multirate[2]" in log:
+        result["force_change_mean"] = last_thermo(log)["c_coul_multirate[2]"]
+    return result
+
+
+def last_thermo(log: str) -> dict:
+    """The last thermo line of the last run, by column name."""
+    run = log[:log.rindex("Loop time")]
+    header = run.rindex("   Step")
+    names = run[header:].splitlines()[0].split()
+    rows = [line.split() for line in run[header:].splitlines()[1:] if line.split()]
+    numeric = [row for row in rows if len(row) == len(names) and row[0].isdigit()]
+    return dict(zip(names, map(float, numeric[-1])))
 
 
 def machine() -> dict:
@@ -118,15 +146,25 @@ def main(argv=None) -> int:
         if on in results and off in results:
             key = "tribo_over_plain" if grains == n else f"tribo_over_plain_{grains}"
             ratios[key] = rate(off, 1) / rate(on, 1)  # cost ratio, 1 rank
-        for case, key in ((on, f"speedup_2ranks_{grains}"), (off, f"speedup_2ranks_{grains}_off")):
+        every = f"tribo{grains}_every{MULTIRATE_EVERY}"
+        if every in results and off in results:
+            suffix = "" if grains == n else f"_{grains}"
+            ratios[f"tribo_over_plain_every{MULTIRATE_EVERY}{suffix}"] = rate(off, 1) / rate(every, 1)
+            ratios[f"force_change_every{MULTIRATE_EVERY}{suffix}"] = results[every]["1"]["force_change_mean"]
+        for case, key in ((on, f"speedup_2ranks_{grains}"), (off, f"speedup_2ranks_{grains}_off"),
+                          (every, f"speedup_2ranks_{grains}_every{MULTIRATE_EVERY}")):
             if case in results:
                 ratios[key] = rate(case, 2) / rate(case, 1)
     notes = {
-        "tribo": "tribo<N>_on/off: preset tribo-mono with n_grains=N, radius from fill=0.5; _on has fix tribo/patch "
-                 "(p=0.5, 8 patches) + pair coul/patch (hard cut-off 1 diameter, soften/radius 0.5) with "
-                 "'presaturate yes' added to the rendered fix line (every patch charged at q_max: the worst case), "
-                 "_off is tribo=false. tribo_over_plain = cost ratio on/off at the largest N, 1 rank; "
-                 "speedup_2ranks_<N> = tribocharging on, 2 ranks over 1.",
+        "tribo": "tribo<N>_on/off: preset tribo-mono with n_grains=N, radius from fill=0.5, dq and q_max = 10 dq "
+                 "scaled from tribo-mono's by (R / 2 mm)^2 (the same surface charge density); _on has fix "
+                 "tribo/patch (p=0.5, 8 patches) + pair coul/patch (hard cut-off 1 diameter, soften/radius 0.5) "
+                 "with 'presaturate yes' added to the rendered fix line (every patch charged at q_max: the worst "
+                 "case), _off is tribo=false, _every<K> is _on with the multi-rate update (coulomb_every=K). "
+                 "tribo_over_plain = cost ratio on/off at the largest N, 1 rank (tribo_over_plain_every<K>: with "
+                 "the multi-rate update; force_change_every<K>: its mean RMS change of the patch forces between "
+                 "refreshes relative to their RMS over the measured run, 1 rank); speedup_2ranks_<N>[_every<K>] "
+                 "= tribocharging on, 2 ranks over 1.",
     }
     report = {"machine": machine(), "quick": args.quick, "cases": results, "ratios": ratios, "notes": notes}
     args.out.parent.mkdir(parents=True, exist_ok=True)

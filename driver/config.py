@@ -69,6 +69,9 @@ class TriboParameters(BaseModel):
     debye_length: float = field(1.0, "d", "Yukawa screening length in grain diameters (screening = yukawa)", gt=0)
     patch_softening: float = field(
         0.5, "R", "Plummer softening length of the patch charges, in grain radii (0 = point charges)", ge=0)
+    coulomb_every: int = field(
+        1, "steps", "multi-rate: patch forces recomputed every K steps and held in between (1 = exact; "
+        "its error is in summary.json, docs/pair_coul_patch.md)", ge=1)
 
     @model_validator(mode="after")
     def _quantum(self) -> "TriboParameters":

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 CHARGE_FILE = "charge.dat"
+MULTIRATE_FILE = "coulomb_multirate.dat"    # coulomb_every > 1: staleness of the held forces
 PATCH_FILE = "patches.lammpstrj"
 
 
@@ -38,6 +39,8 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
     coulomb_style = f"{style} {cutoff}"
     if params.patch_softening > 0:
         coulomb_style += f" soften/radius {params.patch_softening:.12g}"
+    if params.coulomb_every > 1:
+        coulomb_style += f" every {params.coulomb_every}"
     return {
         "tribo": True,
         "coulomb": params.coulomb,
@@ -51,7 +54,9 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
             "seed": params.seed,
         },
         "coulomb_style": coulomb_style,
+        "coulomb_every": params.coulomb_every,
         "charge_file": CHARGE_FILE,
+        "multirate_file": MULTIRATE_FILE,
         "patch_file": PATCH_FILE,
     }
 

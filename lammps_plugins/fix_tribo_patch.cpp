@@ -61,15 +61,28 @@ constexpr double ELEMENTARY_CHARGE_SI = 1.602176634e-19;
 constexpr double DEFAULT_DQ_COULOMB = 4.0e-11;    // physics.md section 3
 enum { COMM_STATE, COMM_BEST };
 enum { NCOL_FIXED = 6 };    // per-atom columns before the patch charges
+
+// hint that data needed a few iterations ahead will be read (no effect on results)
+inline void prefetch(const void *p)
+{
+#if defined(__GNUC__)
+  __builtin_prefetch(p);
+#else
+  (void) p;
+#endif
+}
+constexpr int PREFETCH_AHEAD = 8;    // contacts ahead (touching patches)
+constexpr int MEMORY_AHEAD = 4;      // grains ahead (contact memory rows)
+
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
 
 FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
-    ptag(nullptr), pcode(nullptr), npat(nullptr), gentag(nullptr), gen(nullptr),
-    donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), hold_enabled(0), want_positions(0), list(nullptr),
-    comm_mode(COMM_STATE), ntransfer_total(0), ncontact_local(0), vector_step(-1)
+    pmem(nullptr), npat(nullptr), gentag(nullptr), gen(nullptr),
+    donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), hold_enabled(0), positions_step(-1), counts_stale(1),
+    comm_counts(1), nmax_best(0), list(nullptr), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_local(0), vector_step(-1)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/patch requires atom style sphere (or a hybrid with sphere): "
@@ -78,6 +91,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
   parse_args(narg, arg);
   check_feasible();
 
+  ncontacts = 0;
   ncol = NCOL_FIXED + maxpatch;
   restart_global = 1;
   restart_peratom = 1;
@@ -119,8 +133,7 @@ FixTriboPatch::~FixTriboPatch()
   memory->destroy(quat);
   memory->destroy(count);
   memory->destroy(npartner);
-  memory->destroy(ptag);
-  memory->destroy(pcode);
+  memory->destroy(pmem);
   memory->destroy(npat);
   memory->destroy(gentag);
   memory->destroy(gen);
@@ -341,6 +354,7 @@ void FixTriboPatch::init_list(int, NeighList *ptr)
 
 void FixTriboPatch::setup_pre_force(int vflag)
 {
+  counts_stale = 1;    // new ghosts, or counts read from a restart or changed between runs
   pre_force(vflag);
 }
 
@@ -350,7 +364,9 @@ void FixTriboPatch::setup(int)
 }
 
 /* ----------------------------------------------------------------------
-   orientation: exact rotation by the half-step angular velocity
+   orientation: exact rotation by the half-step angular velocity; the
+   orientation columns of the per-atom output follow at once (the other
+   columns change only with the counts, see post_force)
 ------------------------------------------------------------------------- */
 
 void FixTriboPatch::post_integrate()
@@ -364,25 +380,43 @@ void FixTriboPatch::post_integrate()
     if (!(mask[i] & groupbit)) continue;
     const double w[3] = {two_d ? 0.0 : omega[i][0], two_d ? 0.0 : omega[i][1], omega[i][2]};
     quat_integrate(quat[i], w, dt);
+    for (int k = 0; k < 4; k++) out[i][1 + k] = quat[i][k];
   }
 }
 
 /* ----------------------------------------------------------------------
-   before forces: ghosts get orientations and counts; charged patch positions
+   before forces: ghosts get orientations (every step) and counts (when some
+   count changed or the ghosts were rebuilt); charged patch positions
 ------------------------------------------------------------------------- */
 
 void FixTriboPatch::pre_force(int)
 {
+  // derived caches go stale only for grains that arrived or were created
   const int nlocal = atom->nlocal;
-  for (int i = 0; i < nlocal; i++) ensure_patches(i);
-  forward_state();
-  if (want_positions) build_patch_cache();
+  const tagint *tag = atom->tag;
+  for (int i = 0; i < nlocal; i++)
+    if (gentag[i] != tag[i] || tag[i] == 0) ensure_patches(i);
+  // reneighbouring is decided collectively, so every rank takes the same branch
+  if (neighbor->ago == 0) counts_stale = 1;
+  forward_state(counts_stale);
+  counts_stale = 0;
+  // the pair's patch positions of this step are built on demand (ensure_patch_positions):
+  // with a multi-rate pair (every K) only on the steps it computes forces
+  positions_step = -1;
 }
 
-void FixTriboPatch::forward_state()
+void FixTriboPatch::ensure_patch_positions()
+{
+  if (positions_step == update->ntimestep) return;
+  build_patch_cache();
+  positions_step = update->ntimestep;
+}
+
+void FixTriboPatch::forward_state(int with_counts)
 {
   comm_mode = COMM_STATE;
-  comm->forward_comm(this, 4 + maxpatch);
+  comm_counts = with_counts;
+  comm->forward_comm(this, 4 + (with_counts ? maxpatch : 0));
 }
 
 /* ---------------------------------------------------------------------- */
@@ -401,14 +435,15 @@ void FixTriboPatch::build_patch_cache()
   for (int i = 0; i < nall; i++) {
     cp_start[i] = m;
     const int n = npat[i];
+    const int *ci = count[i];
     for (int k = 0; k < n; k++) {
-      if (count[i][k] == 0) continue;
+      if (ci[k] == 0) continue;
       double v[3];
       quat_rotate(quat[i], &gen[i][3 * k], v);
       cp_x[m] = x[i][0] + radius[i] * v[0];
       cp_y[m] = x[i][1] + radius[i] * v[1];
       cp_z[m] = x[i][2] + radius[i] * v[2];
-      cp_q[m] = count[i][k] * dq;
+      cp_q[m] = ci[k] * dq;
       m++;
     }
   }
@@ -436,8 +471,18 @@ void FixTriboPatch::post_force(int)
   if (global[1] > MAX_KEYED_ID)
     error->all(FLERR, "Fix tribo/patch supports atom IDs up to {:.0f}, found {:.0f}", MAX_KEYED_ID,
                global[1]);
-  if (global[0] > 0.0) resolve_and_apply(global[1] + 1.0);
-  update_outputs();
+  changed.clear();
+  const bigint nwon_all = global[0] > 0.0 ? resolve_and_apply(global[1] + 1.0) : 0;
+  if (nwon_all > 0) counts_stale = 1;    // global count: every rank agrees
+
+  // outputs: all rows after reneighbouring (grains that arrived carry no output row),
+  // else only the rows whose counts changed (orientations: post_integrate)
+  if (neighbor->ago == 0) update_outputs();
+  else {
+    double *q = atom->q_flag ? atom->q : nullptr;
+    for (int i : changed) update_output_row(i, q);
+    vector_step = -1;
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -451,8 +496,7 @@ void FixTriboPatch::post_force(int)
 void FixTriboPatch::detect_contacts(bigint &ncontact)
 {
   attempts.clear();
-  contacts.clear();
-  double **x = atom->x;
+  ncontacts = 0;
   const double *radius = atom->radius;
   const tagint *tag = atom->tag;
   const int *mask = atom->mask;
@@ -462,52 +506,121 @@ void FixTriboPatch::detect_contacts(bigint &ncontact)
   const int *numneigh = list->numneigh;
   int **firstneigh = list->firstneigh;
 
-  for (int ii = 0; ii < inum; ii++) {
-    const int i = ilist[ii];
-    if (!(mask[i] & groupbit) || npat[i] == 0) continue;
-    const int *jlist = firstneigh[i];
-    const double xi = x[i][0], yi = x[i][1], zi = x[i][2], ri = radius[i];
-    for (int jj = 0; jj < numneigh[i]; jj++) {
-      const int j = jlist[jj] & NEIGHMASK;
-      const double dx = x[j][0] - xi, dy = x[j][1] - yi, dz = x[j][2] - zi;
-      const double radsum = ri + radius[j];
-      if (dx * dx + dy * dy + dz * dz >= radsum * radsum) continue;
-      if (!(mask[j] & groupbit) || npat[j] == 0 || tag[j] == tag[i]) continue;
-      if (tag[i] < tag[j]) contacts.push_back({i, j});
-      else contacts.push_back({j, i});
+  if (inum > 0) {
+    // room for every listed pair, so the loop below stores without a branch per pair
+    // (whether a listed pair touches is unpredictable)
+    bigint npairs = 0;
+    for (int ii = 0; ii < inum; ii++) npairs += numneigh[ilist[ii]];
+    if (static_cast<bigint>(contacts.size()) < npairs) contacts.resize(npairs);
+    // rows of atom->x are contiguous: index the block directly (no row-pointer loads)
+    const double *x = atom->x[0];
+    Contact *store = contacts.data();
+    int nc = 0;
+    for (int ii = 0; ii < inum; ii++) {
+      const int i = ilist[ii];
+      if (!(mask[i] & groupbit) || npat[i] == 0) continue;
+      const int *jlist = firstneigh[i];
+      const int jnum = numneigh[i];
+      const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
+      const tagint ti = tag[i];
+      for (int jj = 0; jj < jnum; jj++) {
+        const int j = jlist[jj] & NEIGHMASK;
+        const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
+        const double radsum = ri + radius[j];
+        const bool touch = (dx * dx + dy * dy + dz * dz < radsum * radsum) & ((mask[j] & groupbit) != 0) &
+            (npat[j] != 0) & (tag[j] != ti);
+        // lower ID first, selected by mask (the ID order of a pair is unpredictable)
+        const int lower_i = -static_cast<int>(ti < tag[j]);
+        store[nc] = {(i & lower_i) | (j & ~lower_i), (j & lower_i) | (i & ~lower_i)};
+        nc += touch;
+      }
     }
+    ncontacts = nc;
   }
 
-  // decided contacts grouped by their lower-ID grain, whose contact memory is rebuilt
-  // (counting sort: linear in the number of contacts; the order within a grain does not
-  // matter, memory is looked up by partner ID and proposals are resolved by key)
-  first.assign(nlocal + 1, 0);
-  for (const auto &ct : contacts)
-    if (ct.lo < nlocal) first[ct.lo + 1]++;
-  for (int i = 0; i < nlocal; i++) first[i + 1] += first[i];
-  order.resize(first[nlocal]);
-  {
-    std::vector<int> fill(first.begin(), first.end() - 1);
-    for (int c = 0; c < (int) contacts.size(); c++)
-      if (contacts[c].lo < nlocal) order[fill[contacts[c].lo]++] = c;
-  }
+  group_contacts();
+  find_touching_patches();
   ncontact = first[nlocal];
   for (int i = 0; i < nlocal; i++) {
-    if (first[i + 1] > first[i]) settle_grain_contacts(i, order, first[i], first[i + 1]);
+    // the memory rows are read in grain order but are too large for the caches
+    if (i + MEMORY_AHEAD < nlocal) {
+      prefetch(pmem[i + MEMORY_AHEAD]);
+      prefetch(pmem[i + MEMORY_AHEAD] + 64 / sizeof(tagint));
+    }
+    if (first[i + 1] > first[i]) settle_grain_contacts(i, first[i], first[i + 1]);
     else npartner[i] = 0;    // all its contacts ended
   }
 }
 
+// decided contacts grouped by their lower-ID grain, whose contact memory is rebuilt
+// (counting sort: linear in the number of contacts; the order within a grain does not
+// matter, memory is looked up by partner ID and proposals are resolved by key)
+void FixTriboPatch::group_contacts()
+{
+  const int nlocal = atom->nlocal;
+  first.assign(nlocal + 1, 0);
+  for (int c = 0; c < ncontacts; c++)
+    if (contacts[c].lo < nlocal) first[contacts[c].lo + 1]++;
+  for (int i = 0; i < nlocal; i++) first[i + 1] += first[i];
+  grouped.resize(first[nlocal]);
+  fill.assign(first.begin(), first.end() - 1);
+  for (int c = 0; c < ncontacts; c++)
+    if (contacts[c].lo < nlocal) grouped[fill[contacts[c].lo]++] = contacts[c];
+}
+
 /* ----------------------------------------------------------------------
-   contacts order[c0..c1) of owned grain i (the lower ID): touching patches,
-   rule, proposals, and the new contact memory of i
+   touching patch pair of every decided contact: the generator nearest to the
+   line of centres on each side, in body frames. One flat loop over all
+   contacts, apart from the memory logic, so that consecutive contacts overlap
+   in the processor and the partner's data can be requested ahead of use.
 ------------------------------------------------------------------------- */
 
-void FixTriboPatch::settle_grain_contacts(int i, const std::vector<int> &order, size_t c0, size_t c1)
+void FixTriboPatch::find_touching_patches()
 {
-  double **x = atom->x;
+  const int ntotal = static_cast<int>(grouped.size());
+  touching.resize(ntotal);
+  if (ntotal == 0) return;
+  // per-atom rows are contiguous blocks: index them directly (partners are scattered
+  // in memory, and direct indexing needs no row-pointer load before the prefetch)
+  const double *x = atom->x[0];
+  const double *q0 = quat[0];
+  const double *g0 = gen[0];
+  const size_t gstride = 3 * maxpatch;
+  for (int c = 0; c < ntotal; c++) {
+    if (c + PREFETCH_AHEAD < ntotal) {
+      const int jn = grouped[c + PREFETCH_AHEAD].hi;
+      const double *gn = &g0[gstride * jn];
+      prefetch(gn);
+      prefetch(gn + 8);
+      prefetch(gn + 16);
+      prefetch(&q0[4 * jn]);
+      prefetch(&x[3 * jn]);
+    }
+    const int i = grouped[c].lo, j = grouped[c].hi;
+    // contact point on the line of centres: direction n from i, -n from j
+    const double *xi = &x[3 * i], *xj = &x[3 * j];
+    const double d[3] = {xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]};
+    const double rinv = 1.0 / std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    const double n[3] = {d[0] * rinv, d[1] * rinv, d[2] * rinv};
+    const double nj[3] = {-n[0], -n[1], -n[2]};
+    double bi[3], bj[3];
+    quat_rotate_inverse(&q0[4 * i], n, bi);
+    quat_rotate_inverse(&q0[4 * j], nj, bj);
+    const int a = nearest_patch(&g0[gstride * i], npat[i], bi);
+    const int b = nearest_patch(&g0[gstride * j], npat[j], bj);
+    touching[c] = patch_pair_code(a, b, maxpatch);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   contacts grouped[c0..c1) of owned grain i (the lower ID): rule, proposals,
+   and the new contact memory of i
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::settle_grain_contacts(int i, int c0, int c1)
+{
   const tagint *tag = atom->tag;
-  const int nnew = static_cast<int>(c1 - c0);
+  const int nnew = c1 - c0;
   if (nnew > maxcontact)
     error->one(FLERR, "Fix tribo/patch: grain {} has {} contacts, more than maxcontact = {}; "
                "increase maxcontact", tag[i], nnew, maxcontact);
@@ -516,34 +629,30 @@ void FixTriboPatch::settle_grain_contacts(int i, const std::vector<int> &order, 
   tagint *ntag = nnew <= MAXCONTACT_STACK ? newtag : new tagint[nnew];
   int *ncode = nnew <= MAXCONTACT_STACK ? newcode : new int[nnew];
 
-  for (size_t c = c0; c < c1; c++) {
-    Contact &ct = contacts[order[c]];
-    const int j = ct.hi;
-    const int slot = static_cast<int>(c - c0);
-    // contact point on the line of centres: direction n from i, -n from j
-    const double d[3] = {x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2]};
-    const double rinv = 1.0 / std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    const double n[3] = {d[0] * rinv, d[1] * rinv, d[2] * rinv};
-    const double nj[3] = {-n[0], -n[1], -n[2]};
-    double bi[3], bj[3];
-    quat_rotate_inverse(quat[i], n, bi);
-    quat_rotate_inverse(quat[j], nj, bj);
-    const int a = nearest_patch(gen[i], npat[i], bi);
-    const int b = nearest_patch(gen[j], npat[j], bj);
-    const int code = patch_pair_code(a, b, maxpatch);
+  tagint *mem = pmem[i];
+  const int nold = npartner[i];
+  for (int c = c0; c < c1; c++) {
+    const int j = grouped[c].hi;
+    const int slot = c - c0;
+    const int code = touching[c];
 
+    // memory of this contact: its first entry with the partner's ID (a scan without an
+    // early exit: the exit would be unpredictable)
     int remembered = NO_PAIR;
-    for (int k = 0; k < npartner[i]; k++)
-      if (ptag[i][k] == tag[j]) {
-        remembered = pcode[i][k];
-        break;
-      }
-    ntag[slot] = tag[j];
+    bool found = false;
+    const tagint tj = tag[j];
+    for (int k = 0; k < nold; k++) {
+      const bool hit = !found && mem[2 * k] == tj;
+      remembered = hit ? static_cast<int>(mem[2 * k + 1]) : remembered;
+      found = found || hit;
+    }
+    ntag[slot] = tj;
     ncode[slot] = remembered;
     if (logfp && log_contacts)
       fprintf(logfp, "C " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d\n",
-              update->ntimestep, tag[i], tag[j], a, b);
+              update->ntimestep, tag[i], tj, code / maxpatch, code % maxpatch);
     if (attempt_due(rule, remembered, code)) {
+      const int a = code / maxpatch, b = code % maxpatch;
       const int dir = transfer_direction(donor[i][a], count[i][a], donor[j][b], count[j][b], cap);
       if (dir != 0) attempts.push_back({i, a, j, b, slot, 0.0, dir});
       else ncode[slot] = code;    // settled without transfer
@@ -551,8 +660,8 @@ void FixTriboPatch::settle_grain_contacts(int i, const std::vector<int> &order, 
   }
   npartner[i] = nnew;
   for (int k = 0; k < nnew; k++) {
-    ptag[i][k] = ntag[k];
-    pcode[i][k] = ncode[k];
+    mem[2 * k] = ntag[k];
+    mem[2 * k + 1] = ncode[k];
   }
   if (ntag != newtag) {
     delete[] ntag;
@@ -561,20 +670,22 @@ void FixTriboPatch::settle_grain_contacts(int i, const std::vector<int> &order, 
 }
 
 /* ----------------------------------------------------------------------
-   phases 2 and 3: at most one transfer per patch and step, smallest key wins
+   phases 2 and 3: at most one transfer per patch and step, smallest key wins;
+   returns the number of transfers (global)
 ------------------------------------------------------------------------- */
 
-void FixTriboPatch::resolve_and_apply(double keybase)
+bigint FixTriboPatch::resolve_and_apply(double keybase)
 {
   const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
   const tagint *tag = atom->tag;
-  for (int i = 0; i < nall; i++)
-    for (int k = 0; k < maxpatch; k++) best[i][k] = NO_KEY;
+  // best[][] holds no key outside this function (see clear_keys): only the rows of
+  // proposals get keys here, the comms below mark the rows they fill
   for (auto &t : attempts) {
     t.key = pair_key(tag[t.i], tag[t.j], keybase);
     best[t.i][t.a] = std::min(best[t.i][t.a], t.key);
     best[t.j][t.b] = std::min(best[t.j][t.b], t.key);
+    keyed.push_back(t.i);
+    keyed.push_back(t.j);
   }
   comm_mode = COMM_BEST;
   comm->reverse_comm(this, maxpatch);
@@ -584,7 +695,7 @@ void FixTriboPatch::resolve_and_apply(double keybase)
   bigint nwon = 0;
   for (const auto &t : attempts) {
     if (best[t.i][t.a] != t.key || best[t.j][t.b] != t.key) continue;    // retry next step
-    pcode[t.i][t.slot] = patch_pair_code(t.a, t.b, maxpatch);
+    pmem[t.i][2 * t.slot + 1] = patch_pair_code(t.a, t.b, maxpatch);
     nwon++;
     if (logfp)
       fprintf(logfp, "T " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d %.17g %.17g\n",
@@ -598,15 +709,34 @@ void FixTriboPatch::resolve_and_apply(double keybase)
   // every rank applies the winning transfers to the patches of its own grains: a contact
   // won when both its grains carry its key on one patch each (each owned side of a
   // contact is listed exactly once on its rank)
-  for (const auto &ct : contacts) {
-    const bool own_lo = ct.lo < nlocal, own_hi = ct.hi < nlocal;
-    const double key = pair_key(tag[ct.lo], tag[ct.hi], keybase);
-    const int a = patch_with_key(ct.lo, key), b = patch_with_key(ct.hi, key);
-    if (a < 0 || b < 0) continue;
-    if (own_lo) count[ct.lo][a] += donor[ct.lo][a] ? 1 : -1;
-    if (own_hi) count[ct.hi][b] += donor[ct.hi][b] ? 1 : -1;
+  if (nwon_all > 0) {
+    for (int c = 0; c < ncontacts; c++) {
+      const Contact &ct = contacts[c];
+      const bool own_lo = ct.lo < nlocal, own_hi = ct.hi < nlocal;
+      const double key = pair_key(tag[ct.lo], tag[ct.hi], keybase);
+      const int a = patch_with_key(ct.lo, key), b = patch_with_key(ct.hi, key);
+      if (a < 0 || b < 0) continue;
+      if (own_lo) {
+        count[ct.lo][a] += donor[ct.lo][a] ? 1 : -1;
+        changed.push_back(ct.lo);
+      }
+      if (own_hi) {
+        count[ct.hi][b] += donor[ct.hi][b] ? 1 : -1;
+        changed.push_back(ct.hi);
+      }
+    }
   }
   if (logfp) fflush(logfp);
+  clear_keys();
+  return nwon_all;
+}
+
+// back to "no key" on every row that received one (cheaper than clearing all rows)
+void FixTriboPatch::clear_keys()
+{
+  for (int i : keyed)
+    for (int k = 0; k < maxpatch; k++) best[i][k] = NO_KEY;
+  keyed.clear();
 }
 
 int FixTriboPatch::patch_with_key(int i, double key) const
@@ -681,17 +811,23 @@ void FixTriboPatch::update_outputs()
   double *q = atom->q_flag ? atom->q : nullptr;
   for (int i = 0; i < nlocal; i++) {
     if (gentag[i] != atom->tag[i] || atom->tag[i] == 0) ensure_patches(i);
-    long long sum = 0;
-    for (int k = 0; k < maxpatch; k++) {
-      sum += count[i][k];
-      out[i][NCOL_FIXED + k] = count[i][k] * dq;
-    }
-    out[i][0] = sum * dq;
     for (int k = 0; k < 4; k++) out[i][1 + k] = quat[i][k];
     out[i][5] = npat[i];
-    if (q && (atom->mask[i] & groupbit)) q[i] = sum * dq;
+    update_output_row(i, q);
   }
   vector_step = -1;
+}
+
+// the columns of owned grain i that follow its counts: net charge, patch charges, atom->q
+void FixTriboPatch::update_output_row(int i, double *q)
+{
+  long long sum = 0;
+  for (int k = 0; k < maxpatch; k++) {
+    sum += count[i][k];
+    out[i][NCOL_FIXED + k] = count[i][k] * dq;
+  }
+  out[i][0] = sum * dq;
+  if (q && (atom->mask[i] & groupbit)) q[i] = sum * dq;
 }
 
 /* ----------------------------------------------------------------------
@@ -742,13 +878,16 @@ void FixTriboPatch::grow_arrays(int nmax)
   memory->grow(quat, nmax, 4, "tribo/patch:quat");
   memory->grow(count, nmax, maxpatch, "tribo/patch:count");
   memory->grow(npartner, nmax, "tribo/patch:npartner");
-  memory->grow(ptag, nmax, maxcontact, "tribo/patch:ptag");
-  memory->grow(pcode, nmax, maxcontact, "tribo/patch:pcode");
+  memory->grow(pmem, nmax, 2 * maxcontact, "tribo/patch:pmem");
   memory->grow(npat, nmax, "tribo/patch:npat");
   memory->grow(gentag, nmax, "tribo/patch:gentag");
   memory->grow(gen, nmax, 3 * maxpatch, "tribo/patch:gen");
   memory->grow(donor, nmax, maxpatch, "tribo/patch:donor");
   memory->grow(best, nmax, maxpatch, "tribo/patch:best");
+  // new rows of best[][] hold no key (resolve_and_apply clears only the rows it keyed)
+  for (int i = nmax_best; i < nmax; i++)
+    for (int k = 0; k < maxpatch; k++) best[i][k] = NO_KEY;
+  nmax_best = std::max(nmax_best, nmax);
   memory->grow(out, nmax, ncol, "tribo/patch:out");
   memory->grow(hold, nmax, 6, "tribo/patch:hold");
   array_atom = out;
@@ -762,10 +901,7 @@ void FixTriboPatch::copy_arrays(int i, int j, int)
     donor[j][k] = donor[i][k];
   }
   npartner[j] = npartner[i];
-  for (int k = 0; k < npartner[i]; k++) {
-    ptag[j][k] = ptag[i][k];
-    pcode[j][k] = pcode[i][k];
-  }
+  for (int k = 0; k < 2 * npartner[i]; k++) pmem[j][k] = pmem[i][k];
   npat[j] = npat[i];
   gentag[j] = gentag[i];
   for (int k = 0; k < 3 * maxpatch; k++) gen[j][k] = gen[i][k];
@@ -792,8 +928,8 @@ int FixTriboPatch::pack_state(int i, double *buf) const
   for (int k = 0; k < maxpatch; k++) buf[m++] = ubuf(count[i][k]).d;
   buf[m++] = ubuf(npartner[i]).d;
   for (int k = 0; k < npartner[i]; k++) {
-    buf[m++] = ubuf(ptag[i][k]).d;
-    buf[m++] = ubuf(pcode[i][k]).d;
+    buf[m++] = ubuf(pmem[i][2 * k]).d;
+    buf[m++] = ubuf(static_cast<int>(pmem[i][2 * k + 1])).d;
   }
   return m;
 }
@@ -805,8 +941,8 @@ int FixTriboPatch::unpack_state(int i, const double *buf)
   for (int k = 0; k < maxpatch; k++) count[i][k] = (int) ubuf(buf[m++]).i;
   npartner[i] = (int) ubuf(buf[m++]).i;
   for (int k = 0; k < npartner[i]; k++) {
-    ptag[i][k] = (tagint) ubuf(buf[m++]).i;
-    pcode[i][k] = (int) ubuf(buf[m++]).i;
+    pmem[i][2 * k] = (tagint) ubuf(buf[m++]).i;
+    pmem[i][2 * k + 1] = (int) ubuf(buf[m++]).i;
   }
   gentag[i] = 0;    // regenerate the derived cache where the atom lands
   return m;
@@ -906,7 +1042,8 @@ int FixTriboPatch::pack_forward_comm(int n, int *list_send, double *buf, int, in
     const int i = list_send[ii];
     if (comm_mode == COMM_STATE) {
       for (int k = 0; k < 4; k++) buf[m++] = quat[i][k];
-      for (int k = 0; k < maxpatch; k++) buf[m++] = count[i][k];
+      if (comm_counts)
+        for (int k = 0; k < maxpatch; k++) buf[m++] = count[i][k];
     } else {
       for (int k = 0; k < maxpatch; k++) buf[m++] = best[i][k];
     }
@@ -920,9 +1057,15 @@ void FixTriboPatch::unpack_forward_comm(int n, int first, double *buf)
   for (int i = first; i < first + n; i++) {
     if (comm_mode == COMM_STATE) {
       for (int k = 0; k < 4; k++) quat[i][k] = buf[m++];
-      for (int k = 0; k < maxpatch; k++) count[i][k] = static_cast<int>(buf[m++]);
+      if (comm_counts)
+        for (int k = 0; k < maxpatch; k++) count[i][k] = static_cast<int>(buf[m++]);
     } else {
-      for (int k = 0; k < maxpatch; k++) best[i][k] = buf[m++];
+      bool has_key = false;
+      for (int k = 0; k < maxpatch; k++) {
+        best[i][k] = buf[m++];
+        has_key = has_key || best[i][k] != NO_KEY;
+      }
+      if (has_key) keyed.push_back(i);
     }
   }
 }
@@ -944,10 +1087,15 @@ void FixTriboPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
   int m = 0;
   for (int ii = 0; ii < n; ii++) {
     const int i = list_recv[ii];
+    bool has_key = false;
     for (int k = 0; k < maxpatch; k++) {
-      best[i][k] = std::min(best[i][k], buf[m]);
+      if (buf[m] < best[i][k]) {
+        best[i][k] = buf[m];
+        has_key = true;
+      }
       m++;
     }
+    if (has_key) keyed.push_back(i);
   }
 }
 
@@ -985,7 +1133,7 @@ double FixTriboPatch::memory_usage()
   double bytes = nmax * 4 * sizeof(double);                          // quat
   bytes += nmax * maxpatch * (2 * sizeof(int) + 5 * sizeof(double));  // count, donor, gen, best
   bytes += nmax * (2 * sizeof(int) + sizeof(tagint));                 // npartner, npat, gentag
-  bytes += nmax * maxcontact * (sizeof(tagint) + sizeof(int));        // contact memory
+  bytes += nmax * maxcontact * 2 * sizeof(tagint);                     // contact memory
   bytes += nmax * (ncol + 6) * sizeof(double);                        // output, held forces
   bytes += cp_x.capacity() * 4 * sizeof(double) + cp_start.capacity() * sizeof(int);
   return bytes;

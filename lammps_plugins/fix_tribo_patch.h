@@ -48,14 +48,15 @@ class FixTriboPatch : public Fix {
 
   // ---- interface for pair coul/patch ----
   // World-frame positions and charges of the CHARGED patches of every owned and ghost
-  // grain, refreshed in pre_force(): patches of atom i are entries
-  // [cp_start[i], cp_start[i+1]) of cp_x, cp_y, cp_z, cp_q.
+  // grain: patches of atom i are entries [cp_start[i], cp_start[i+1]) of cp_x, cp_y, cp_z,
+  // cp_q. Valid for the current step after ensure_patch_positions() (any time after this
+  // fix's pre_force; built once per step, only on the steps that ask).
+  void ensure_patch_positions();
   const int *cp_start_ptr() const { return cp_start.data(); }
   const double *cp_x_ptr() const { return cp_x.data(); }
   const double *cp_y_ptr() const { return cp_y.data(); }
   const double *cp_z_ptr() const { return cp_z.data(); }
   const double *cp_q_ptr() const { return cp_q.data(); }
-  void request_patch_positions() { want_positions = 1; }
   // per-atom force (3) and torque (3) held by pair coul/patch between multi-rate refreshes;
   // migrates with the atoms (not saved in restarts: the pair refreshes at every run start)
   double **held_forces()
@@ -77,7 +78,12 @@ class FixTriboPatch : public Fix {
   double charge_quantum() const { return dq; }
   int transfer_rule() const { return rule; }
   // collective: per-atom outputs and atom->q after counts were changed from outside
-  void refresh_outputs() { update_outputs(); }
+  // (ghosts get the new counts at the next pre_force)
+  void refresh_outputs()
+  {
+    update_outputs();
+    counts_stale = 1;
+  }
 
  private:
   // ---- parameters ----
@@ -102,8 +108,8 @@ class FixTriboPatch : public Fix {
   double **quat;      // orientation (w,x,y,z), body -> world
   int **count;        // signed transfer counts per patch
   int *npartner;      // contacts with higher-ID partners remembered by this grain
-  tagint **ptag;      // their partner IDs
-  int **pcode;        // touching patch pair of the last settled attempt
+  tagint **pmem;      // per remembered contact k: [2k] partner ID, [2k+1] touching patch
+                      // pair code of the last settled attempt (one row: few cache lines)
 
   // ---- per-atom derived cache (regenerated from seed and ID, never saved) ----
   int *npat;          // patch count of the grain (0 outside the group)
@@ -119,7 +125,16 @@ class FixTriboPatch : public Fix {
   // ---- charged-patch cache for the pair style ----
   std::vector<int> cp_start;
   std::vector<double> cp_x, cp_y, cp_z, cp_q;
-  int want_positions;
+  bigint positions_step;      // step of the cp_* arrays (-1: stale)
+
+  // ---- what the per-step work may skip ----
+  // ghost counts are sent only when some count changed or the ghosts were rebuilt;
+  // set collectively (by a global transfer count, reneighbouring, setup, refresh_outputs)
+  int counts_stale;
+  int comm_counts;            // the current COMM_STATE forward comm carries the counts
+  std::vector<int> changed;   // owned grains whose counts changed in this step's transfers
+  std::vector<int> keyed;     // rows of best[][] that hold a key (reset after resolution)
+  int nmax_best;              // rows of best[][] initialised to "no key"
 
   class NeighList *list;
   int comm_mode;
@@ -137,8 +152,13 @@ class FixTriboPatch : public Fix {
   struct Contact {
     int lo, hi;               // local indices, lo = lower ID
   };
-  std::vector<Contact> contacts;    // grain-grain contacts in this rank's list this step
-  std::vector<int> first, order;    // contacts grouped by their owned lower-ID grain
+  std::vector<Contact> contacts;    // grain-grain contacts in this rank's list this step:
+  int ncontacts;                    // the first ncontacts entries (the rest is scratch)
+  // the contacts decided here, grouped by their owned lower-ID grain i: entries
+  // [first[i], first[i+1]) of grouped (counting sort; fill is its scratch), and the
+  // touching patch pair (patch_pair_code) of each
+  std::vector<int> first, fill, touching;
+  std::vector<Contact> grouped;
 
   void parse_args(int narg, char **arg);
   void check_feasible();
@@ -147,12 +167,16 @@ class FixTriboPatch : public Fix {
   void init_atom_state(int i);
   void presaturate_atom(int i);
   void detect_contacts(bigint &ncontact);
-  void settle_grain_contacts(int i, const std::vector<int> &order, size_t c0, size_t c1);
-  void resolve_and_apply(double keybase);
+  void group_contacts();
+  void find_touching_patches();
+  void settle_grain_contacts(int i, int c0, int c1);
+  bigint resolve_and_apply(double keybase);
+  void clear_keys();
   int patch_with_key(int i, double key) const;
   void build_patch_cache();
   void update_outputs();
-  void forward_state();
+  void update_output_row(int i, double *q);
+  void forward_state(int with_counts);
   int pack_state(int i, double *buf) const;
   int unpack_state(int i, const double *buf);
   double pair_key(tagint lo, tagint hi, double keybase) const { return lo * keybase + hi; }

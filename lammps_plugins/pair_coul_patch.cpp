@@ -10,23 +10,21 @@
 
    Cost (docs/pair_coul_patch.md, "Cost"; what was measured to matter):
    - only charged patches are visited: the fix lists their world positions
-     once per step (cp_start, cp_x, ...); they are packed per patch
-     (x, y, z, q) so that one grain's patches are adjacent cache lines;
-   - per grain i, pass 1 finds the neighbours within r_cut + R_i + R_j and
-     prefetches their patches; pass 2, per grain pair, keeps as candidates
-     only patches a of i with |r_a - r_j| <= r_cut + R_j and b of j with
-     |r_b - r_i| <= r_cut + R_i (exact pruning: patches sit on the surface);
-   - candidate pairs (about 4 per pair within r_cut) are compacted,
-     branch-free, into a batch storing only b and r^2, in rows of one a;
-     the kernel (square root and division, the expensive part) then runs
-     over the batch in a loop without branches or scatter (vectorised;
-     evaluating it masked on every candidate instead was 1.7x slower);
-   - forces are added per PATCH (fpx, fpy, fpz): a row's force on a is
-     summed in registers, -F on each b (Newton's third law pair by pair);
-   - after the pair loop each grain's patch forces become its force and its
-     torque sum_a (r_a - r_A) x F_a, once per patch instead of per pair;
-     ghosts' forces and torques go home with LAMMPS' reverse communication
-     (atom style sphere communicates f and torque) when newton is on.
+     once per step; they are packed into blocks of 8 lanes (x, y, z, q),
+     one block per grain with up to 8 charged patches
+     (tribo_patch_kernel.h);
+   - per grain i, the neighbours within r_cut + R_i + R_j are listed with
+     their pair terms; then each charged patch a of i meets, vectorised, the
+     blocks of the neighbours j it can reach (|r_a - r_j| <= r_cut + R_j,
+     exact pruning since patches sit on the surface): 8 patch pairs per
+     vector instruction, no gather, no scatter, the cut-off as a mask;
+     runtime dispatch to AVX-512 / AVX2 / baseline code;
+   - forces are added per PATCH (+F on a, -F on b: Newton's third law pair
+     by pair); after the loop each grain's patch forces become its force
+     and its torque sum_a (r_a - r_A) x F_a, once per patch instead of per
+     pair; ghosts' forces and torques go home with LAMMPS' reverse
+     communication (atom style sphere communicates f and torque) when newton
+     is on.
 ------------------------------------------------------------------------- */
 
 #include "pair_coul_patch.h"
@@ -45,22 +43,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <tuple>
 #include <type_traits>
 #include <utility>
 
 using namespace LAMMPS_NS;
 using namespace TriboDEM;
 
-namespace {
-constexpr int BATCH_ENTRIES = 1024;    // patch pairs per batch (several grains' worth, in L1)
-}
-
 /* ---------------------------------------------------------------------- */
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), fix(nullptr), rcut(0.0), rcut_factor(1.0), soften_eps(0.0), soften_factor(0.0), every(1), last_refresh(-1),
-    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), pp_step(-1)
+    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), use_avx512(false)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -193,11 +189,18 @@ void PairCoulPatch::init_style()
   fix = dynamic_cast<FixTriboPatch *>(modify->get_fix_by_id(fixid));
   if (!fix)
     error->all(FLERR, "Pair coul/patch: {} is not the ID of a fix tribo/patch (its companion fix)", fixid);
-  fix->request_patch_positions();
+  // AVX-512 kernel where the CPU has it; TRIBODEM_GENERIC_KERNEL=1 forces the generic code
+  // (tests compare both)
+#if TRIBODEM_AVX512_PATH
+  const char *generic = std::getenv("TRIBODEM_GENERIC_KERNEL");
+  use_avx512 = __builtin_cpu_supports("avx512f") && !(generic && generic[0] == '1');
+#else
+  use_avx512 = false;
+#endif
   last_refresh = -1;    // a run starts with fresh patch forces
+  nstale = 0;           // and a new mean of their change (pvector[1])
+  pvector[0] = pvector[1] = 0.0;
   kernel.ke = force->qqrd2e;
-  const int maxpatch = fix->max_patches();
-  batch.reserve(std::max(BATCH_ENTRIES, maxpatch * maxpatch), maxpatch);
   neighbor->add_request(this);
 
   // largest radius per type, from the grains present and from fixes that insert grains
@@ -227,29 +230,8 @@ double PairCoulPatch::init_one(int i, int j)
 }
 
 /* ----------------------------------------------------------------------
-   patch-pair batches
+   terms of a grain pair: cut-off, softening, shifted-force constants
 ------------------------------------------------------------------------- */
-
-void PairCoulPatch::Batch::reserve(int entries, int maxpatch)
-{
-  cap = entries;
-  const int dstride = entries + 8, istride = entries + 16;    // + one cache line per array
-  dstore.assign(3 * static_cast<size_t>(dstride), 0.0);
-  istore.assign(4 * static_cast<size_t>(istride), 0);
-  r2 = dstore.data();
-  fs = r2 + dstride;
-  e = fs + dstride;
-  ib = istore.data();
-  ra = ib + istride;
-  rj = ra + istride;
-  rfirst = rj + istride;    // a row has at least one entry: at most entries + 1 rows bounds
-  // a grain pair in the batch has at least one entry
-  first.resize(entries + 1);
-  eps2.resize(entries);
-  shift.resize(entries);
-  ca.resize(maxpatch);
-  cb.resize(maxpatch);
-}
 
 PairCoulPatch::PairTerms PairCoulPatch::pair_terms(double radi, double radj) const
 {
@@ -262,205 +244,143 @@ PairCoulPatch::PairTerms PairCoulPatch::pair_terms(double radi, double radj) con
 }
 
 /* ----------------------------------------------------------------------
-   append to the batch, from entry n on, the patch pairs of grains i and j
-   within the cut-off, as grain pair number g; returns the new entry count.
-   Branch-free compaction: every candidate is written at slot n, and n only
-   advances for those inside (the caller guarantees room for all of them).
-   Only b and r^2 are stored (about 3 candidates in 4 fall outside); the
-   entries of one patch a form a row (nr rows so far).
+   the charged patches of this step in blocks of LANES (tribo_patch_kernel.h)
 ------------------------------------------------------------------------- */
 
-int PairCoulPatch::collect(int i, int j, const PairTerms &t, int n, int g, int &nr)
+void PairCoulPatch::gather_blocks()
 {
+  const int nall = atom->nlocal + atom->nghost;
   const int *start = fix->cp_start_ptr();
-  const Patch *p = pp.data();
-  const double *xi = atom->x[i], *xj = atom->x[j];
-  const double *radius = atom->radius;
-  int *ca = batch.ca.data(), *cb = batch.cb.data();
-
-  // j's patches that can reach grain i, and i's that can reach grain j
-  const double reach_i = (t.rc + radius[i]) * (t.rc + radius[i]);
+  const double *px = fix->cp_x_ptr(), *py = fix->cp_y_ptr(), *pz = fix->cp_z_ptr();
+  const double *pq = fix->cp_q_ptr();
+  bstart.resize(nall + 1);
   int nb = 0;
-  for (int m = start[j]; m < start[j + 1]; m++) {
-    const double dx = p[m].x - xi[0], dy = p[m].y - xi[1], dz = p[m].z - xi[2];
-    cb[nb] = m;
-    nb += (dx * dx + dy * dy + dz * dz <= reach_i) ? 1 : 0;
+  for (int i = 0; i < nall; i++) {
+    bstart[i] = nb;
+    nb += (start[i + 1] - start[i] + LANES - 1) / LANES;
   }
-  if (nb == 0) return n;
-  const double reach_j = (t.rc + radius[j]) * (t.rc + radius[j]);
-  int na = 0;
-  for (int m = start[i]; m < start[i + 1]; m++) {
-    const double dx = p[m].x - xj[0], dy = p[m].y - xj[1], dz = p[m].z - xj[2];
-    ca[na] = m;
-    na += (dx * dx + dy * dy + dz * dz <= reach_j) ? 1 : 0;
-  }
-
-  const int n0 = n;
-  const double rc2 = t.rc * t.rc;
-  int *__restrict ib = batch.ib;
-  double *__restrict br2 = batch.r2;
-  for (int u = 0; u < na; u++) {
-    const int a = ca[u];
-    const double ax = p[a].x, ay = p[a].y, az = p[a].z;
-    const int row = n;
-    for (int v = 0; v < nb; v++) {
-      const int b = cb[v];
-      const double dx = ax - p[b].x, dy = ay - p[b].y, dz = az - p[b].z;
-      const double r2 = dx * dx + dy * dy + dz * dz;
-      ib[n] = b;
-      br2[n] = r2;
-      n += (r2 < rc2) ? 1 : 0;
-    }
-    batch.ra[nr] = a;
-    batch.rj[nr] = j;
-    batch.rfirst[nr] = row;
-    nr += (n > row) ? 1 : 0;
-  }
-  if (n > n0) {
-    batch.first[g] = n0;
-    batch.eps2[g] = t.eps2;
-    batch.shift[g] = t.shift;
-  }
-  return n;
-}
-
-// the kernel over the batch's ng grain pairs (n entries), per unit k_e q_a q_b: no branches,
-// no scatter; vectorised (this file is compiled with -fno-math-errno, see CMakeLists.txt)
-template <int STYLE, bool SOFT>
-void PairCoulPatch::evaluate(int ng, int n)
-{
-  const double *__restrict r2 = batch.r2;
-  double *__restrict fs = batch.fs;
-  double *__restrict en = batch.e;
-  const double lambinv = (STYLE == CUT_YUKAWA) ? 1.0 / kernel.lambda : 0.0;
-  int *first = batch.first.data();
-  first[ng] = n;
-  if (STYLE != CUT_SHIFTED && soften_factor == 0.0) {
-    // the same terms for every grain pair: one flat loop over the batch
-    const double eps2 = soften_eps * soften_eps;
-    const ShiftTerms none;
-    for (int k = 0; k < n; k++) {
-      double e;
-      fs[k] = patch_kernel<STYLE, SOFT>(r2[k], eps2, 1.0, none, lambinv, e);
-      en[k] = e;
-    }
-    return;
-  }
-  for (int g = 0; g < ng; g++) {
-    const double eps2 = batch.eps2[g];
-    const ShiftTerms shift = batch.shift[g];
-    for (int k = first[g]; k < first[g + 1]; k++) {
-      double e;
-      fs[k] = patch_kernel<STYLE, SOFT>(r2[k], eps2, 1.0, shift, lambinv, e);
-      en[k] = e;
+  bstart[nall] = nb;
+  blocks.resize(nb);
+  for (int i = 0; i < nall; i++) {
+    for (int b = bstart[i]; b < bstart[i + 1]; b++) {
+      PatchBlock &blk = blocks[b];
+      const int m0 = start[i] + (b - bstart[i]) * LANES;
+      const int n = std::min(LANES, start[i + 1] - m0);
+      for (int l = 0; l < LANES; l++) {
+        const bool used = l < n;
+        blk.x[l] = used ? px[m0 + l] : FAR_LANE;
+        blk.y[l] = used ? py[m0 + l] : FAR_LANE;
+        blk.z[l] = used ? pz[m0 + l] : FAR_LANE;
+        blk.q[l] = used ? pq[m0 + l] : 0.0;
+      }
     }
   }
 }
 
 /* ----------------------------------------------------------------------
-   add the batch's forces to the patches (+F on a, -F on b) and tally the
+   neighbours of grain i within reach (r_cut + R_i + R_j) that carry charge,
+   with their pair terms, into reach[] (branch-free: each neighbour is
+   written, the count advances for those that qualify); returns their number
+------------------------------------------------------------------------- */
+
+int PairCoulPatch::reach_of(int i)
+{
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const int *jlist = list->firstneigh[i];
+  const int jnum = list->numneigh[i];
+  if (static_cast<int>(reach.size()) < jnum + 1) {
+    reach.resize(jnum + 1);
+    epair.resize(jnum + 1);
+    jreach.resize(jnum + 1);
+  }
+  const double xi = x[i][0], yi = x[i][1], zi = x[i][2], radi = radius[i];
+  const int *bs = bstart.data();
+  int nreach = 0;
+  for (int jj = 0; jj < jnum; jj++) {
+    const int j = jlist[jj] & NEIGHMASK;
+    const double dx = xi - x[j][0], dy = yi - x[j][1], dz = zi - x[j][2];
+    const double radj = radius[j];
+    const PairTerms p = pair_terms(radi, radj);
+    const double span = p.rc + radi + radj;
+    ReachTerms &t = reach[nreach];
+    t.b0 = bs[j];
+    t.b1 = bs[j + 1];
+    t.cx = x[j][0];
+    t.cy = x[j][1];
+    t.cz = x[j][2];
+    t.reach2 = (p.rc + radj) * (p.rc + radj);
+    t.rc2 = p.rc * p.rc;
+    t.eps2 = p.eps2;
+    t.shift = p.shift;
+    jreach[nreach] = j;
+    const bool in = (dx * dx + dy * dy + dz * dz <= span * span) && t.b1 > t.b0;
+    nreach += in ? 1 : 0;
+  }
+  for (int r = 0; r < nreach; r++) epair[r] = 0.0;
+  return nreach;
+}
+
+/* ----------------------------------------------------------------------
    energy of grain i's pairs (pairs with a ghost count half with newton off,
    as LAMMPS does)
 ------------------------------------------------------------------------- */
 
-double PairCoulPatch::scatter(int i, int nr, int n, int newton_pair)
+double PairCoulPatch::pair_energies(int i, int nreach, int newton_pair)
 {
-  const int *ib = batch.ib, *ra = batch.ra, *rj = batch.rj, *rfirst = batch.rfirst;
-  const double *fs = batch.fs, *en = batch.e;
-  const Patch *p = pp.data();
-  double *fx = fpx.data(), *fy = fpy.data(), *fz = fpz.data();
   const int nlocal = atom->nlocal;
-  batch.rfirst[nr] = n;
   double energy = 0.0;
-  for (int r = 0; r < nr; r++) {
-    // the row's force on a is summed in registers, b's are all different within a row
-    const int a = ra[r];
-    const double ax = p[a].x, ay = p[a].y, az = p[a].z, kqa = kernel.ke * p[a].q;
-    double fax = 0.0, fay = 0.0, faz = 0.0, erow = 0.0;
-    for (int k = rfirst[r]; k < rfirst[r + 1]; k++) {
-      const int b = ib[k];
-      const double kq = kqa * p[b].q;
-      const double f = kq * fs[k];
-      const double gx = f * (ax - p[b].x), gy = f * (ay - p[b].y), gz = f * (az - p[b].z);
-      fax += gx;
-      fay += gy;
-      faz += gz;
-      fx[b] -= gx;
-      fy[b] -= gy;
-      fz[b] -= gz;
-      erow += kq * en[k];
-    }
-    fx[a] += fax;
-    fy[a] += fay;
-    fz[a] += faz;
-    if (eflag_either) {
-      const int j = rj[r];
-      const bool full = newton_pair || j < nlocal;
-      energy += full ? erow : 0.5 * erow;
-      if (eflag_atom) {
-        eatom[i] += 0.5 * erow;
-        if (full) eatom[j] += 0.5 * erow;
-      }
+  for (int r = 0; r < nreach; r++) {
+    const int j = jreach[r];
+    const bool full = newton_pair || j < nlocal;
+    energy += full ? epair[r] : 0.5 * epair[r];
+    if (eflag_atom) {
+      eatom[i] += 0.5 * epair[r];
+      if (full) eatom[j] += 0.5 * epair[r];
     }
   }
   return energy;
 }
 
 /* ----------------------------------------------------------------------
-   all grain pairs of the neighbour list into the patch forces; returns the
+   all grains of the neighbour list into the patch forces; returns the
    energy of this rank's pairs
 ------------------------------------------------------------------------- */
 
-template <int STYLE, bool SOFT>
-double PairCoulPatch::loop_pairs(int newton_pair)
+// the vectorised kernel of one grain: AVX-512 intrinsics where the CPU has them (not for
+// yukawa, whose exponential they lack), else the generic code (tribo_patch_kernel.h)
+template <int STYLE, bool SOFT, bool EFLAG>
+PairCoulPatch::GrainKernel PairCoulPatch::kernel_for() const
 {
-  double **x = atom->x;
-  const double *radius = atom->radius;
-  const int *start = fix->cp_start_ptr();
+#if TRIBODEM_AVX512_PATH
+  if constexpr (STYLE != CUT_YUKAWA)
+    if (use_avx512) return &grain_patch_forces_avx512<STYLE, SOFT, EFLAG>;
+#endif
+  return &grain_patch_forces<STYLE, SOFT, EFLAG>;
+}
+
+template <int STYLE, bool SOFT>
+double PairCoulPatch::loop_grains(int newton_pair)
+{
   const int inum = list->inum;
   const int *ilist = list->ilist;
-  const int *numneigh = list->numneigh;
-  int **firstneigh = list->firstneigh;
-  const int cap = batch.cap;
+  const double ke = kernel.ke;
+  const double lambinv = (STYLE == CUT_YUKAWA) ? 1.0 / kernel.lambda : 0.0;
   double energy = 0.0;
-
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
-    const int ni = start[i + 1] - start[i];
-    if (ni == 0) continue;    // only charged grains cost work
-    // pass 1, neighbours in reach: short iterations whose (cache-missing) loads the CPU
-    // overlaps; their patches are prefetched for pass 2
-    const int *jlist = firstneigh[i];
-    if (static_cast<int>(jreach.size()) < numneigh[i]) jreach.resize(numneigh[i]);
-    int *jr = jreach.data();
-    int nreach = 0;
-    for (int jj = 0; jj < numneigh[i]; jj++) {
-      const int j = jlist[jj] & NEIGHMASK;
-      const double dx = x[i][0] - x[j][0], dy = x[i][1] - x[j][1], dz = x[i][2] - x[j][2];
-      const double reach = pair_cutoff(radius[i], radius[j]) + radius[i] + radius[j];
-      if (dx * dx + dy * dy + dz * dz > reach * reach || start[j] == start[j + 1]) continue;
-      jr[nreach++] = j;
-      const char *first = reinterpret_cast<const char *>(pp.data() + start[j]);
-      const char *last = reinterpret_cast<const char *>(pp.data() + start[j + 1]);
-      for (const char *c = first; c < last; c += 64) __builtin_prefetch(c);
+    if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
+    const int nreach = reach_of(i);
+    if (nreach == 0) continue;
+    scratch.reserve(bstart[i + 1] - bstart[i], nreach);
+    const auto args = std::make_tuple(blocks.data(), fblocks.data(), bstart[i], bstart[i + 1], reach.data(), nreach,
+                                      ke, lambinv, epair.data(), scratch.work.data(), scratch.acc.data());
+    if (eflag_either) {
+      std::apply(kernel_for<STYLE, SOFT, true>(), args);
+      energy += pair_energies(i, nreach, newton_pair);
+    } else {
+      std::apply(kernel_for<STYLE, SOFT, false>(), args);
     }
-    // pass 2: patch pairs into batches
-    int n = 0, g = 0, nr = 0;
-    for (int r = 0; r < nreach; r++) {
-      const int j = jr[r];
-      const int nj = start[j + 1] - start[j];
-      const PairTerms t = pair_terms(radius[i], radius[j]);
-      if (n + ni * nj > cap) {    // full: evaluate what is there (cap >= maxpatch^2)
-        evaluate<STYLE, SOFT>(g, n);
-        energy += scatter(i, nr, n, newton_pair);
-        n = g = nr = 0;
-      }
-      const int n0 = n;
-      n = collect(i, j, t, n, g, nr);
-      g += (n > n0) ? 1 : 0;
-    }
-    evaluate<STYLE, SOFT>(g, n);
-    energy += scatter(i, nr, n, newton_pair);
   }
   return energy;
 }
@@ -480,27 +400,15 @@ void PairCoulPatch::with_kernel(Fn &&fn) const
   else soft ? fn(Y(), On()) : fn(Y(), Off());
 }
 
-void PairCoulPatch::gather_patches()
-{
-  const int nall = atom->nlocal + atom->nghost;
-  const int npatch = fix->cp_start_ptr()[nall];
-  const double *px = fix->cp_x_ptr(), *py = fix->cp_y_ptr(), *pz = fix->cp_z_ptr();
-  const double *pq = fix->cp_q_ptr();
-  pp.resize(npatch);
-  for (int m = 0; m < npatch; m++) pp[m] = Patch{px[m], py[m], pz[m], pq[m]};
-  pp_step = update->ntimestep;
-}
-
-// patch forces of this step (fpx, fpy, fpz); returns the energy
+// patch forces of this step (fblocks); returns the energy
 double PairCoulPatch::patch_forces(int newton_pair)
 {
-  const int nall = atom->nlocal + atom->nghost;
-  const size_t npatch = fix->cp_start_ptr()[nall];
-  for (auto *v : {&fpx, &fpy, &fpz}) v->assign(npatch, 0.0);
-  gather_patches();
+  fix->ensure_patch_positions();
+  gather_blocks();
+  fblocks.assign(blocks.size(), ForceBlock{});
   double energy = 0.0;
   with_kernel([&](auto style, auto soft) {
-    energy = loop_pairs<decltype(style)::value, decltype(soft)::value>(newton_pair);
+    energy = loop_grains<decltype(style)::value, decltype(soft)::value>(newton_pair);
   });
   return energy;
 }
@@ -519,13 +427,16 @@ void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, 
     if (start[i] == start[i + 1]) continue;
     double fsum[3] = {0.0, 0.0, 0.0}, tsum[3] = {0.0, 0.0, 0.0};
     for (int a = start[i]; a < start[i + 1]; a++) {
+      const ForceBlock &fb = fblocks[bstart[i] + (a - start[i]) / LANES];
+      const int l = (a - start[i]) % LANES;
+      const double fa[3] = {fb.x[l], fb.y[l], fb.z[l]};
       const double lx = px[a] - x[i][0], ly = py[a] - x[i][1], lz = pz[a] - x[i][2];
-      fsum[0] += fpx[a];
-      fsum[1] += fpy[a];
-      fsum[2] += fpz[a];
-      tsum[0] += ly * fpz[a] - lz * fpy[a];
-      tsum[1] += lz * fpx[a] - lx * fpz[a];
-      tsum[2] += lx * fpy[a] - ly * fpx[a];
+      fsum[0] += fa[0];
+      fsum[1] += fa[1];
+      fsum[2] += fa[2];
+      tsum[0] += ly * fa[2] - lz * fa[1];
+      tsum[1] += lz * fa[0] - lx * fa[2];
+      tsum[2] += lx * fa[1] - ly * fa[0];
     }
     for (int k = 0; k < 3; k++) {
       f[i][k] += fsum[k];
@@ -631,34 +542,35 @@ void PairCoulPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
 /* ----------------------------------------------------------------------
    single(): energy of grains i and j; fforce is the central part of the
    force on i (F_i . del / r^2, del = x_i - x_j); svector holds the full
-   force on i and the torques on i and j. The same batch code as compute().
+   force on i and the torques on i and j. Pair by pair with the kernel of
+   compute() (patch_kernel).
 ------------------------------------------------------------------------- */
 
 double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double, double &fforce)
 {
   double fi[3] = {0.0, 0.0, 0.0}, ti[3] = {0.0, 0.0, 0.0}, tj[3] = {0.0, 0.0, 0.0};
-  const double *radius = atom->radius;
+  fix->ensure_patch_positions();
   const int *start = fix->cp_start_ptr();
+  const double *px = fix->cp_x_ptr(), *py = fix->cp_y_ptr(), *pz = fix->cp_z_ptr();
+  const double *pq = fix->cp_q_ptr();
   double **x = atom->x;
+  const PairTerms t = pair_terms(atom->radius[i], atom->radius[j]);
+  const double rc2 = t.rc * t.rc;
   double e = 0.0;
-  if (start[i] != start[i + 1] && start[j] != start[j + 1]) {
-    // the packed patches are those of the last compute(); refreshed for a new step
-    if (pp_step != update->ntimestep) gather_patches();
-    int nr = 0;
-    const int n = collect(i, j, pair_terms(radius[i], radius[j]), 0, 0, nr);
-    const int ng = n > 0 ? 1 : 0;
-    with_kernel([&](auto style, auto soft) { evaluate<decltype(style)::value, decltype(soft)::value>(ng, n); });
-    batch.rfirst[nr] = n;
-    const Patch *p = pp.data();
-    for (int r = 0; r < nr; r++) {
-      const int a = batch.ra[r];
-      const double la[3] = {p[a].x - x[i][0], p[a].y - x[i][1], p[a].z - x[i][2]};
-      for (int k = batch.rfirst[r]; k < batch.rfirst[r + 1]; k++) {
-        const int b = batch.ib[k];
-        const double kq = kernel.ke * p[a].q * p[b].q;
-        const double f = kq * batch.fs[k];
-        const double g[3] = {f * (p[a].x - p[b].x), f * (p[a].y - p[b].y), f * (p[a].z - p[b].z)};
-        const double lb[3] = {p[b].x - x[j][0], p[b].y - x[j][1], p[b].z - x[j][2]};
+  with_kernel([&](auto style, auto soft) {
+    constexpr int STYLE = decltype(style)::value;
+    const double lambinv = (STYLE == CUT_YUKAWA) ? 1.0 / kernel.lambda : 0.0;
+    for (int a = start[i]; a < start[i + 1]; a++)
+      for (int b = start[j]; b < start[j + 1]; b++) {
+        const double d[3] = {px[a] - px[b], py[a] - py[b], pz[a] - pz[b]};
+        const double r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        if (r2 >= rc2) continue;
+        double eab;
+        const double f = patch_kernel<STYLE, decltype(soft)::value>(r2, t.eps2, kernel.ke * pq[a] * pq[b],
+                                                                    t.shift, lambinv, eab);
+        const double g[3] = {f * d[0], f * d[1], f * d[2]};
+        const double la[3] = {px[a] - x[i][0], py[a] - x[i][1], pz[a] - x[i][2]};
+        const double lb[3] = {px[b] - x[j][0], py[b] - x[j][1], pz[b] - x[j][2]};
         for (int c = 0; c < 3; c++) fi[c] += g[c];
         ti[0] += la[1] * g[2] - la[2] * g[1];
         ti[1] += la[2] * g[0] - la[0] * g[2];
@@ -666,10 +578,9 @@ double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double,
         tj[0] -= lb[1] * g[2] - lb[2] * g[1];
         tj[1] -= lb[2] * g[0] - lb[0] * g[2];
         tj[2] -= lb[0] * g[1] - lb[1] * g[0];
-        e += kq * batch.e[k];
+        e += eab;
       }
-    }
-  }
+  });
   const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
   fforce = (rsq > 0.0) ? (fi[0] * del[0] + fi[1] * del[1] + fi[2] * del[2]) / rsq : 0.0;
   for (int k = 0; k < 3; k++) {
@@ -683,8 +594,8 @@ double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double,
 double PairCoulPatch::memory_usage()
 {
   double bytes = Pair::memory_usage();
-  bytes += static_cast<double>(batch.cap) * (4 * sizeof(int) + 4 * sizeof(double) + sizeof(ShiftTerms));
-  bytes += static_cast<double>(fpx.capacity()) * 3 * sizeof(double);
+  bytes += static_cast<double>(blocks.capacity()) * sizeof(PatchBlock);
+  bytes += static_cast<double>(fblocks.capacity()) * sizeof(ForceBlock);
   bytes += static_cast<double>(maxheld) * 6 * sizeof(double);
   return bytes;
 }

@@ -10,6 +10,7 @@
 #include "pair.h"
 
 #include "tribo_coulomb.h"
+#include "tribo_patch_kernel.h"
 
 #include <string>
 #include <vector>
@@ -51,43 +52,30 @@ class PairCoulPatch : public Pair {
   void multirate_compute();
   void measure_staleness(int nlocal, double **held);
 
-  // Patch-pair batch of one grain i (see the .cpp header): candidate patch pairs of i with
-  // its neighbours, compacted to those within r_cut, then one branch-free kernel loop.
+  // per-step patch data in blocks of LANES (tribo_patch_kernel.h): the charged patches of
+  // grain i are blocks bstart[i] .. bstart[i+1]-1; the force on each patch in the same layout
   struct PairTerms {
     double rc, eps2;
     TriboDEM::ShiftTerms shift;
   };
-  struct Batch {
-    int cap = 0;                         // entries
-    std::vector<double> dstore;          // the double arrays below, staggered by a cache line
-    std::vector<int> istore;             // (same-set conflicts in L1 otherwise)
-    int *ib;                             // per entry: patch b (fix's charged-patch index)
-    double *r2, *fs, *e;                 // squared distance; kernel per unit k_e q_a q_b
-    // per row (one patch a of grain i, entries rfirst[r] .. rfirst[r+1]-1): a, partner grain
-    int *ra, *rj, *rfirst;
-    // per grain pair (entries first[g] .. first[g+1]-1): softening^2, shift terms
-    std::vector<int> first;
-    std::vector<double> eps2;
-    std::vector<TriboDEM::ShiftTerms> shift;
-    std::vector<int> ca, cb;             // candidate patches of one grain pair
-    void reserve(int entries, int maxpatch);
-  } batch;
-  std::vector<double> fpx, fpy, fpz;     // force per charged patch (owned + ghost grains)
-  // the fix's charged patches packed per patch (x, y, z, q): one grain's patches are adjacent
-  // cache lines, which the pair loop prefetches for the neighbours in reach
-  struct Patch {
-    double x, y, z, q;
-  };
-  std::vector<Patch> pp;
-  bigint pp_step;
-  std::vector<int> jreach;    // neighbours of one grain within reach
-  void gather_patches();
+  std::vector<TriboDEM::PatchBlock> blocks;
+  std::vector<TriboDEM::ForceBlock> fblocks;
+  std::vector<int> bstart;
+  bool use_avx512;    // see init_style()
+  std::vector<TriboDEM::ReachTerms> reach;    // neighbours of one grain within reach
+  std::vector<double> epair;                  // their pair energies
+  std::vector<int> jreach;                    // their local indices
+  TriboDEM::KernelScratch scratch;
+  void gather_blocks();
 
   PairTerms pair_terms(double radi, double radj) const;
-  int collect(int i, int j, const PairTerms &t, int n, int g, int &nr);
-  template <int STYLE, bool SOFT> void evaluate(int ng, int n);
-  template <int STYLE, bool SOFT> double loop_pairs(int newton_pair);
-  double scatter(int i, int nr, int n, int newton_pair);
+  int reach_of(int i);
+  using GrainKernel = void (*)(const TriboDEM::PatchBlock *, TriboDEM::ForceBlock *, int, int,
+                              const TriboDEM::ReachTerms *, int, double, double, double *,
+                              TriboDEM::KernelScratch::Work *, TriboDEM::ForceBlock *);
+  template <int STYLE, bool SOFT, bool EFLAG> GrainKernel kernel_for() const;
+  template <int STYLE, bool SOFT> double loop_grains(int newton_pair);
+  double pair_energies(int i, int nreach, int newton_pair);
   template <class Fn> void with_kernel(Fn &&fn) const;
   double patch_forces(int newton_pair);
   void patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const;

@@ -62,6 +62,21 @@ def test_options_reach_the_deck():
     assert "cutoff shifted rcut/diameter 1.5" in deck("tribo-mono", screening="shifted", coulomb_cutoff=1.5)
 
 
+def test_multirate_option_reaches_the_deck_with_its_error_output():
+    exact = deck("tribo-mono")
+    assert "soften/radius 0.5\n" in exact and "coul_multirate" not in exact
+    text = deck("tribo-mono", coulomb_every=10)
+    assert "coul/patch tribo cutoff hard rcut/diameter 1 soften/radius 0.5 every 10\n" in text
+    assert "compute         coul_multirate all pair coul/patch" in text
+    assert "c_coul_multirate[1] c_coul_multirate[2] file coulomb_multirate.dat" in text
+    # the compute exists before thermo_style names it (LAMMPS checks at thermo_style)
+    assert text.index("compute         coul_multirate") < text.index("thermo_style")
+
+
+def test_multirate_period_must_be_positive(driver_cli, rejected, tmp_path):
+    rejected(driver_cli("drum", "--set", "coulomb_every=0", "--out", "x"), "coulomb_every", tmp_path / "x")
+
+
 def test_q_max_must_be_a_multiple_of_dq():
     from driver.config import ConfigError
 
@@ -124,6 +139,21 @@ def test_tribo_run_summary_has_the_charge_results(tribo_run):
     assert summary["Q_transferred"] == pytest.approx(2 * params["dq"] * summary["n_transfers"], rel=1e-9)
     for name in ("charge_time.png", "charge_histogram.png", "patches.png", "snapshot.png"):
         assert (tribo_run / name).is_file()
+
+
+@pytest.mark.mpi
+def test_multirate_run_reports_the_change_of_its_held_forces(finished_run):
+    """coulomb_every = 5: the run charges as before (conservation, cap) and its summary carries
+    the RMS change of the patch forces between refreshes, which is finite and below the force."""
+    run = finished_run("multirate", ["drum", "--preset", "tribo-mono", "--set", "coulomb_every=5",
+                                     "--set", "settle_time=0.1", "--set", "run_time=0.4",
+                                     "--set", "transient_time=0.1", "--set", "dump_interval=0.05"])
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["coulomb_every"] == 5
+    assert 0.0 < summary["coulomb_force_change_last"] < 1.0
+    assert 0.0 < summary["coulomb_force_change_mean"] < 1.0
+    assert summary["Q_net"] == 0.0 and summary["Q_transferred"] > 0
+    assert summary["patch_sign_violations"] == 0
 
 
 @pytest.mark.mpi

@@ -191,8 +191,9 @@ def jittered_lattice(seed=4, L=6.0, m=4):
     return "\n".join(lines + ["set type 1 diameter 1.0", "set type 2 diameter 1.4"] + spins)
 
 
-def brute_force(res, style, rc_factor, lam=0.3, L=6.0):
-    """Independent O(N^2 n^2) sum over all patch pairs (all periodic images)."""
+def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
+    """Independent O(N^2 n^2) sum over all patch pairs (all periodic images); soften: Plummer
+    length in units of the pair's mean radius (soften/radius)."""
     x = np.array(res["x"])
     rad = np.array(res["radius"])
     fixarr = np.array(res["fix"])
@@ -220,8 +221,14 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0):
         d = dx + la[:, None, :] - lb[None, :, :]
         r = np.linalg.norm(d, axis=2)
         qq = qa[:, None] * qb[None, :] * (r < rc)
+        eps2 = (soften * 0.5 * (rad[a] + rad[b])) ** 2
+        s = np.sqrt(r ** 2 + eps2)
         if style == "hard":
-            fs, e = qq / r ** 3, qq / r
+            fs, e = qq / s ** 3, qq / s
+        elif style == "shifted":
+            sc = np.sqrt(rc ** 2 + eps2)
+            fs = qq * (1 / s ** 3 - rc / sc ** 3 / r)
+            e = qq * (1 / s - 1 / sc + (r - rc) * rc / sc ** 3)
         else:
             s = np.exp(-r / lam)
             fs, e = qq * s * (1 / r ** 2 + 1 / (lam * r)) / r, qq * s / r
@@ -236,11 +243,20 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0):
     return f, t, energy
 
 
-@pytest.mark.parametrize("style,cut,newton", [("hard", "rcut/diameter 1.0", "on"),
-                                              ("yukawa", "cutoff yukawa 0.3 rcut/diameter 1.2", "on"),
-                                              ("hard", "rcut/diameter 1.0 every 4", "on"),
-                                              ("hard", "rcut/diameter 1.0", "off")])
-def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, style, cut, newton):
+@pytest.mark.parametrize("style,cut,newton,kernel", [
+    ("hard", "rcut/diameter 1.0", "on", "auto"),
+    ("hard", "rcut/diameter 1.0", "on", "generic"),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "auto"),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "generic"),
+    ("hard", "rcut/diameter 1.0 soften/radius 0.5", "on", "auto"),
+    ("yukawa", "cutoff yukawa 0.3 rcut/diameter 1.2", "on", "auto"),
+    ("hard", "rcut/diameter 1.0 every 4", "on", "auto"),
+    ("hard", "rcut/diameter 1.0", "off", "auto")])
+def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel):
+    """Mixed 8- and 16-patch grains (one and two blocks of the vectorised kernel), both kernel
+    paths: `auto` is the AVX-512 code where the CPU has it, `generic` the portable one."""
+    if kernel == "generic":
+        monkeypatch.setenv("TRIBODEM_GENERIC_KERNEL", "1")
     results = {}
     script = (MANY_GRAINS.replace("CUTOFF", cut).replace("CREATE", jittered_lattice())
               .replace("NEWTON", f"newton {newton}"))
@@ -257,7 +273,8 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, style, cut,
     # Newton's third law overall, and agreement with the independent sum (patches rotated
     # by the fix's quaternions)
     assert np.allclose(f1.sum(axis=0), 0.0, atol=1e-12 * fscale)
-    fb, tb, eb = brute_force(r1, style, 1.0 if style == "hard" else 1.2)
+    fb, tb, eb = brute_force(r1, style, 1.2 if style == "yukawa" else 1.0,
+                             soften=0.5 if "soften" in cut else 0.0)
     assert np.allclose(f1, fb, rtol=0, atol=1e-9 * fscale)
     assert np.allclose(t1, tb, rtol=0, atol=1e-9 * np.abs(tb).max())
     assert np.isclose(r1["pe"], eb, rtol=1e-10)

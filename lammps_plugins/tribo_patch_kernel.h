@@ -1,0 +1,260 @@
+/* ----------------------------------------------------------------------
+   Patch-patch Coulomb forces of one grain with its neighbours, vectorised
+   over blocks of LANES patches (used by pair coul/patch; no LAMMPS
+   dependency). The law per patch pair is patch_kernel (tribo_coulomb.h).
+
+   Layout: the charged patches of every grain (owned and ghost) are packed
+   into blocks of LANES patches, x/y/z/q per lane (structure of arrays);
+   unused lanes have q = 0 and a position far from everything, so they fall
+   outside every cut-off. A grain with up to LANES charged patches is one
+   block: the patches of two grains then meet as one patch a against one
+   block, LANES pairs per vector instruction with no gather or scatter, and
+   the force on the block's patches accumulates lane by lane (Newton's
+   third law pair by pair: +F on a, -F on b).
+
+   A patch a of grain i is paired with neighbour j only if it is within
+   r_cut + R_j of j's centre: patches sit on the surface of j, so a patch
+   farther away meets none of them (exact pruning). Whether a pair counts
+   is decided by r^2 < r_cut^2 alone, as in the scalar definition.
+------------------------------------------------------------------------- */
+
+#ifndef TRIBODEM_TRIBO_PATCH_KERNEL_H
+#define TRIBODEM_TRIBO_PATCH_KERNEL_H
+
+#include "tribo_coulomb.h"
+
+#include <vector>
+
+namespace TriboDEM {
+
+constexpr int LANES = 8;
+// far from every grain: unused lanes are outside every cut-off (its square is still finite)
+constexpr double FAR_LANE = 1.0e100;
+
+struct alignas(64) PatchBlock {
+  double x[LANES], y[LANES], z[LANES], q[LANES];
+};
+
+struct alignas(64) ForceBlock {
+  double x[LANES], y[LANES], z[LANES];
+};
+
+// a neighbour j of grain i within reach, with the terms of the grain pair
+struct ReachTerms {
+  int b0, b1;             // j's blocks
+  double cx, cy, cz;      // j's centre
+  double reach2;          // (r_cut + R_j)^2
+  double rc2, eps2;       // cut-off^2, softening^2 of the pair
+  ShiftTerms shift;       // shifted-force terms of the pair
+};
+
+// Runtime dispatch to the widest vectors the CPU has (AVX-512, AVX2, else the x86-64 baseline);
+// the same arithmetic in every clone.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(TRIBODEM_NO_CLONES)
+#define TRIBODEM_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#define TRIBODEM_AVX512_PATH 1
+#include <immintrin.h>
+#else
+#define TRIBODEM_AVX512_PATH 0
+#define TRIBODEM_CLONES
+#endif
+
+// scratch of grain_patch_forces, sized for grains with up to maxblocks blocks and nreach neighbours
+struct KernelScratch {
+  struct Work {
+    int a, r;    // patch a of grain i (block * LANES + lane), neighbour r
+  };
+  std::vector<Work> work;
+  std::vector<ForceBlock> acc;    // per patch a of i: its force, lane by lane
+  void reserve(int maxblocks, int nreach)
+  {
+    if (static_cast<int>(acc.size()) < maxblocks * LANES) acc.resize(static_cast<size_t>(maxblocks) * LANES);
+    const size_t nwork = static_cast<size_t>(maxblocks) * LANES * nreach;
+    if (work.size() < nwork) work.resize(nwork);
+  }
+};
+
+// pass 1: the (patch a of i, neighbour r) pairs in reach, listed branch-free; zeroes acc
+inline int list_work(const PatchBlock *__restrict blocks, int ib0, int ib1, const ReachTerms *__restrict reach,
+                     int nreach, KernelScratch::Work *__restrict work, ForceBlock *__restrict acc)
+{
+  const int npa = (ib1 - ib0) * LANES;
+  int nw = 0;
+  for (int a = 0; a < npa; a++) {
+    const PatchBlock &pa = blocks[ib0 + a / LANES];
+    const int la = a % LANES;
+    const double ax = pa.x[la], ay = pa.y[la], az = pa.z[la];
+    for (int r = 0; r < nreach; r++) {
+      const double cx = ax - reach[r].cx, cy = ay - reach[r].cy, cz = az - reach[r].cz;
+      work[nw].a = a;
+      work[nw].r = r;
+      nw += (cx * cx + cy * cy + cz * cz <= reach[r].reach2) ? 1 : 0;    // unused lanes: far, never
+    }
+    for (int l = 0; l < LANES; l++) acc[a].x[l] = acc[a].y[l] = acc[a].z[l] = 0.0;
+  }
+  return nw;
+}
+
+// pass 3: each patch a's lane-by-lane force into forces[]
+inline void add_row_forces(ForceBlock *__restrict forces, int ib0, int ib1, const ForceBlock *__restrict acc)
+{
+  const int npa = (ib1 - ib0) * LANES;
+  for (int a = 0; a < npa; a++) {
+    double sx = 0.0, sy = 0.0, sz = 0.0;
+    for (int l = 0; l < LANES; l++) {
+      sx += acc[a].x[l];
+      sy += acc[a].y[l];
+      sz += acc[a].z[l];
+    }
+    ForceBlock &f = forces[ib0 + a / LANES];
+    f.x[a % LANES] += sx;
+    f.y[a % LANES] += sy;
+    f.z[a % LANES] += sz;
+  }
+}
+
+// Forces between the patches of grain i (blocks ib0..ib1-1) and those of its neighbours
+// reach[0..nreach-1], added to forces[] (+F on i's patches, -F on the neighbours'); with EFLAG
+// the energy of each grain pair is added to epair[r]. ke: Coulomb's constant; lambinv: 1/lambda.
+// Three passes: the (patch a, neighbour) pairs in reach are listed first (branch-free), so the
+// vector evaluations that follow have no unpredictable branch between them and overlap.
+template <int STYLE, bool SOFT, bool EFLAG>
+TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, ForceBlock *__restrict forces,
+                                        int ib0, int ib1, const ReachTerms *__restrict reach, int nreach,
+                                        double ke, double lambinv, double *__restrict epair,
+                                        KernelScratch::Work *__restrict work, ForceBlock *__restrict acc)
+{
+  const int nw = list_work(blocks, ib0, ib1, reach, nreach, work, acc);
+  for (int w = 0; w < nw; w++) {
+    const int a = work[w].a;
+    const ReachTerms &t = reach[work[w].r];
+    const PatchBlock &pa = blocks[ib0 + a / LANES];
+    const int la = a % LANES;
+    const double ax = pa.x[la], ay = pa.y[la], az = pa.z[la];
+    const double kqa = ke * pa.q[la];
+    ForceBlock &fa = acc[a];
+    double el[LANES] = {};
+    for (int B = t.b0; B < t.b1; B++) {
+      const PatchBlock &pb = blocks[B];
+      ForceBlock &fb = forces[B];
+      for (int l = 0; l < LANES; l++) {
+        const double dx = ax - pb.x[l], dy = ay - pb.y[l], dz = az - pb.z[l];
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        double e;
+        const double s = patch_kernel<STYLE, SOFT>(r2, t.eps2, kqa * pb.q[l], t.shift, lambinv, e);
+        const bool inside = r2 < t.rc2;
+        const double f = inside ? s : 0.0;
+        const double gx = f * dx, gy = f * dy, gz = f * dz;
+        fa.x[l] += gx;
+        fa.y[l] += gy;
+        fa.z[l] += gz;
+        fb.x[l] -= gx;
+        fb.y[l] -= gy;
+        fb.z[l] -= gz;
+        if (EFLAG) el[l] += inside ? e : 0.0;
+      }
+    }
+    if (EFLAG) {
+      double sum = 0.0;
+      for (int l = 0; l < LANES; l++) sum += el[l];
+      epair[work[w].r] += sum;
+    }
+  }
+  add_row_forces(forces, ib0, ib1, acc);
+}
+
+#if TRIBODEM_AVX512_PATH
+// 1/sqrt(s2) without the divider: 14-bit estimate and two Newton steps (relative error ~1e-16)
+__attribute__((target("avx512f"))) inline __m512d rsqrt_pd(__m512d s2)
+{
+  const __m512d half = _mm512_set1_pd(0.5), three_halves = _mm512_set1_pd(1.5);
+  __m512d y = _mm512_maskz_rsqrt14_pd(0xFF, s2);    // (the unmasked form warns in GCC 12)
+  const __m512d hs = _mm512_mul_pd(half, s2);
+  y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hs, _mm512_mul_pd(y, y), three_halves));
+  y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hs, _mm512_mul_pd(y, y), three_halves));
+  return y;
+}
+
+// The same forces as grain_patch_forces for the hard and shifted cut-offs, with AVX-512
+// intrinsics and rsqrt_pd in place of the square root and division (the divider's throughput
+// bounded the generic code). The caller checks the CPU (__builtin_cpu_supports("avx512f")).
+template <int STYLE, bool SOFT, bool EFLAG>
+__attribute__((target("avx512f"))) void grain_patch_forces_avx512(
+    const PatchBlock *__restrict blocks, ForceBlock *__restrict forces, int ib0, int ib1,
+    const ReachTerms *__restrict reach, int nreach, double ke, double, double *__restrict epair,
+    KernelScratch::Work *__restrict work, ForceBlock *__restrict acc)
+{
+  static_assert(STYLE == CUT_HARD || STYLE == CUT_SHIFTED, "yukawa: generic code only");
+  const int nw = list_work(blocks, ib0, ib1, reach, nreach, work, acc);
+  for (int w = 0; w < nw; w++) {
+    const int a = work[w].a;
+    const ReachTerms &t = reach[work[w].r];
+    const PatchBlock &pa = blocks[ib0 + a / LANES];
+    const int la = a % LANES;
+    const __m512d ax = _mm512_set1_pd(pa.x[la]), ay = _mm512_set1_pd(pa.y[la]), az = _mm512_set1_pd(pa.z[la]);
+    const __m512d kqa = _mm512_set1_pd(ke * pa.q[la]);
+    const __m512d rc2 = _mm512_set1_pd(t.rc2), eps2 = _mm512_set1_pd(t.eps2);
+    ForceBlock &fa = acc[a];
+    __m512d fax = _mm512_load_pd(fa.x), fay = _mm512_load_pd(fa.y), faz = _mm512_load_pd(fa.z);
+    __m512d el = _mm512_setzero_pd();
+    for (int B = t.b0; B < t.b1; B++) {
+      const PatchBlock &pb = blocks[B];
+      ForceBlock &fb = forces[B];
+      const __m512d dx = _mm512_sub_pd(ax, _mm512_load_pd(pb.x));
+      const __m512d dy = _mm512_sub_pd(ay, _mm512_load_pd(pb.y));
+      const __m512d dz = _mm512_sub_pd(az, _mm512_load_pd(pb.z));
+      const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
+      const __mmask8 inside = _mm512_cmp_pd_mask(r2, rc2, _CMP_LT_OQ);
+      const __m512d s2 = SOFT ? _mm512_add_pd(r2, eps2) : r2;
+      const __m512d sinv = rsqrt_pd(s2);
+      const __m512d kq = _mm512_mul_pd(kqa, _mm512_load_pd(pb.q));
+      __m512d fs, e;
+      if (STYLE == CUT_HARD) {
+        e = _mm512_mul_pd(kq, sinv);
+        fs = _mm512_mul_pd(e, _mm512_mul_pd(sinv, sinv));
+      } else {
+        // shifted (tribo_coulomb.h): F = kq (1/s^3 - fc/r), U = kq (1/s - uc + (r - rc) fc)
+        const __m512d fc = _mm512_set1_pd(t.shift.fc), uc = _mm512_set1_pd(t.shift.uc);
+        const __m512d rcv = _mm512_set1_pd(t.shift.rc);
+        __m512d rinv, r;
+        if (SOFT) {
+          // r = 0: the direction is 0, so is the force (finite fscale), as in patch_kernel
+          const __mmask8 nonzero = _mm512_cmp_pd_mask(r2, _mm512_setzero_pd(), _CMP_GT_OQ);
+          rinv = _mm512_maskz_mov_pd(nonzero, rsqrt_pd(r2));
+          r = _mm512_mul_pd(r2, rinv);
+        } else {
+          rinv = sinv;
+          r = _mm512_mul_pd(s2, sinv);
+        }
+        const __m512d s3 = _mm512_mul_pd(sinv, _mm512_mul_pd(sinv, sinv));
+        fs = _mm512_mul_pd(kq, _mm512_fnmadd_pd(fc, rinv, s3));
+        e = _mm512_mul_pd(kq, _mm512_fmadd_pd(_mm512_sub_pd(r, rcv), fc, _mm512_sub_pd(sinv, uc)));
+      }
+      const __m512d f = _mm512_maskz_mov_pd(inside, fs);
+      const __m512d gx = _mm512_mul_pd(f, dx), gy = _mm512_mul_pd(f, dy), gz = _mm512_mul_pd(f, dz);
+      fax = _mm512_add_pd(fax, gx);
+      fay = _mm512_add_pd(fay, gy);
+      faz = _mm512_add_pd(faz, gz);
+      _mm512_store_pd(fb.x, _mm512_sub_pd(_mm512_load_pd(fb.x), gx));
+      _mm512_store_pd(fb.y, _mm512_sub_pd(_mm512_load_pd(fb.y), gy));
+      _mm512_store_pd(fb.z, _mm512_sub_pd(_mm512_load_pd(fb.z), gz));
+      if (EFLAG) el = _mm512_add_pd(el, _mm512_maskz_mov_pd(inside, e));
+    }
+    _mm512_store_pd(fa.x, fax);
+    _mm512_store_pd(fa.y, fay);
+    _mm512_store_pd(fa.z, faz);
+    if (EFLAG) {
+      alignas(64) double lanes[LANES];
+      _mm512_store_pd(lanes, el);
+      double sum = 0.0;
+      for (int l = 0; l < LANES; l++) sum += lanes[l];
+      epair[work[w].r] += sum;
+    }
+  }
+  add_row_forces(forces, ib0, ib1, acc);
+}
+#endif
+
+}    // namespace TriboDEM
+
+#endif
