@@ -1,6 +1,6 @@
 """Benchmark: atom-steps per second of the drum decks, on 1 and 2 MPI ranks.
 
-    ./dev bench [--out benchmarks/latest.json] [--quick]
+    ./dev bench [--out benchmarks/latest.json] [--quick] [--repeat N]
 
 Each case is rendered by the driver (`--render-only`), then run by the wheel's `lmp` under
 `mpirun -np N`; the speed is atoms x steps / loop time of the rotation phase (the last `run`),
@@ -52,9 +52,9 @@ TIMING = {"settle_time": 0.15, "run_time": 0.4, "transient_time": 0.1}
 QUICK = {"settle_time": 0.05, "run_time": 0.1, "transient_time": 0.02}
 # tribocharging drums: small grains (dt ~ 1e-5 s at 8000 grains), so short physical times: the
 # grains (inserted all over the drum) have mostly fallen into the lower half after 0.05 s, and the
-# rotation phase measured is ~500 steps at 8000 grains and ~650 at 800 (larger grains, larger dt)
+# rotation phase measured is ~2000 steps at both sizes (the larger grains have the larger dt)
 TRIBO_TIMING = {"settle_time": 0.05, "transient_time": 0.001}
-TRIBO_RUN_TIME = {800: 0.02, 8000: 0.005}
+TRIBO_RUN_TIME = {800: 0.06, 8000: 0.02}
 TRIBO_QUICK = {"settle_time": 0.005, "run_time": 0.002, "transient_time": 0.0005}
 FIX_TRIBO = re.compile(r"^(fix\s+\S+\s+\S+\s+tribo/patch)", re.MULTILINE)
 
@@ -103,6 +103,12 @@ def speed(deck: Path, ranks: int) -> dict:
     return result
 
 
+def fastest(deck: Path, ranks: int, repeat: int) -> dict:
+    runs = [speed(deck, ranks) for _ in range(max(1, repeat))]
+    best = max(runs, key=lambda run: run["atom_steps_per_second"])
+    return {**best, "repeats": len(runs)}
+
+
 def last_thermo(log: str) -> dict:
     """The last thermo line of the last run, by column name."""
     run = log[:log.rindex("Loop time")]
@@ -123,12 +129,14 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("benchmarks/latest.json"))
     parser.add_argument("--quick", action="store_true", help="very short runs (checks the benchmark itself)")
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="run every case N times and keep the fastest (the least disturbed on a shared machine)")
     args = parser.parse_args(argv)
     results: dict = {}
     with tempfile.TemporaryDirectory(prefix="tribodem-bench-") as tmp:
         for case in args.cases:
             deck = render(case, Path(tmp) / case, args.quick)
-            results[case] = {str(r): speed(deck, r) for r in (1, 2)}
+            results[case] = {str(r): fastest(deck, r, args.repeat) for r in (1, 2)}
             line = ", ".join(f"{r} rank(s): {v['atom_steps_per_second'] / 1e6:.2f} M atom-steps/s" for r, v in results[case].items())
             print(f"{case:<18} {line}", flush=True)
     rate = lambda case, r: results[case][str(r)]["atom_steps_per_second"]  # noqa: E731
@@ -166,7 +174,8 @@ def main(argv=None) -> int:
                  "refreshes relative to their RMS over the measured run, 1 rank); speedup_2ranks_<N>[_every<K>] "
                  "= tribocharging on, 2 ranks over 1.",
     }
-    report = {"machine": machine(), "quick": args.quick, "cases": results, "ratios": ratios, "notes": notes}
+    report = {"machine": machine(), "quick": args.quick, "repeat": args.repeat, "cases": results, "ratios": ratios,
+              "notes": notes}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp_out = args.out.with_suffix(".tmp")
     tmp_out.write_text(json.dumps(report, indent=2) + "\n")
