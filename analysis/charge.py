@@ -186,7 +186,8 @@ def charge_summary(params: dict, log: pd.DataFrame, state: PatchState) -> dict:
 def multirate_summary(run_dir: Path, params: dict) -> dict:
     """The error of the multi-rate patch forces (coulomb_every = K > 1): the RMS change of the
     grains' patch forces between refreshes relative to their RMS, at the last refresh and its
-    mean over the run (docs/pair_coul_patch.md, "Multi-rate update"); empty for K = 1."""
+    mean since the last `run` command started (the runner's last chunk; the pair style resets
+    it at every `run`; docs/pair_coul_patch.md, "Multi-rate update"); empty for K = 1."""
     if int(params.get("coulomb_every", 1)) <= 1 or not params.get("coulomb", True):
         return {}
     path = Path(run_dir) / MULTIRATE_FILE

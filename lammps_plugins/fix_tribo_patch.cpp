@@ -81,7 +81,7 @@ constexpr int MEMORY_AHEAD = 4;      // grains ahead (contact memory rows)
 FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
     pmem(nullptr), npat(nullptr), gentag(nullptr), gen(nullptr),
-    donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), hold_enabled(0), positions_step(-1), counts_stale(1),
+    donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), positions_step(-1), counts_stale(1),
     comm_counts(1), nmax_best(0), list(nullptr), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_local(0), vector_step(-1)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)

@@ -59,11 +59,7 @@ class FixTriboPatch : public Fix {
   const double *cp_q_ptr() const { return cp_q.data(); }
   // per-atom force (3) and torque (3) held by pair coul/patch between multi-rate refreshes;
   // migrates with the atoms (not saved in restarts: the pair refreshes at every run start)
-  double **held_forces()
-  {
-    hold_enabled = 1;
-    return hold;
-  }
+  double **held_forces() { return hold; }
   int max_patches() const { return maxpatch; }
 
   // ---- interface for fix tribo/wall (grain-wall transfers, wall electrostatics) ----
@@ -119,7 +115,6 @@ class FixTriboPatch : public Fix {
   double **best;      // scratch: best attempt key per patch during conflict resolution
   double **out;       // per-atom output array
   double **hold;      // see held_forces()
-  int hold_enabled;
   int ncol;
 
   // ---- charged-patch cache for the pair style ----

@@ -45,7 +45,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <tuple>
 #include <type_traits>
 #include <utility>
 
@@ -366,6 +365,8 @@ double PairCoulPatch::loop_grains(int newton_pair)
   const int *ilist = list->ilist;
   const double ke = kernel.ke;
   const double lambinv = (STYLE == CUT_YUKAWA) ? 1.0 / kernel.lambda : 0.0;
+  // chosen once per step: with or without the pair energies
+  const GrainKernel grain_forces = eflag_either ? kernel_for<STYLE, SOFT, true>() : kernel_for<STYLE, SOFT, false>();
   double energy = 0.0;
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
@@ -373,14 +374,9 @@ double PairCoulPatch::loop_grains(int newton_pair)
     const int nreach = reach_of(i);
     if (nreach == 0) continue;
     scratch.reserve(bstart[i + 1] - bstart[i], nreach);
-    const auto args = std::make_tuple(blocks.data(), fblocks.data(), bstart[i], bstart[i + 1], reach.data(), nreach,
-                                      ke, lambinv, epair.data(), scratch.work.data(), scratch.acc.data());
-    if (eflag_either) {
-      std::apply(kernel_for<STYLE, SOFT, true>(), args);
-      energy += pair_energies(i, nreach, newton_pair);
-    } else {
-      std::apply(kernel_for<STYLE, SOFT, false>(), args);
-    }
+    grain_forces(blocks.data(), fblocks.data(), bstart[i], bstart[i + 1], reach.data(), nreach, ke, lambinv,
+                 epair.data(), scratch.work.data(), scratch.acc.data());
+    if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
   }
   return energy;
 }
