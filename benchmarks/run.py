@@ -12,7 +12,9 @@ Tribocharging cases: the `tribo-mono` drum (3D, periodic axis, p = 0.5, 8 patche
 cut-off one diameter, Plummer softening) with 800 and 8000 grains (radius from fill = 0.5), with
 tribocharging (fix tribo/patch + pair coul/patch) and without (tribo=false, the same grains and
 contact model). With it, every patch starts saturated (`presaturate yes` added to the rendered
-fix line: the driver has no parameter for it), the worst case for the patch forces.
+fix line: the driver has no parameter for it), the worst case for the patch forces (and the
+cheapest for the charging fix, which skips the contacts of grains that cannot transfer any more);
+`tribo8000_charging` is the multi-rate case starting uncharged, the charging fix's full cost.
 """
 
 from __future__ import annotations
@@ -45,6 +47,10 @@ for _n in TRIBO_GRAINS:
     for _name, _tribo in (("on", {"tribo": "true"}), ("off", {"tribo": "false"}),
                           (f"every{MULTIRATE_EVERY}", {"tribo": "true", "coulomb_every": MULTIRATE_EVERY})):
         CASES[f"tribo{_n}_{_name}"] = ("tribo-mono", {"n_grains": _n, "radius": "null", "fill": 0.5, **_tribo})
+# the charging phase at the largest size: like _every<K> but starting uncharged (no presaturate), so
+# the charging fix does all its work (saturated grains cannot transfer: their contacts are skipped)
+CHARGING = f"tribo{TRIBO_GRAINS[-1]}_charging"
+CASES[CHARGING] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_every{MULTIRATE_EVERY}"][1]})
 # tribo-mono's charges are for its 2 mm grains; the smaller grains of these drums get the same
 # surface charge density (dq, q_max proportional to R^2: a material's saturation density)
 TRIBO_MONO_RADIUS, TRIBO_MONO_DQ = 0.002, 4e-11
@@ -74,7 +80,7 @@ def render(case: str, folder: Path, quick: bool) -> Path:
         shutil.rmtree(folder)
         settings.update(dq=f"{dq:.6g}", q_max=f"{10 * float(f'{dq:.6g}'):.6g}")
     deck = render_deck(preset, settings, folder) / "in.drum.lmp"
-    if tribo and overrides["tribo"] == "true":
+    if tribo and overrides["tribo"] == "true" and case != CHARGING:
         text, count = FIX_TRIBO.subn(r"\1 presaturate yes", deck.read_text())
         if count != 1:
             raise RuntimeError(f"{case}: expected one fix tribo/patch command in {deck}, found {count}")
@@ -159,6 +165,8 @@ def main(argv=None) -> int:
             suffix = "" if grains == n else f"_{grains}"
             ratios[f"tribo_over_plain_every{MULTIRATE_EVERY}{suffix}"] = rate(off, 1) / rate(every, 1)
             ratios[f"force_change_every{MULTIRATE_EVERY}{suffix}"] = results[every]["1"]["force_change_mean"]
+        if grains == n and CHARGING in results and off in results:
+            ratios["tribo_over_plain_charging"] = rate(off, 1) / rate(CHARGING, 1)
         for case, key in ((on, f"speedup_2ranks_{grains}"), (off, f"speedup_2ranks_{grains}_off"),
                           (every, f"speedup_2ranks_{grains}_every{MULTIRATE_EVERY}")):
             if case in results:
@@ -168,7 +176,9 @@ def main(argv=None) -> int:
                  "scaled from tribo-mono's by (R / 2 mm)^2 (the same surface charge density); _on has fix "
                  "tribo/patch (p=0.5, 8 patches) + pair coul/patch (hard cut-off 1 diameter, soften/radius 0.5) "
                  "with 'presaturate yes' added to the rendered fix line (every patch charged at q_max: the worst "
-                 "case), _off is tribo=false, _every<K> is _on with the multi-rate update (coulomb_every=K). "
+                 "case for the patch forces; the fix then skips every contact, no grain can transfer), _off is "
+                 "tribo=false, _every<K> is _on with the multi-rate update (coulomb_every=K), _charging is "
+                 "_every<K> starting uncharged (the charging fix's full work; tribo_over_plain_charging). "
                  "tribo_over_plain = cost ratio on/off at the largest N, 1 rank (tribo_over_plain_every<K>: with "
                  "the multi-rate update; force_change_every<K>: its mean RMS change of the patch forces between "
                  "refreshes relative to their RMS over the measured run, 1 rank); speedup_2ranks_<N>[_every<K>] "

@@ -9,7 +9,9 @@
      1. the owner of the LOWER-ID grain of each contact finds the touching
         patch on each side (nearest generator to the line of centres, in body
         frames), consults its memory of the contact and the transfer rule
-        (tribo_transfer.h) and, if a feasible transfer is due, proposes it;
+        (tribo_transfer.h) and, if a feasible transfer is due, proposes it
+        (contacts of two grains that can no longer transfer to each other,
+        open_sides(), are only counted: counts move only towards the cap);
      2. conflicts: a patch takes part in at most one transfer per step. Every
         proposal carries a key (lower ID, higher ID) ordered lexicographically;
         each patch keeps its smallest key (reverse comm with min, then forward
@@ -82,7 +84,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
     pmem(nullptr), npat(nullptr), gentag(nullptr), gen(nullptr),
     donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), positions_step(-1), counts_stale(1),
-    comm_counts(1), nmax_best(0), list(nullptr), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_local(0), vector_step(-1)
+    comm_counts(1), nmax_best(0), list(nullptr), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/patch requires atom style sphere (or a hybrid with sphere): "
@@ -399,6 +401,7 @@ void FixTriboPatch::pre_force(int)
   // reneighbouring is decided collectively, so every rank takes the same branch
   if (neighbor->ago == 0) counts_stale = 1;
   forward_state(counts_stale);
+  if (counts_stale) update_open_sides();
   counts_stale = 0;
   // the pair's patch positions of this step are built on demand (ensure_patch_positions):
   // with a multi-rate pair (every K) only on the steps it computes forces
@@ -410,6 +413,13 @@ void FixTriboPatch::ensure_patch_positions()
   if (positions_step == update->ntimestep) return;
   build_patch_cache();
   positions_step = update->ntimestep;
+}
+
+void FixTriboPatch::update_open_sides()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  open.resize(nall);
+  for (int i = 0; i < nall; i++) open[i] = open_sides(donor[i], count[i], npat[i], cap);
 }
 
 void FixTriboPatch::forward_state(int with_counts)
@@ -456,8 +466,7 @@ void FixTriboPatch::build_patch_cache()
 
 void FixTriboPatch::post_force(int)
 {
-  bigint ncontact = 0;
-  detect_contacts(ncontact);
+  detect_contacts();
 
   // one reduction per step: are there proposals anywhere, and the largest ID (key base);
   // the contact count is reduced only when output asks for it (compute_vector)
@@ -466,7 +475,6 @@ void FixTriboPatch::post_force(int)
   double local[2] = {static_cast<double>(attempts.size()), static_cast<double>(maxtag)};
   double global[2];
   MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_MAX, world);
-  ncontact_local = ncontact;
   // keys (ID_lo, ID_hi) are encoded in one double: exact while (max ID + 1)^2 < 2^53
   if (global[1] > MAX_KEYED_ID)
     error->all(FLERR, "Fix tribo/patch supports atom IDs up to {:.0f}, found {:.0f}", MAX_KEYED_ID,
@@ -486,17 +494,14 @@ void FixTriboPatch::post_force(int)
 }
 
 /* ----------------------------------------------------------------------
-   phase 1: contacts, decided by the owner of the lower-ID grain.
-   The half list with newton off holds every owned-owned pair once and every
-   owned-ghost pair on both ranks, so the owner of the lower ID always sees
-   the contact; a contact whose lower-ID grain is a ghost here is only
-   recorded (its side is updated in phase 3).
+   the listed pairs that touch. STORE: keep, in contacts[], those whose grains
+   can still transfer to each other (open_sides; the contact log wants all),
+   lower-ID grain first, and return their number; else return the number of
+   touching pairs whose lower-ID grain is owned (each contact once globally).
 ------------------------------------------------------------------------- */
 
-void FixTriboPatch::detect_contacts(bigint &ncontact)
+template <bool STORE> bigint FixTriboPatch::scan_contacts()
 {
-  attempts.clear();
-  ncontacts = 0;
   const double *radius = atom->radius;
   const tagint *tag = atom->tag;
   const int *mask = atom->mask;
@@ -505,42 +510,68 @@ void FixTriboPatch::detect_contacts(bigint &ncontact)
   const int *ilist = list->ilist;
   const int *numneigh = list->numneigh;
   int **firstneigh = list->firstneigh;
-
-  if (inum > 0) {
-    // room for every listed pair, so the loop below stores without a branch per pair
-    // (whether a listed pair touches is unpredictable)
-    bigint npairs = 0;
-    for (int ii = 0; ii < inum; ii++) npairs += numneigh[ilist[ii]];
-    if (static_cast<bigint>(contacts.size()) < npairs) contacts.resize(npairs);
-    // rows of atom->x are contiguous: index the block directly (no row-pointer loads)
-    const double *x = atom->x[0];
-    Contact *store = contacts.data();
-    int nc = 0;
-    for (int ii = 0; ii < inum; ii++) {
-      const int i = ilist[ii];
-      if (!(mask[i] & groupbit) || npat[i] == 0) continue;
-      const int *jlist = firstneigh[i];
-      const int jnum = numneigh[i];
-      const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
-      const tagint ti = tag[i];
-      for (int jj = 0; jj < jnum; jj++) {
-        const int j = jlist[jj] & NEIGHMASK;
-        const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
-        const double radsum = ri + radius[j];
-        const bool touch = (dx * dx + dy * dy + dz * dz < radsum * radsum) & ((mask[j] & groupbit) != 0) &
-            (npat[j] != 0) & (tag[j] != ti);
-        // lower ID first, selected by mask (the ID order of a pair is unpredictable)
-        const int lower_i = -static_cast<int>(ti < tag[j]);
-        store[nc] = {(i & lower_i) | (j & ~lower_i), (j & lower_i) | (i & ~lower_i)};
-        nc += touch;
+  // rows of atom->x are contiguous: index the block directly (no row-pointer loads)
+  const double *x = atom->x[0];
+  const int *op = open.data();
+  const int all_open = OPEN_DONOR | OPEN_ACCEPTOR;
+  Contact *store = contacts.data();
+  bigint n = 0;
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    if (!(mask[i] & groupbit) || npat[i] == 0) continue;
+    const int oi = log_contacts ? all_open : op[i];
+    if (STORE && oi == 0) continue;    // a closed grain transfers with nobody
+    const int *jlist = firstneigh[i];
+    const int jnum = numneigh[i];
+    const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
+    const tagint ti = tag[i];
+    for (int jj = 0; jj < jnum; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
+      const double radsum = ri + radius[j];
+      const bool touch = (dx * dx + dy * dy + dz * dz < radsum * radsum) & ((mask[j] & groupbit) != 0) &
+          (npat[j] != 0) & (tag[j] != ti);
+      // lower ID first, selected by mask (the ID order of a pair is unpredictable)
+      const int lower_i = -static_cast<int>(ti < tag[j]);
+      const int lo = (i & lower_i) | (j & ~lower_i);
+      if (STORE) {
+        store[n] = {lo, (j & lower_i) | (i & ~lower_i)};
+        n += touch & can_transfer(oi, log_contacts ? all_open : op[j]);
+      } else {
+        n += touch & (lo < nlocal);
       }
     }
-    ncontacts = nc;
   }
+  return n;
+}
 
+/* ----------------------------------------------------------------------
+   phase 1: contacts, decided by the owner of the lower-ID grain.
+   The half list with newton off holds every owned-owned pair once and every
+   owned-ghost pair on both ranks, so the owner of the lower ID always sees
+   the contact; a contact whose lower-ID grain is a ghost here is only
+   recorded (its side is updated in phase 3).
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::detect_contacts()
+{
+  const int nlocal = atom->nlocal;
+  attempts.clear();
+  ncontacts = 0;
+  if (list->inum > 0) {
+    // room for every listed pair, so the scan stores without a branch per pair
+    // (whether a listed pair touches is unpredictable)
+    bigint npairs = 0;
+    for (int ii = 0; ii < list->inum; ii++) npairs += list->numneigh[list->ilist[ii]];
+    if (static_cast<bigint>(contacts.size()) < npairs) contacts.resize(npairs);
+    ncontacts = static_cast<int>(scan_contacts<true>());
+  }
+  if (ncontacts == 0) {    // e.g. a saturated bed: no contact memory left anywhere
+    std::fill(npartner, npartner + nlocal, 0);
+    return;
+  }
   group_contacts();
   find_touching_patches();
-  ncontact = first[nlocal];
   for (int i = 0; i < nlocal; i++) {
     // the memory rows are read in grain order but are too large for the caches
     if (i + MEMORY_AHEAD < nlocal) {
@@ -835,12 +866,24 @@ void FixTriboPatch::update_output_row(int i, double *q)
    5..4+ntypes net Q per type, 5+ntypes..4+2 ntypes |Q| per type
 ------------------------------------------------------------------------- */
 
+void FixTriboPatch::post_run()
+{
+  const double local = list ? static_cast<double>(scan_contacts<false>()) : 0.0;
+  double global = 0.0;
+  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
+  ncontact_last = static_cast<bigint>(global);
+}
+
 double FixTriboPatch::compute_vector(int n)
 {
   if (vector_step != update->ntimestep) {
     const int ntypes = atom->ntypes;
     std::vector<double> local(3 + 2 * ntypes, 0.0);
-    local[2 + 2 * ntypes] = static_cast<double>(ncontact_local);
+    // contacts at the current positions (those of the last transfer step), counted only when
+    // asked for (the transfer step skips the contacts of closed grains); between runs the
+    // list may be stale: the count taken at the end of the run (post_run) stands
+    const bool in_run = list && update->whichflag != 0;
+    local[2 + 2 * ntypes] = in_run ? static_cast<double>(scan_contacts<false>()) : 0.0;
     const int *type = atom->type;
     for (int i = 0; i < atom->nlocal; i++) {
       if (!(atom->mask[i] & groupbit)) continue;
@@ -862,7 +905,8 @@ double FixTriboPatch::compute_vector(int n)
     vector_cache[0] = global[0] * dq;
     vector_cache[1] = global[1] * dq;
     vector_cache[2] = static_cast<double>(ntransfer_total);
-    vector_cache[3] = global[2 + 2 * ntypes];
+    if (in_run) ncontact_last = static_cast<bigint>(global[2 + 2 * ntypes]);
+    vector_cache[3] = static_cast<double>(ncontact_last);
     for (int t = 0; t < 2 * ntypes; t++) vector_cache[4 + t] = global[2 + t] * dq;
     vector_step = update->ntimestep;
   }

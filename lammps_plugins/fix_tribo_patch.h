@@ -43,6 +43,7 @@ class FixTriboPatch : public Fix {
   void unpack_reverse_comm(int, int *, double *) override;
   void write_restart(FILE *) override;
   void restart(char *) override;
+  void post_run() override;
   double compute_vector(int) override;
   double memory_usage() override;
 
@@ -126,6 +127,10 @@ class FixTriboPatch : public Fix {
   // ghost counts are sent only when some count changed or the ghosts were rebuilt;
   // set collectively (by a global transfer count, reneighbouring, setup, refresh_outputs)
   int counts_stale;
+  // open_sides() of every owned and ghost grain (tribo_transfer.h), derived from the counts
+  // whenever they are forwarded: contacts between grains that can no longer transfer are
+  // skipped (in a saturated bed almost all of them)
+  std::vector<int> open;
   int comm_counts;            // the current COMM_STATE forward comm carries the counts
   std::vector<int> changed;   // owned grains whose counts changed in this step's transfers
   std::vector<int> keyed;     // rows of best[][] that hold a key (reset after resolution)
@@ -134,7 +139,7 @@ class FixTriboPatch : public Fix {
   class NeighList *list;
   int comm_mode;
   bigint ntransfer_total;     // transfers since the fix was defined (global)
-  bigint ncontact_local;      // grain-grain contacts decided here at the last step
+  bigint ncontact_last;       // grain-grain contacts when last counted (global)
   bigint vector_step;         // step of the cached global vector
   std::vector<double> vector_cache;
 
@@ -155,13 +160,15 @@ class FixTriboPatch : public Fix {
   std::vector<int> first, fill, touching;
   std::vector<Contact> grouped;
 
+  void update_open_sides();
   void parse_args(int narg, char **arg);
   void check_feasible();
   int patches_for(int i) const;
   void ensure_patches(int i);
   void init_atom_state(int i);
   void presaturate_atom(int i);
-  void detect_contacts(bigint &ncontact);
+  template <bool STORE> bigint scan_contacts();
+  void detect_contacts();
   void group_contacts();
   void find_touching_patches();
   void settle_grain_contacts(int i, int c0, int c1);

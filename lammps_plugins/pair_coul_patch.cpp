@@ -296,11 +296,18 @@ int PairCoulPatch::reach_of(int i)
   const double xi = x[i][0], yi = x[i][1], zi = x[i][2], radi = radius[i];
   const int *bs = bstart.data();
   int nreach = 0;
+  // the terms depend only on the two radii: computed again only when the radius changes
+  // (once per grain in a mono-disperse bed)
+  double memo_radj = -1.0;
+  PairTerms p{};
   for (int jj = 0; jj < jnum; jj++) {
     const int j = jlist[jj] & NEIGHMASK;
     const double dx = xi - x[j][0], dy = yi - x[j][1], dz = zi - x[j][2];
     const double radj = radius[j];
-    const PairTerms p = pair_terms(radi, radj);
+    if (radj != memo_radj) {
+      p = pair_terms(radi, radj);
+      memo_radj = radj;
+    }
     const double span = p.rc + radi + radj;
     ReachTerms &t = reach[nreach];
     t.b0 = bs[j];

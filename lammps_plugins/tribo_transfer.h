@@ -37,6 +37,22 @@ inline int transfer_direction(int donorA, int cA, int donorB, int cB, int cap)
   return 0;
 }
 
+// Which transfers a grain can still take part in: OPEN_DONOR if one of its donor patches is
+// below the cap, OPEN_ACCEPTOR if one of its acceptors is. Counts only move towards the cap
+// (donors up, acceptors down), so a closed side stays closed for the rest of the run.
+enum OpenSide { OPEN_DONOR = 1, OPEN_ACCEPTOR = 2 };
+inline int open_sides(const int *donor, const int *count, int n, int cap)
+{
+  int open = 0;
+  for (int k = 0; k < n; k++) open |= donor[k] ? (count[k] < cap ? OPEN_DONOR : 0) : (-count[k] < cap ? OPEN_ACCEPTOR : 0);
+  return open;
+}
+// Can any patch pair of two grains with these open sides still transfer? If not,
+// transfer_direction() is 0 for every patch pair of the two, now and later.
+inline bool can_transfer(int open_a, int open_b)
+{
+  return ((open_a & OPEN_DONOR) && (open_b & OPEN_ACCEPTOR)) || ((open_a & OPEN_ACCEPTOR) && (open_b & OPEN_DONOR));
+}
 }    // namespace TriboDEM
 
 #endif

@@ -47,6 +47,16 @@ int tribodem_transfer_direction(int donorA, int cA, int donorB, int cB, int cap)
   return transfer_direction(donorA, cA, donorB, cB, cap);
 }
 
+int tribodem_open_sides(const int *donor, const int *count, int n, int cap)
+{
+  return open_sides(donor, count, n, cap);
+}
+
+int tribodem_can_transfer(int open_a, int open_b)
+{
+  return can_transfer(open_a, open_b) ? 1 : 0;
+}
+
 int tribodem_attempt_due(int rule, int remembered, int code)
 {
   return attempt_due(rule, remembered, code) ? 1 : 0;

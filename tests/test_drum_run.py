@@ -52,20 +52,29 @@ def test_a_finished_run_is_never_overwritten(drum_run, driver_cli):
 
 @pytest.mark.mpi
 def test_the_rendered_deck_runs_under_the_wheels_lmp(drum_run, tmp_path, mpirun):
-    """The deck in a run folder is a plain LAMMPS input: `mpirun -np 2 lmp -in deck` runs it."""
+    """The deck in a run folder is a plain LAMMPS input: `mpirun -np 2 lmp -in deck` runs it, and
+    runs it the same way twice (the ranks' rebalancing depends on the grains only, not on timing)."""
     import shutil
 
-    for name in ("in.drum.lmp", "initial.data"):
-        shutil.copy(drum_run / name, tmp_path / name)
-    deck = (tmp_path / "in.drum.lmp").read_text()
-    # shorten it by editing the variables at the top, as a user would
-    deck = deck.replace("variable        run_steps      equal", "variable        run_steps      equal 200 #")
-    deck = deck.replace("variable        settle_steps   equal", "variable        settle_steps   equal 200 #")
-    (tmp_path / "in.drum.lmp").write_text(deck)
-    out = subprocess.run([str(mpirun), "-np", "2", str(mpirun.parent / "lmp"), "-in", "in.drum.lmp"], cwd=tmp_path,
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr
-    assert "cohesion/bond" in deck and "Loop time" in out.stdout
+    finals = []
+    for attempt in ("a", "b"):
+        folder = tmp_path / attempt
+        folder.mkdir()
+        for name in ("in.drum.lmp", "initial.data"):
+            shutil.copy(drum_run / name, folder / name)
+        deck = (folder / "in.drum.lmp").read_text()
+        # shorten it by editing the variables at the top, as a user would (the rotation phase spans
+        # two rebalancings, every 200 steps), and save the end state to full precision
+        deck = deck.replace("variable        run_steps      equal", "variable        run_steps      equal 400 #")
+        deck = deck.replace("variable        settle_steps   equal", "variable        settle_steps   equal 200 #")
+        deck += "write_dump all custom final.dump id x y z vx vy vz modify sort id format float %.17g\n"
+        (folder / "in.drum.lmp").write_text(deck)
+        out = subprocess.run([str(mpirun), "-np", "2", str(mpirun.parent / "lmp"), "-in", "in.drum.lmp"], cwd=folder,
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr
+        assert "cohesion/bond" in deck and "Loop time" in out.stdout
+        finals.append((folder / "final.dump").read_text())
+    assert finals[0] == finals[1]
 
 
 @pytest.mark.mpi

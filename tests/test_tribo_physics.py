@@ -6,6 +6,8 @@ tribo_coulomb) is called through ctypes and checked against independent numpy co
 
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -150,6 +152,30 @@ def test_transfer_direction_table():
     assert f(1, 9, 0, -10, cap) == 0          # acceptor saturated
     assert f(1, 9, 0, -9, cap) == 1
     assert f(0, -10, 1, 4, cap) == 0 and f(0, -9, 1, 9, cap) == -1
+
+
+def test_closed_grain_pairs_never_transfer():
+    """open_sides/can_transfer (which lets fix tribo/patch skip contacts) agree with
+    transfer_direction on random grain states: a pair is skipped exactly when none of its
+    patch pairs can transfer."""
+    lib = physics()
+    rng = np.random.default_rng(3)
+    cap, n = 3, 4
+    ip = ctypes.POINTER(ctypes.c_int)
+    skipped = kept = 0
+    for _ in range(3000):
+        donors = rng.integers(0, 2, size=(2, n)).astype(np.intc)
+        # counts of the right sign, often at the cap
+        counts = (rng.integers(cap - 1, cap + 1, size=(2, n)) * np.where(donors == 1, 1, -1)).astype(np.intc)
+        open_ab = [lib.tribodem_open_sides(donors[g].ctypes.data_as(ip), counts[g].ctypes.data_as(ip), n, cap)
+                   for g in (0, 1)]
+        any_pair = any(lib.tribodem_transfer_direction(int(donors[0, a]), int(counts[0, a]), int(donors[1, b]),
+                                                       int(counts[1, b]), cap) != 0
+                       for a in range(n) for b in range(n))
+        assert lib.tribodem_can_transfer(*open_ab) == int(any_pair)
+        skipped += not any_pair
+        kept += any_pair
+    assert skipped > 300 and kept > 300    # both branches exercised
 
 
 def test_attempt_rules():
