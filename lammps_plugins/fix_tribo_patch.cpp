@@ -4,8 +4,9 @@
    Every grain carries n Voronoi surface patches (generators regenerated on
    demand from seed, atom ID and n: tribo_patch_geometry.h) and a unit
    quaternion integrated from its angular velocity. Contacts come from the
-   fix's own size-based half neighbour list with newton off (every owned-ghost
-   pair is listed on both ranks). Per step (post_force):
+   fix's own candidate list, rebuilt whenever LAMMPS reneighbours (cells of
+   the contact reach, tribo_contact_list.h; like a half list with newton off,
+   every owned-ghost pair is listed on both ranks). Per step (post_force):
      1. the owner of the LOWER-ID grain of each contact finds the touching
         patch on each side (nearest generator to the line of centres, in body
         frames), consults its memory of the contact and the transfer rule
@@ -28,6 +29,7 @@
 
 #include "fix_tribo_patch.h"
 
+#include "tribo_contact_list.h"
 #include "tribo_patch_geometry.h"
 #include "tribo_transfer.h"
 
@@ -38,7 +40,6 @@
 #include "force.h"
 #include "memory.h"
 #include "modify.h"
-#include "neigh_list.h"
 #include "neighbor.h"
 #include "pair.h"
 #include "update.h"
@@ -84,7 +85,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
     pmem(nullptr), npat(nullptr), gentag(nullptr), gen(nullptr),
     donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), positions_step(-1), counts_stale(1),
-    comm_counts(1), nmax_best(0), list(nullptr), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1)
+    comm_counts(1), nmax_best(0), candidates_built(-1), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/patch requires atom style sphere (or a hybrid with sphere): "
@@ -343,13 +344,16 @@ void FixTriboPatch::init()
       error->all(FLERR, "Fix tribo/patch {} needs its companion pair style: pair_style "
                  "hybrid/overlay granular ... coul/patch {} (or electrostatics no)", id, id);
   }
-  // half list with newton off: the owner of a contact's lower-ID grain always sees it
-  neighbor->add_request(this, NeighConst::REQ_SIZE | NeighConst::REQ_NEWTON_OFF);
+  candidates_built = -1;    // the contact candidates are rebuilt at the next step
 }
 
-void FixTriboPatch::init_list(int, NeighList *ptr)
+// the contact candidates of the current neighbour lists (rebuilt when LAMMPS reneighboured:
+// atom indices and ghosts change only then)
+void FixTriboPatch::ensure_candidates()
 {
-  list = ptr;
+  if (candidates_built == neighbor->ncalls) return;
+  candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin);
+  candidates_built = neighbor->ncalls;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -506,27 +510,23 @@ template <bool STORE> bigint FixTriboPatch::scan_contacts()
   const tagint *tag = atom->tag;
   const int *mask = atom->mask;
   const int nlocal = atom->nlocal;
-  const int inum = list->inum;
-  const int *ilist = list->ilist;
-  const int *numneigh = list->numneigh;
-  int **firstneigh = list->firstneigh;
+  ensure_candidates();
+  const int *partner = candidates.partners();
   // rows of atom->x are contiguous: index the block directly (no row-pointer loads)
   const double *x = atom->x[0];
   const int *op = open.data();
   const int all_open = OPEN_DONOR | OPEN_ACCEPTOR;
   Contact *store = contacts.data();
   bigint n = 0;
-  for (int ii = 0; ii < inum; ii++) {
-    const int i = ilist[ii];
+  for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit) || npat[i] == 0) continue;
     const int oi = log_contacts ? all_open : op[i];
     if (STORE && oi == 0) continue;    // a closed grain transfers with nobody
-    const int *jlist = firstneigh[i];
-    const int jnum = numneigh[i];
+    const int k1 = candidates.end(i);
     const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
     const tagint ti = tag[i];
-    for (int jj = 0; jj < jnum; jj++) {
-      const int j = jlist[jj] & NEIGHMASK;
+    for (int k = candidates.begin(i); k < k1; k++) {
+      const int j = partner[k];
       const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
       const double radsum = ri + radius[j];
       const bool touch = (dx * dx + dy * dy + dz * dz < radsum * radsum) & ((mask[j] & groupbit) != 0) &
@@ -547,25 +547,21 @@ template <bool STORE> bigint FixTriboPatch::scan_contacts()
 
 /* ----------------------------------------------------------------------
    phase 1: contacts, decided by the owner of the lower-ID grain.
-   The half list with newton off holds every owned-owned pair once and every
-   owned-ghost pair on both ranks, so the owner of the lower ID always sees
-   the contact; a contact whose lower-ID grain is a ghost here is only
-   recorded (its side is updated in phase 3).
+   The candidates hold every owned-owned pair once and every owned-ghost pair
+   on both ranks, so the owner of the lower ID always sees the contact; a
+   contact whose lower-ID grain is a ghost here is only recorded (its side is
+   updated in phase 3).
 ------------------------------------------------------------------------- */
 
 void FixTriboPatch::detect_contacts()
 {
   const int nlocal = atom->nlocal;
   attempts.clear();
-  ncontacts = 0;
-  if (list->inum > 0) {
-    // room for every listed pair, so the scan stores without a branch per pair
-    // (whether a listed pair touches is unpredictable)
-    bigint npairs = 0;
-    for (int ii = 0; ii < list->inum; ii++) npairs += list->numneigh[list->ilist[ii]];
-    if (static_cast<bigint>(contacts.size()) < npairs) contacts.resize(npairs);
-    ncontacts = static_cast<int>(scan_contacts<true>());
-  }
+  ensure_candidates();
+  // room for every candidate, so the scan stores without a branch per pair (whether a
+  // candidate pair touches is unpredictable)
+  if (static_cast<int>(contacts.size()) < candidates.size()) contacts.resize(candidates.size());
+  ncontacts = static_cast<int>(scan_contacts<true>());
   if (ncontacts == 0) {    // e.g. a saturated bed: no contact memory left anywhere
     std::fill(npartner, npartner + nlocal, 0);
     return;
@@ -868,7 +864,7 @@ void FixTriboPatch::update_output_row(int i, double *q)
 
 void FixTriboPatch::post_run()
 {
-  const double local = list ? static_cast<double>(scan_contacts<false>()) : 0.0;
+  const double local = static_cast<double>(scan_contacts<false>());
   double global = 0.0;
   MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
   ncontact_last = static_cast<bigint>(global);
@@ -882,7 +878,7 @@ double FixTriboPatch::compute_vector(int n)
     // contacts at the current positions (those of the last transfer step), counted only when
     // asked for (the transfer step skips the contacts of closed grains); between runs the
     // list may be stale: the count taken at the end of the run (post_run) stands
-    const bool in_run = list && update->whichflag != 0;
+    const bool in_run = update->whichflag != 0;
     local[2 + 2 * ntypes] = in_run ? static_cast<double>(scan_contacts<false>()) : 0.0;
     const int *type = atom->type;
     for (int i = 0; i < atom->nlocal; i++) {

@@ -7,6 +7,7 @@
 #define LMP_FIX_TRIBO_PATCH_H
 
 #include "fix.h"
+#include "tribo_contact_list.h"
 
 #include <cstdio>
 #include <vector>
@@ -19,7 +20,6 @@ class FixTriboPatch : public Fix {
   ~FixTriboPatch() override;
   int setmask() override;
   void init() override;
-  void init_list(int, class NeighList *) override;
   void setup_pre_force(int) override;
   void setup(int) override;
   void post_integrate() override;
@@ -136,7 +136,8 @@ class FixTriboPatch : public Fix {
   std::vector<int> keyed;     // rows of best[][] that hold a key (reset after resolution)
   int nmax_best;              // rows of best[][] initialised to "no key"
 
-  class NeighList *list;
+  TriboDEM::ContactCandidates candidates;    // possible grain-grain contacts (tribo_contact_list.h)
+  bigint candidates_built;    // neighbor->ncalls when they were built (-1: never)
   int comm_mode;
   bigint ntransfer_total;     // transfers since the fix was defined (global)
   bigint ncontact_last;       // grain-grain contacts when last counted (global)
@@ -167,6 +168,7 @@ class FixTriboPatch : public Fix {
   void ensure_patches(int i);
   void init_atom_state(int i);
   void presaturate_atom(int i);
+  void ensure_candidates();
   template <bool STORE> bigint scan_contacts();
   void detect_contacts();
   void group_contacts();

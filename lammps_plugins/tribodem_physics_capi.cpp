@@ -1,10 +1,11 @@
 /* ----------------------------------------------------------------------
    Thin C API over the patch-model physics (tribo_patch_geometry.h,
-   tribo_transfer.h, tribo_coulomb.h) for unit tests through ctypes. Built
+   tribo_transfer.h, tribo_coulomb.h, tribo_contact_list.h) for unit tests through ctypes. Built
    into tribodem_physics.so (no LAMMPS dependency) and, harmlessly, into the
    plugin as well (the plugin's CMake target globs every .cpp file here).
 ------------------------------------------------------------------------- */
 
+#include "tribo_contact_list.h"
 #include "tribo_coulomb.h"
 #include "tribo_patch_geometry.h"
 #include "tribo_transfer.h"
@@ -55,6 +56,23 @@ int tribodem_open_sides(const int *donor, const int *count, int n, int cap)
 int tribodem_can_transfer(int open_a, int open_b)
 {
   return can_transfer(open_a, open_b) ? 1 : 0;
+}
+
+// candidate contact pairs (ContactCandidates); returns their number, the first `room` of them
+// written to pairs as (i, j)
+int tribodem_contact_candidates(const double *x, const double *radius, int nlocal, int nall, double skin,
+                                int *pairs, int room)
+{
+  ContactCandidates candidates;
+  candidates.build(x, radius, nlocal, nall, skin);
+  int m = 0;
+  for (int i = 0; i < nlocal; i++)
+    for (int k = candidates.begin(i); k < candidates.end(i); k++, m++)
+      if (m < room) {
+        pairs[2 * m] = i;
+        pairs[2 * m + 1] = candidates.partners()[k];
+      }
+  return m;
 }
 
 int tribodem_attempt_due(int rule, int remembered, int code)

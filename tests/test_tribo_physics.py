@@ -187,6 +187,45 @@ def test_attempt_rules():
     assert f(RULE_EVERY_STEP, 5, 5) == 1
 
 
+# ---------------------------------------------------------------- contact candidates
+
+def contact_candidates(x, radius, nlocal, skin):
+    lib = physics()
+    x = np.ascontiguousarray(x, dtype=float)
+    radius = np.ascontiguousarray(radius, dtype=float)
+    room = len(x) * 64
+    pairs = np.zeros(2 * room, dtype=np.intc)
+    n = lib.tribodem_contact_candidates(dptr(x), dptr(radius), nlocal, len(x), skin,
+                                        pairs.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), room)
+    assert n <= room
+    return [tuple(p) for p in pairs[:2 * n].reshape(-1, 2)]
+
+
+def brute_force_candidates(x, radius, nlocal, skin):
+    d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
+    near = d <= radius[:, None] + radius[None, :] + skin
+    return {(i, j) for i in range(nlocal) for j in range(len(x))
+            if near[i, j] and j != i and (j >= nlocal or j > i)}
+
+
+@pytest.mark.parametrize("dim, box, n", [(3, 1.0, 600), (2, 1.0, 400), (3, 40.0, 300)])
+def test_contact_candidates_match_brute_force(dim, box, n):
+    """The cells of fix tribo/patch's contact list find exactly the pairs within r_i + r_j + skin
+    (owned pairs once, owned-ghost pairs all), dense and dilute (capped cell count), 3D and 2D."""
+    rng = np.random.default_rng(dim + n)
+    x = rng.uniform(0.0, box, size=(n, 3))
+    if dim == 2:
+        x[:, 2] = 0.3
+    radius = rng.uniform(0.04, 0.07, size=n)
+    nlocal = 2 * n // 3    # the rest play ghosts
+    skin = 0.01
+    found = contact_candidates(x, radius, nlocal, skin)
+    assert len(found) == len(set(found))    # no pair twice
+    expected = brute_force_candidates(x, radius, nlocal, skin)
+    assert set(found) == expected
+    assert box > 10.0 or len(expected) > n    # the dense cases have many pairs
+
+
 # ---------------------------------------------------------------- Coulomb kernels
 
 def patch_force(style, rc, ra, rb, qa, qb, ke=2.5, lam=0.7):

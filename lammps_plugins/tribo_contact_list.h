@@ -1,0 +1,40 @@
+/* ----------------------------------------------------------------------
+   Candidate grain-grain contacts of the owned grains, found in cells of the
+   contact reach (used by fix tribo/patch; no LAMMPS dependency, unit-tested
+   through tribodem_physics.so against a brute-force search).
+
+   Why not a LAMMPS neighbour list: LAMMPS bins every perpetual list with the
+   bins and stencil of the largest pair cut-off, here that of the patch
+   forces (two diameters), and (22 Jul 2025) drops a requested cut-off below
+   the smallest pair cut-off. Its contact list therefore visited ~130
+   candidates per grain for ~6 kept and cost ~3x the plain granular list
+   (0.8 s of a 12 s benchmark run); these cells cost about a quarter of it.
+------------------------------------------------------------------------- */
+#ifndef TRIBODEM_TRIBO_CONTACT_LIST_H
+#define TRIBODEM_TRIBO_CONTACT_LIST_H
+
+#include <vector>
+
+namespace TriboDEM {
+
+class ContactCandidates {
+ public:
+  // Pairs (i, j) with i < nlocal (owned), j < nall, j != i and
+  // |x_i - x_j| <= r_i + r_j + skin: every owned-owned pair once (j > i) and every
+  // owned-ghost pair (j >= nlocal), as a LAMMPS half list with newton off.
+  // x holds nall rows of 3 coordinates, contiguous.
+  void build(const double *x, const double *radius, int nlocal, int nall, double skin);
+
+  // partners of owned grain i: partners()[begin(i) .. end(i))
+  int begin(int i) const { return start[i]; }
+  int end(int i) const { return start[i + 1]; }
+  const int *partners() const { return partner.data(); }
+  int size() const { return static_cast<int>(partner.size()); }
+
+ private:
+  std::vector<int> start, partner;
+  std::vector<int> cell_start, cell_atoms, cell_of;
+};
+
+}    // namespace TriboDEM
+#endif
