@@ -4,7 +4,8 @@
 
 Each case is rendered by the driver (`--render-only`), then run by the wheel's `lmp` under
 `mpirun -np N`; the speed is atoms x steps / loop time of the rotation phase (the last `run`),
-from LAMMPS' own "Loop time" line. All cases run in one invocation, so the ratios reported
+from LAMMPS' own "Loop time" line; the ranks are rebalanced by measured time (load_balance=time).
+All cases run in one invocation, so the ratios reported
 (cohesion / plain, tribocharging / none, 2 ranks / 1 rank) compare like with like on a shared,
 noisy machine.
 
@@ -62,6 +63,10 @@ QUICK = {"settle_time": 0.05, "run_time": 0.1, "transient_time": 0.02}
 TRIBO_TIMING = {"settle_time": 0.05, "transient_time": 0.001}
 TRIBO_RUN_TIME = {800: 0.06, 8000: 0.02}
 TRIBO_QUICK = {"settle_time": 0.005, "run_time": 0.002, "transient_time": 0.0005}
+# every case rebalances its ranks by measured time (the driver's load_balance=time: the faster
+# multi-rank setting; the default, by atom counts, repeats runs exactly but leaves the dense bed's
+# rank ~12 % more pair work in the drum)
+BALANCE = {"load_balance": "time"}
 FIX_TRIBO = re.compile(r"^(fix\s+\S+\s+\S+\s+tribo/patch)", re.MULTILINE)
 
 
@@ -72,7 +77,7 @@ def render(case: str, folder: Path, quick: bool) -> Path:
         timing = TRIBO_QUICK if quick else {**TRIBO_TIMING, "run_time": TRIBO_RUN_TIME[overrides["n_grains"]]}
     else:
         timing = QUICK if quick else TIMING
-    settings = {**overrides, **timing}
+    settings = {**overrides, **timing, **BALANCE}
     if tribo:
         # the grain radius follows from the fill: render once to learn it, then scale the charges
         radius = json.loads((render_deck(preset, settings, folder) / "params.json").read_text())["radius"]

@@ -118,6 +118,10 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
     transient_time: float = field(1.0, "s", "start of rotation not used by the analysis", ge=0)
     dump_interval: float = field(0.02, "s", "time between saved frames", gt=0)
     thermo_interval: float = field(0.05, "s", "time between thermo lines in the log", gt=0)
+    load_balance: Literal["atoms", "time"] = field(
+        "atoms", "-", "how the ranks' domains are rebalanced every 200 steps of rotation: atoms = equal atom "
+        "counts (runs repeat exactly), time = by the measured time per rank (faster on several ranks, "
+        "but no two runs are then identical)")
 
     @model_validator(mode="after")
     def _consistent(self) -> "DrumParameters":

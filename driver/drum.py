@@ -73,6 +73,7 @@ def context(params: DrumParameters) -> dict:
         "ends": p.ends,
         "omega_rpm": p.omega_rpm,
         "balance_dims": "yz" if axis_3d else "xy",
+        "balance_weight": " weight time 1.0" if p.load_balance == "time" else "",
         "parameters": p.model_dump(),
         "box": _box(p, half),
     }

@@ -40,6 +40,13 @@ def test_3d_deck_axis_along_x_with_chosen_ends(ends):
         assert "linear_nohistory 0 0" in deck
 
 
+@pytest.mark.parametrize("load_balance, weighted", [("atoms", False), ("time", True)])
+def test_rebalancing_by_atom_counts_unless_time_asked_for(load_balance, weighted):
+    rebalance = [line for line in deck_for(load_balance=load_balance).splitlines() if "rebalance" in line
+                 and line.startswith("fix")]
+    assert len(rebalance) == 1 and rebalance[0].endswith("weight time 1.0") == weighted
+
+
 def test_deck_leaves_lammps_variables_and_parses_into_whole_commands():
     commands = deck_commands(deck_for())
     pair = [c for c in commands if c.startswith("pair_coeff") and "granular hooke" in c]
