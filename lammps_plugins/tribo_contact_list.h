@@ -6,9 +6,9 @@
    Why not a LAMMPS neighbour list: LAMMPS bins every perpetual list with the
    bins and stencil of the largest pair cut-off, here that of the patch
    forces (two diameters), and (22 Jul 2025) drops a requested cut-off below
-   the smallest pair cut-off. Its contact list therefore visited ~130
-   candidates per grain for ~6 kept and cost ~3x the plain granular list
-   (0.8 s of a 12 s benchmark run); these cells cost about a quarter of it.
+   the smallest pair cut-off. Its contact list (half, newton off, by size)
+   therefore cost 3x the plain drum's granular list (0.84 s of a 12 s
+   benchmark window, 8000 grains); these cells cost about a third of it.
 ------------------------------------------------------------------------- */
 #ifndef TRIBODEM_TRIBO_CONTACT_LIST_H
 #define TRIBODEM_TRIBO_CONTACT_LIST_H
