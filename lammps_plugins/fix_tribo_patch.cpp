@@ -862,12 +862,11 @@ void FixTriboPatch::update_output_row(int i, double *q)
    5..4+ntypes net Q per type, 5+ntypes..4+2 ntypes |Q| per type
 ------------------------------------------------------------------------- */
 
+// the global vector of the run's last step, while the contact candidates are still current
+// (a no-op when output already asked for it at that step); it keeps the contact count
 void FixTriboPatch::post_run()
 {
-  const double local = static_cast<double>(scan_contacts<false>());
-  double global = 0.0;
-  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
-  ncontact_last = static_cast<bigint>(global);
+  compute_vector(0);
 }
 
 double FixTriboPatch::compute_vector(int n)
