@@ -114,10 +114,25 @@ def speed(deck: Path, ranks: int) -> dict:
     return result
 
 
-def fastest(deck: Path, ranks: int, repeat: int) -> dict:
-    runs = [speed(deck, ranks) for _ in range(max(1, repeat))]
+def fastest(runs: list[dict]) -> dict:
     best = max(runs, key=lambda run: run["atom_steps_per_second"])
     return {**best, "repeats": len(runs)}
+
+
+def measure_rounds(decks: dict[str, Path], repeat: int) -> dict:
+    """Every case on 1 and 2 ranks, `repeat` rounds through all cases (so that a slow stretch of
+    the shared machine hits the cases of a ratio alike, not one case's every repeat); the
+    fastest run of each case and rank count."""
+    runs: dict = {case: {1: [], 2: []} for case in decks}
+    for round_ in range(max(1, repeat)):
+        for case, deck in decks.items():
+            for ranks in (1, 2):
+                runs[case][ranks].append(speed(deck, ranks))
+            if round_ == max(1, repeat) - 1:
+                line = ", ".join(f"{r} rank(s): {fastest(v)['atom_steps_per_second'] / 1e6:.2f} M atom-steps/s"
+                                 for r, v in runs[case].items())
+                print(f"{case:<18} {line}", flush=True)
+    return {case: {str(r): fastest(v) for r, v in by_rank.items()} for case, by_rank in runs.items()}
 
 
 def last_thermo(log: str) -> dict:
@@ -141,15 +156,11 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="very short runs (checks the benchmark itself)")
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
     parser.add_argument("--repeat", type=int, default=1,
-                        help="run every case N times and keep the fastest (the least disturbed on a shared machine)")
+                        help="N rounds through all cases, keeping each case's fastest run (the least disturbed on a shared machine)")
     args = parser.parse_args(argv)
-    results: dict = {}
     with tempfile.TemporaryDirectory(prefix="tribodem-bench-") as tmp:
-        for case in args.cases:
-            deck = render(case, Path(tmp) / case, args.quick)
-            results[case] = {str(r): fastest(deck, r, args.repeat) for r in (1, 2)}
-            line = ", ".join(f"{r} rank(s): {v['atom_steps_per_second'] / 1e6:.2f} M atom-steps/s" for r, v in results[case].items())
-            print(f"{case:<18} {line}", flush=True)
+        decks = {case: render(case, Path(tmp) / case, args.quick) for case in args.cases}
+        results = measure_rounds(decks, args.repeat)
     rate = lambda case, r: results[case][str(r)]["atom_steps_per_second"]  # noqa: E731
     ratios = {}
     for dim in ("2d", "3d"):

@@ -85,7 +85,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
     pmem(nullptr), npat(nullptr), gentag(nullptr), gen(nullptr),
     donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), positions_step(-1), counts_stale(1),
-    comm_counts(1), nmax_best(0), candidates_built(-1), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1)
+    comm_counts(1), nmax_best(0), candidates_built(-1), candidates_every_grain(0), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/patch requires atom style sphere (or a hybrid with sphere): "
@@ -348,12 +348,16 @@ void FixTriboPatch::init()
 }
 
 // the contact candidates of the current neighbour lists (rebuilt when LAMMPS reneighboured:
-// atom indices and ghosts change only then)
-void FixTriboPatch::ensure_candidates()
+// atom indices and ghosts change only then), for every grain (counting contacts, the contact
+// log) or only between grains with open sides (transfers: open sides only close between
+// reneighbourings, see update_open_sides, so that list stays a superset of what can transfer)
+void FixTriboPatch::ensure_candidates(bool every_grain)
 {
-  if (candidates_built == neighbor->ncalls) return;
-  candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin);
+  if (candidates_built == neighbor->ncalls && (candidates_every_grain || !every_grain)) return;
+  candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin,
+                   every_grain ? nullptr : open.data());
   candidates_built = neighbor->ncalls;
+  candidates_every_grain = every_grain;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -422,8 +426,17 @@ void FixTriboPatch::ensure_patch_positions()
 void FixTriboPatch::update_open_sides()
 {
   const int nall = atom->nlocal + atom->nghost;
+  // transfers only close sides; a side that opened (counts set from outside) makes the
+  // open-grain contact candidates stale (after reneighbouring they are rebuilt anyway)
+  const int nkept = std::min(nall, static_cast<int>(open.size()));
+  int opened = nall > nkept;
   open.resize(nall);
-  for (int i = 0; i < nall; i++) open[i] = open_sides(donor[i], count[i], npat[i], cap);
+  for (int i = 0; i < nall; i++) {
+    const int sides = open_sides(donor[i], count[i], npat[i], cap);
+    if (i < nkept) opened |= (sides & ~open[i]) != 0;
+    open[i] = sides;
+  }
+  if (opened) candidates_built = -1;
 }
 
 void FixTriboPatch::forward_state(int with_counts)
@@ -510,7 +523,7 @@ template <bool STORE> bigint FixTriboPatch::scan_contacts()
   const tagint *tag = atom->tag;
   const int *mask = atom->mask;
   const int nlocal = atom->nlocal;
-  ensure_candidates();
+  ensure_candidates(!STORE || log_contacts);
   const int *partner = candidates.partners();
   // rows of atom->x are contiguous: index the block directly (no row-pointer loads)
   const double *x = atom->x[0];
@@ -557,7 +570,7 @@ void FixTriboPatch::detect_contacts()
 {
   const int nlocal = atom->nlocal;
   attempts.clear();
-  ensure_candidates();
+  ensure_candidates(log_contacts);
   // room for every candidate, so the scan stores without a branch per pair (whether a
   // candidate pair touches is unpredictable)
   if (static_cast<int>(contacts.size()) < candidates.size()) contacts.resize(candidates.size());
@@ -737,8 +750,12 @@ bigint FixTriboPatch::resolve_and_apply(double keybase)
   // won when both its grains carry its key on one patch each (each owned side of a
   // contact is listed exactly once on its rank)
   if (nwon_all > 0) {
+    // only contacts between two keyed grains can have won (most contacts proposed nothing)
+    keyed_flag.assign(atom->nlocal + atom->nghost, 0);
+    for (int i : keyed) keyed_flag[i] = 1;
     for (int c = 0; c < ncontacts; c++) {
       const Contact &ct = contacts[c];
+      if (!(keyed_flag[ct.lo] & keyed_flag[ct.hi])) continue;
       const bool own_lo = ct.lo < nlocal, own_hi = ct.hi < nlocal;
       const double key = pair_key(tag[ct.lo], tag[ct.hi], keybase);
       const int a = patch_with_key(ct.lo, key), b = patch_with_key(ct.hi, key);

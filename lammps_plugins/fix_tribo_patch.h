@@ -134,10 +134,12 @@ class FixTriboPatch : public Fix {
   int comm_counts;            // the current COMM_STATE forward comm carries the counts
   std::vector<int> changed;   // owned grains whose counts changed in this step's transfers
   std::vector<int> keyed;     // rows of best[][] that hold a key (reset after resolution)
+  std::vector<char> keyed_flag;    // per owned and ghost grain: its row is in keyed
   int nmax_best;              // rows of best[][] initialised to "no key"
 
   TriboDEM::ContactCandidates candidates;    // possible grain-grain contacts (tribo_contact_list.h)
   bigint candidates_built;    // neighbor->ncalls when they were built (-1: never)
+  int candidates_every_grain; // built for every grain (else only for grains with open sides)
   int comm_mode;
   bigint ntransfer_total;     // transfers since the fix was defined (global)
   bigint ncontact_last;       // grain-grain contacts when last counted (global)
@@ -168,7 +170,7 @@ class FixTriboPatch : public Fix {
   void ensure_patches(int i);
   void init_atom_state(int i);
   void presaturate_atom(int i);
-  void ensure_candidates();
+  void ensure_candidates(bool every_grain);
   template <bool STORE> bigint scan_contacts();
   void detect_contacts();
   void group_contacts();

@@ -22,8 +22,11 @@ class ContactCandidates {
   // Pairs (i, j) with i < nlocal (owned), j < nall, j != i and
   // |x_i - x_j| <= r_i + r_j + skin: every owned-owned pair once (j > i) and every
   // owned-ghost pair (j >= nlocal), as a LAMMPS half list with newton off.
-  // x holds nall rows of 3 coordinates, contiguous.
-  void build(const double *x, const double *radius, int nlocal, int nall, double skin);
+  // x holds nall rows of 3 coordinates, contiguous. With `wanted` (nall flags), only pairs
+  // of two wanted grains: the others are neither binned nor listed (fix tribo/patch passes
+  // open_sides, so a saturated bed lists nothing).
+  void build(const double *x, const double *radius, int nlocal, int nall, double skin,
+             const int *wanted = nullptr);
 
   // partners of owned grain i: partners()[begin(i) .. end(i))
   int begin(int i) const { return start[i]; }
@@ -33,7 +36,7 @@ class ContactCandidates {
 
  private:
   std::vector<int> start, partner;
-  std::vector<int> cell_start, cell_atoms, cell_of;
+  std::vector<int> binned, cell_start, cell_atoms, cell_of;
 };
 
 }    // namespace TriboDEM

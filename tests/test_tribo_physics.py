@@ -189,29 +189,36 @@ def test_attempt_rules():
 
 # ---------------------------------------------------------------- contact candidates
 
-def contact_candidates(x, radius, nlocal, skin):
+def contact_candidates(x, radius, nlocal, skin, wanted=None):
     lib = physics()
     x = np.ascontiguousarray(x, dtype=float)
     radius = np.ascontiguousarray(radius, dtype=float)
     room = len(x) * 64
     pairs = np.zeros(2 * room, dtype=np.intc)
+    int_p = ctypes.POINTER(ctypes.c_int)
+    flags = None if wanted is None else np.ascontiguousarray(wanted, dtype=np.intc)
     n = lib.tribodem_contact_candidates(dptr(x), dptr(radius), nlocal, len(x), skin,
-                                        pairs.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), room)
+                                        None if flags is None else flags.ctypes.data_as(int_p),
+                                        pairs.ctypes.data_as(int_p), room)
     assert n <= room
     return [tuple(p) for p in pairs[:2 * n].reshape(-1, 2)]
 
 
-def brute_force_candidates(x, radius, nlocal, skin):
+def brute_force_candidates(x, radius, nlocal, skin, wanted=None):
     d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
     near = d <= radius[:, None] + radius[None, :] + skin
+    if wanted is not None:
+        near &= np.outer(wanted, wanted).astype(bool)
     return {(i, j) for i in range(nlocal) for j in range(len(x))
             if near[i, j] and j != i and (j >= nlocal or j > i)}
 
 
-@pytest.mark.parametrize("dim, box, n", [(3, 1.0, 600), (2, 1.0, 400), (3, 40.0, 300)])
-def test_contact_candidates_match_brute_force(dim, box, n):
+@pytest.mark.parametrize("dim, box, n, masked", [(3, 1.0, 600, False), (2, 1.0, 400, False),
+                                                 (3, 40.0, 300, False), (3, 1.0, 600, True)])
+def test_contact_candidates_match_brute_force(dim, box, n, masked):
     """The cells of fix tribo/patch's contact list find exactly the pairs within r_i + r_j + skin
-    (owned pairs once, owned-ghost pairs all), dense and dilute (capped cell count), 3D and 2D."""
+    (owned pairs once, owned-ghost pairs all), dense and dilute (capped cell count), 3D and 2D;
+    with a mask (the fix's open grains), exactly the pairs of two wanted grains."""
     rng = np.random.default_rng(dim + n)
     x = rng.uniform(0.0, box, size=(n, 3))
     if dim == 2:
@@ -219,11 +226,14 @@ def test_contact_candidates_match_brute_force(dim, box, n):
     radius = rng.uniform(0.04, 0.07, size=n)
     nlocal = 2 * n // 3    # the rest play ghosts
     skin = 0.01
-    found = contact_candidates(x, radius, nlocal, skin)
+    wanted = rng.random(n) < 0.6 if masked else None
+    found = contact_candidates(x, radius, nlocal, skin, wanted)
     assert len(found) == len(set(found))    # no pair twice
-    expected = brute_force_candidates(x, radius, nlocal, skin)
+    expected = brute_force_candidates(x, radius, nlocal, skin, wanted)
     assert set(found) == expected
-    assert box > 10.0 or len(expected) > n    # the dense cases have many pairs
+    assert box > 10.0 or len(expected) > n // 2    # the dense cases have many pairs
+    if masked:    # nothing wanted: nothing listed
+        assert contact_candidates(x, radius, nlocal, skin, np.zeros(n, bool)) == []
 
 
 # ---------------------------------------------------------------- Coulomb kernels
