@@ -115,8 +115,9 @@ def speed(deck: Path, ranks: int) -> dict:
 
 
 def fastest(runs: list[dict]) -> dict:
+    """The fastest run, with the speeds of all (their spread shows how noisy the machine was)."""
     best = max(runs, key=lambda run: run["atom_steps_per_second"])
-    return {**best, "repeats": len(runs)}
+    return {**best, "repeats": len(runs), "atom_steps_per_second_all": [run["atom_steps_per_second"] for run in runs]}
 
 
 def measure_rounds(decks: dict[str, Path], repeat: int) -> dict:
