@@ -113,6 +113,33 @@ def test_p_zero_or_one_gives_no_charge(lmp, p):
     assert vec(lmp, VEC_ABSQ) == 0.0 and vec(lmp, VEC_NTRANSFER) == 0.0 and vec(lmp, VEC_NETQ) == 0.0
 
 
+def touching_pairs(lmp, box):
+    """grain pairs with |x_i - x_j| < R_i + R_j in a periodic cube (minimum image), brute force"""
+    n = lmp.extract_global("nlocal")
+    x = lmp.numpy.extract_atom("x")[:n]
+    radius = lmp.numpy.extract_atom("radius")[:n]
+    d = x[:, None, :] - x[None, :, :]
+    d -= box * np.round(d / box)
+    near = np.linalg.norm(d, axis=2) < radius[:, None] + radius[None, :]
+    return int(np.triu(near, k=1).sum())
+
+
+@pytest.mark.parametrize("saturated", [False, True])
+def test_contact_count_matches_brute_force(lmp, saturated):
+    """Output 4 counts every touching pair, also where the transfer step lists no candidates at
+    all (a saturated bed: no grain can transfer) and while the bed is charging."""
+    n_side, spacing = 5, 1.08
+    extra = " presaturate yes" if saturated else ""
+    lmp.commands_string(gas_deck(n_side=n_side, spacing=spacing, fix_args=f"npatch 8 p 0.5 seed 5{extra}"))
+    counts = []
+    for _ in range(4):
+        lmp.command("run 150")
+        counts.append(vec(lmp, VEC_NCONTACT))
+        assert counts[-1] == touching_pairs(lmp, n_side * spacing)
+    assert sum(counts) > 20    # dense enough to touch
+    assert (vec(lmp, VEC_NTRANSFER) == 0) == saturated
+
+
 # ------------------------------------------------------------- restart
 
 def test_restart_continues_with_same_charges(tmp_path):
