@@ -61,14 +61,15 @@ int generate_patches(int64_t seed, int64_t tag, int n, int dimension, double min
 // to the body-frame unit direction dir
 inline int nearest_patch(const double *gen, int n, const double *dir)
 {
+  // the first largest dot product, by selection (compiled to maxsd/cmov) rather than a branch:
+  // which generator wins is unpredictable
   int best = 0;
   double bestdot = -2.0;
   for (int k = 0; k < n; k++) {
     const double d = gen[3 * k] * dir[0] + gen[3 * k + 1] * dir[1] + gen[3 * k + 2] * dir[2];
-    if (d > bestdot) {
-      bestdot = d;
-      best = k;
-    }
+    const bool better = d > bestdot;
+    best = better ? k : best;
+    bestdot = better ? d : bestdot;
   }
   return best;
 }
