@@ -125,11 +125,12 @@ def measure_rounds(decks: dict[str, Path], repeat: int) -> dict:
     the shared machine hits the cases of a ratio alike, not one case's every repeat); the
     fastest run of each case and rank count."""
     runs: dict = {case: {1: [], 2: []} for case in decks}
-    for round_ in range(max(1, repeat)):
+    rounds = max(1, repeat)
+    for round_ in range(rounds):
         for case, deck in decks.items():
             for ranks in (1, 2):
                 runs[case][ranks].append(speed(deck, ranks))
-            if round_ == max(1, repeat) - 1:
+            if round_ == rounds - 1:
                 line = ", ".join(f"{r} rank(s): {fastest(v)['atom_steps_per_second'] / 1e6:.2f} M atom-steps/s"
                                  for r, v in runs[case].items())
                 print(f"{case:<18} {line}", flush=True)

@@ -231,7 +231,8 @@ def test_contact_candidates_match_brute_force(dim, box, n, masked):
     assert len(found) == len(set(found))    # no pair twice
     expected = brute_force_candidates(x, radius, nlocal, skin, wanted)
     assert set(found) == expected
-    assert box > 10.0 or len(expected) > n // 2    # the dense cases have many pairs
+    # the dense cases have many pairs (the masked one keeps ~0.6^2 of them)
+    assert box > 10.0 or len(expected) > (n // 2 if masked else n)
     if masked:    # nothing wanted: nothing listed
         assert contact_candidates(x, radius, nlocal, skin, np.zeros(n, bool)) == []
 
