@@ -64,9 +64,10 @@ class TriboParameters(BaseModel):
         "onset", "-", "onset: at contact onset and when a touching patch changes; every-step: every step")
     coulomb: bool = field(True, "-", "Coulomb forces between charged patches (pair coul/patch)")
     coulomb_cutoff: float = field(1.0, "d", "patch-patch cut-off distance in grain diameters", gt=0)
-    screening: Literal["hard", "shifted", "yukawa"] = field(
-        "hard", "-", "hard cut-off, shifted-force cut-off, or Debye/Yukawa screening with the cut-off")
-    debye_length: float = field(1.0, "d", "Yukawa screening length in grain diameters (screening = yukawa)", gt=0)
+    screening: Literal["hard", "shifted", "screened", "yukawa"] = field(
+        "hard", "-", "hard cut-off, shifted-force cut-off, or Debye (Yukawa) screening with the cut-off "
+        "(screened; yukawa is the same)")
+    debye_length: float = field(1.0, "d", "Debye screening length in grain diameters (screening = screened)", gt=0)
     patch_softening: float = field(
         0.5, "R", "Plummer softening length of the patch charges, in grain radii (0 = point charges)", ge=0)
     coulomb_every: int = field(

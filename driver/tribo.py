@@ -21,6 +21,15 @@ def patch_counts(params) -> dict[int, int]:
     return counts
 
 
+def coulomb_law(params) -> str:
+    """The `cutoff` keyword of pair coul/patch and fix tribo/wall (screening = yukawa or
+    screened renders `cutoff screened LAMBDA`: the word yukawa would start LAMMPS' pair style
+    yukawa inside pair_style hybrid/overlay)."""
+    if params.screening in ("yukawa", "screened"):
+        return f"cutoff screened {params.debye_length * 2 * params.radius:.12g}"
+    return f"cutoff {params.screening}"
+
+
 def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
     """Variables of the `tribo` parts of templates/base.lmp.j2 (tribo False for plain decks).
 
@@ -31,9 +40,8 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
         return {"tribo": False, "coulomb": False, "atom_style": "sphere"}
     counts = patch_counts(params)
     spec = (f"npatch {counts[1]}" if len(counts) == 1
-            else "npatch/type " + " ".join(f"{t} {n}" for t, n in counts.items()))
-    style = {"hard": "cutoff hard", "shifted": "cutoff shifted",
-             "yukawa": f"cutoff yukawa {params.debye_length * 2 * params.radius:.12g}"}[params.screening]
+            else " ".join(f"npatch/type {t} {n}" for t, n in counts.items()))
+    style = coulomb_law(params)
     cutoff = (f"rcut {params.coulomb_cutoff * 2 * params.radius:.12g}" if absolute_cutoff
               else f"rcut/diameter {params.coulomb_cutoff:.12g}")
     coulomb_style = f"{style} {cutoff}"

@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from .tribo import coulomb_law
+
 WALL_FILE = "wall_charge.dat"
 FINAL_FILE = "wall_final.json"
 
@@ -18,9 +20,7 @@ def wall_patch_area(params) -> float:
 def wall_coulomb_style(params) -> str:
     """fix tribo/wall electrostatics keywords: the cut-off of pair coul/patch (same keyword names)
     and the wall's own Plummer softening, wall_softening grain radii."""
-    style = {"hard": "cutoff hard", "shifted": "cutoff shifted",
-             "yukawa": f"cutoff yukawa {params.debye_length * 2 * params.radius:.12g}"}[params.screening]
-    return f"{style} rcut/diameter {params.coulomb_cutoff:.12g} soften/radius {params.wall_softening:.12g}"
+    return f"{coulomb_law(params)} rcut/diameter {params.coulomb_cutoff:.12g} soften/radius {params.wall_softening:.12g}"
 
 
 def wall_context(params) -> dict[str, Any]:

@@ -144,10 +144,7 @@ void FixTriboWall::parse_args(int narg, char **arg)
   grounded = 0;
   electrostatics = 1;
   seed = 1;
-  rcut_value = 0.0;
-  rcut_factor = 1.0;
-  soften_value = soften_factor = 0.0;
-  kernel.style = CUT_HARD;
+  coulomb = CoulombSettings();
 
   int iarg = 11;
   auto need = [&](int nvalues, const char *keyword) {
@@ -156,7 +153,12 @@ void FixTriboWall::parse_args(int narg, char **arg)
   };
   while (iarg < narg) {
     const std::string key = arg[iarg];
-    if (key == "pD") {
+    std::string message;
+    const int used = parse_coulomb_keyword(coulomb, narg, arg, iarg, message);
+    if (used < 0) error->all(FLERR, "Fix tribo/wall: {}", message);
+    if (used > 0) {
+      iarg += used;
+    } else if (key == "pD") {
       need(1, "pD");
       pD = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
       if (pD < 0.0 || pD > 1.0)
@@ -175,47 +177,6 @@ void FixTriboWall::parse_args(int narg, char **arg)
       else if (value == "insulating") grounded = 0;
       else error->all(FLERR, "Fix tribo/wall: type must be grounded or insulating, got {}", value);
       iarg += 2;
-    } else if (key == "cutoff") {
-      need(1, "cutoff");
-      const std::string value = arg[iarg + 1];
-      if (value == "hard") kernel.style = CUT_HARD;
-      else if (value == "shifted") kernel.style = CUT_SHIFTED;
-      else if (value == "yukawa") {
-        need(2, "cutoff yukawa");
-        kernel.style = CUT_YUKAWA;
-        kernel.lambda = utils::numeric(FLERR, arg[iarg + 2], false, lmp);
-        if (kernel.lambda <= 0.0)
-          error->all(FLERR, "Fix tribo/wall: yukawa screening length must be > 0, got {}", kernel.lambda);
-        iarg++;
-      } else
-        error->all(FLERR, "Fix tribo/wall: cutoff must be hard, shifted or yukawa LAMBDA, got {}", value);
-      iarg += 2;
-    } else if (key == "rcut") {
-      need(1, "rcut");
-      rcut_value = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (rcut_value <= 0.0) error->all(FLERR, "Fix tribo/wall: rcut must be > 0, got {}", rcut_value);
-      rcut_factor = 0.0;
-      iarg += 2;
-    } else if (key == "rcut/diameter") {
-      need(1, "rcut/diameter");
-      rcut_factor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (rcut_factor <= 0.0)
-        error->all(FLERR, "Fix tribo/wall: rcut/diameter must be > 0, got {}", rcut_factor);
-      rcut_value = 0.0;
-      iarg += 2;
-    } else if (key == "soften") {
-      need(1, "soften");
-      soften_value = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (soften_value < 0.0) error->all(FLERR, "Fix tribo/wall: soften must be >= 0, got {}", soften_value);
-      soften_factor = 0.0;
-      iarg += 2;
-    } else if (key == "soften/radius") {
-      need(1, "soften/radius");
-      soften_factor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (soften_factor < 0.0)
-        error->all(FLERR, "Fix tribo/wall: soften/radius must be >= 0, got {}", soften_factor);
-      soften_value = 0.0;
-      iarg += 2;
     } else if (key == "rotate") {
       need(1, "rotate");
       if (!utils::strmatch(arg[iarg + 1], "^v_"))
@@ -233,12 +194,14 @@ void FixTriboWall::parse_args(int narg, char **arg)
       electrostatics = utils::logical(FLERR, arg[iarg + 1], false, lmp);
       iarg += 2;
     } else {
-      error->all(FLERR, "Fix tribo/wall: unknown keyword {} (allowed: pD, patch_area, type, cutoff, "
-                 "rcut, rcut/diameter, soften, soften/radius, rotate, seed, electrostatics)", key);
+      error->all(FLERR, "Fix tribo/wall: unknown keyword {} (allowed: pD, patch_area, type, {}, rotate, "
+                 "seed, electrostatics)", key, COULOMB_KEYWORDS);
     }
   }
   if (patch_area <= 0.0)
     error->all(FLERR, "Fix tribo/wall: keyword patch_area (wall patch area, > 0) is required");
+  kernel.style = coulomb.law;
+  kernel.lambda = coulomb.lambda;
 }
 
 // LO/HI: a number (a flat cap there) or INF/EDGE (open end at the box bound)
@@ -436,14 +399,14 @@ void FixTriboWall::compute_forces()
 
 double FixTriboWall::cutoff_of(double radius) const
 {
-  return rcut_value > 0.0 ? rcut_value : rcut_factor * 2.0 * radius;
+  return coulomb.cutoff(radius, radius);
 }
 
 // Plummer softening length^2 of grain i's patches (tribo_coulomb.h: the same softened laws as
 // pair coul/patch, hard: F = k_e q q' r / (r^2 + eps^2)^(3/2))
 double FixTriboWall::soften2_of(double radius) const
 {
-  const double eps = soften_value > 0.0 ? soften_value : soften_factor * radius;
+  const double eps = coulomb.softening(radius, radius);
   return eps * eps;
 }
 

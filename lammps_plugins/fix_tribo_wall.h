@@ -9,6 +9,7 @@
 #include "fix.h"
 
 #include "tribo_coulomb.h"
+#include "tribo_coulomb_settings.h"
 #include "tribo_wall_geometry.h"
 
 #include <string>
@@ -51,8 +52,7 @@ class FixTriboWall : public Fix {
   int grounded, electrostatics;
   bigint seed;
   TriboDEM::CoulombKernel kernel;
-  double rcut_value, rcut_factor;    // one of them > 0
-  double soften_value, soften_factor;    // Plummer softening length: value, or factor * R_i
+  TriboDEM::CoulombSettings coulomb;    // law, cut-off, softening (tribo_coulomb_settings.h)
   std::string theta_name;
   int theta_index;
   double theta;

@@ -54,7 +54,7 @@ using namespace TriboDEM;
 /* ---------------------------------------------------------------------- */
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
-    Pair(lmp), fix(nullptr), rcut(0.0), rcut_factor(1.0), soften_eps(0.0), soften_factor(0.0), every(1), last_refresh(-1),
+    Pair(lmp), fix(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), use_avx512(false)
 {
   single_enable = 1;
@@ -92,7 +92,7 @@ void PairCoulPatch::allocate()
 }
 
 /* ----------------------------------------------------------------------
-   pair_style coul/patch FIXID [cutoff hard|shifted|yukawa LAMBDA]
+   pair_style coul/patch FIXID [cutoff hard|shifted|screened LAMBDA]
                                [rcut RC | rcut/diameter F] [every K]
                                [soften EPS | soften/radius F]
 ------------------------------------------------------------------------- */
@@ -102,70 +102,26 @@ void PairCoulPatch::settings(int narg, char **arg)
   if (narg < 1)
     error->all(FLERR, "Pair coul/patch needs the ID of its fix tribo/patch: pair_style coul/patch FIXID ...");
   fixid = arg[0];
-  kernel.style = CUT_HARD;
-  kernel.lambda = 0.0;
-  rcut = 0.0;
-  rcut_factor = 1.0;
-  soften_eps = 0.0;
-  soften_factor = 0.0;
+  coulomb = CoulombSettings();
   every = 1;
   int iarg = 1;
   while (iarg < narg) {
-    const std::string key = arg[iarg];
-    if (key == "cutoff") {
-      if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: cutoff needs hard, shifted or yukawa LAMBDA");
-      const std::string value = arg[iarg + 1];
-      if (value == "hard") {
-        kernel.style = CUT_HARD;
-        iarg += 2;
-      } else if (value == "shifted") {
-        kernel.style = CUT_SHIFTED;
-        iarg += 2;
-      } else if (value == "yukawa") {
-        if (iarg + 2 >= narg) error->all(FLERR, "Pair coul/patch: cutoff yukawa needs the screening length LAMBDA");
-        kernel.style = CUT_YUKAWA;
-        kernel.lambda = utils::numeric(FLERR, arg[iarg + 2], false, lmp);
-        if (kernel.lambda <= 0.0)
-          error->all(FLERR, "Pair coul/patch: yukawa screening length must be > 0, got {}", kernel.lambda);
-        iarg += 3;
-      } else {
-        error->all(FLERR, "Pair coul/patch: cutoff must be hard, shifted or yukawa, got {}", value);
-      }
-    } else if (key == "rcut") {
-      if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: rcut needs a distance");
-      rcut = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      rcut_factor = 0.0;
-      if (rcut <= 0.0) error->all(FLERR, "Pair coul/patch: rcut must be > 0, got {}", rcut);
-      iarg += 2;
-    } else if (key == "rcut/diameter") {
-      if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: rcut/diameter needs a factor");
-      rcut_factor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      rcut = 0.0;
-      if (rcut_factor <= 0.0) error->all(FLERR, "Pair coul/patch: rcut/diameter must be > 0, got {}", rcut_factor);
-      iarg += 2;
-    } else if (key == "every") {
+    std::string message;
+    const int used = parse_coulomb_keyword(coulomb, narg, arg, iarg, message);
+    if (used < 0) error->all(FLERR, "Pair coul/patch: {}", message);
+    if (used > 0) {
+      iarg += used;
+    } else if (strcmp(arg[iarg], "every") == 0) {
       if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: every needs a step count");
       every = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
       if (every < 1) error->all(FLERR, "Pair coul/patch: every must be >= 1, got {}", every);
       iarg += 2;
-    } else if (key == "soften") {
-      if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: soften needs a length (0: pure Coulomb)");
-      soften_eps = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      soften_factor = 0.0;
-      if (soften_eps < 0.0) error->all(FLERR, "Pair coul/patch: soften must be >= 0, got {}", soften_eps);
-      iarg += 2;
-    } else if (key == "soften/radius") {
-      if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: soften/radius needs a factor");
-      soften_factor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      soften_eps = 0.0;
-      if (soften_factor < 0.0)
-        error->all(FLERR, "Pair coul/patch: soften/radius must be >= 0, got {}", soften_factor);
-      iarg += 2;
     } else {
-      error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: cutoff, rcut, rcut/diameter, every, "
-                 "soften, soften/radius)", key);
+      error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: {}, every)", arg[iarg], COULOMB_KEYWORDS);
     }
   }
+  kernel.style = coulomb.law;
+  kernel.lambda = coulomb.lambda;
 }
 
 void PairCoulPatch::coeff(int narg, char **arg)
@@ -221,7 +177,7 @@ void PairCoulPatch::init_style()
 double PairCoulPatch::init_one(int i, int j)
 {
   const double radsum = maxrad[i] + maxrad[j];
-  const double cut = pair_cutoff(maxrad[i], maxrad[j]) + radsum;
+  const double cut = coulomb.cutoff(maxrad[i], maxrad[j]) + radsum;
   if (cut <= 0.0)
     error->all(FLERR, "Pair coul/patch: no grains of types {} and {} and no insertion fix: cannot "
                "derive the neighbour cut-off (use rcut)", i, j);
@@ -235,8 +191,8 @@ double PairCoulPatch::init_one(int i, int j)
 PairCoulPatch::PairTerms PairCoulPatch::pair_terms(double radi, double radj) const
 {
   PairTerms t;
-  t.rc = pair_cutoff(radi, radj);
-  const double eps = soften_factor > 0.0 ? 0.5 * soften_factor * (radi + radj) : soften_eps;
+  t.rc = coulomb.cutoff(radi, radj);
+  const double eps = coulomb.softening(radi, radj);
   t.eps2 = eps * eps;
   if (kernel.style == CUT_SHIFTED) t.shift = shift_terms(t.rc, t.eps2);
   return t;
@@ -397,7 +353,7 @@ void PairCoulPatch::with_kernel(Fn &&fn) const
   using Y = std::integral_constant<int, CUT_YUKAWA>;
   using On = std::true_type;
   using Off = std::false_type;
-  const bool soft = soften_eps > 0.0 || soften_factor > 0.0;
+  const bool soft = coulomb.softened();
   if (kernel.style == CUT_HARD) soft ? fn(H(), On()) : fn(H(), Off());
   else if (kernel.style == CUT_SHIFTED) soft ? fn(S(), On()) : fn(S(), Off());
   else soft ? fn(Y(), On()) : fn(Y(), Off());

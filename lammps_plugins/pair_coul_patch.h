@@ -10,6 +10,7 @@
 #include "pair.h"
 
 #include "tribo_coulomb.h"
+#include "tribo_coulomb_settings.h"
 #include "tribo_patch_kernel.h"
 
 #include <string>
@@ -36,10 +37,7 @@ class PairCoulPatch : public Pair {
   std::string fixid;
   class FixTriboPatch *fix;
   TriboDEM::CoulombKernel kernel;
-  double rcut;           // absolute patch cut-off (rcut), or
-  double rcut_factor;    // cut-off per grain pair = factor * (R_i + R_j) (rcut/diameter)
-  double soften_eps;     // Plummer softening length (soften), or
-  double soften_factor;  // softening per grain pair = factor * (R_i + R_j) / 2 (soften/radius)
+  TriboDEM::CoulombSettings coulomb;    // law, cut-off and softening (tribo_coulomb_settings.h)
   std::vector<double> maxrad;    // largest radius per type (neighbour cut-off)
 
   // multi-rate update (every K)
@@ -81,10 +79,6 @@ class PairCoulPatch : public Pair {
   void patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const;
 
   void allocate();
-  double pair_cutoff(double radi, double radj) const
-  {
-    return rcut_factor > 0.0 ? rcut_factor * (radi + radj) : rcut;
-  }
 };
 
 }    // namespace LAMMPS_NS

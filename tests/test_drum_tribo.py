@@ -37,7 +37,7 @@ def test_tribo_mono_is_the_specified_drum():
 def test_tribo_bi_and_flow_presets():
     bi = preset("tribo-bi")
     assert bi.bidisperse and bi.size_ratio == 2 and bi.p == 0.3
-    assert "npatch/type 1 8 2 32" in deck("tribo-bi")  # constant patch area: 8 and 32
+    assert "npatch/type 1 8 npatch/type 2 32" in deck("tribo-bi")  # constant patch area: 8 and 32
     flow = preset("tribo-flow")
     assert (flow.n_grains, flow.n_patches, flow.omega_rpm, flow.q_max, flow.p) == (800, 8, 30.0, 1.8e-10, 0.5)
     assert flow.fill == 0.5
@@ -58,7 +58,7 @@ def test_options_reach_the_deck():
     text = deck("tribo-mono", coulomb=False, transfer_rule="every-step", bond=1.0)
     assert "coul/patch" not in text and "electrostatics no" in text and "rule every-step" in text
     assert "pair_style      hybrid/overlay granular cohesion/bond\n" in text
-    assert "cutoff yukawa 0.004" in deck("tribo-mono", screening="yukawa", debye_length=1.0)
+    assert "cutoff screened 0.004" in deck("tribo-mono", screening="yukawa", debye_length=1.0)
     assert "cutoff shifted rcut/diameter 1.5" in deck("tribo-mono", screening="shifted", coulomb_cutoff=1.5)
 
 

@@ -96,7 +96,7 @@ def test_zero_beyond_cutoff(lmp):
     assert np.abs(forces(lmp)[0]).max() > 0
 
 
-@pytest.mark.parametrize("cutoff", ["cutoff hard", "cutoff shifted", "cutoff yukawa 0.4"])
+@pytest.mark.parametrize("cutoff", ["cutoff hard", "cutoff shifted", "cutoff screened 0.4"])
 def test_energy_consistent_with_force_and_single(lmp, cutoff):
     seed = find_seed_with_signs(1, 0)
     x2 = np.array([0.9, 0.25, 0.1])
@@ -249,7 +249,7 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "auto"),
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "generic"),
     ("hard", "rcut/diameter 1.0 soften/radius 0.5", "on", "auto"),
-    ("yukawa", "cutoff yukawa 0.3 rcut/diameter 1.2", "on", "auto"),
+    ("yukawa", "cutoff screened 0.3 rcut/diameter 1.2", "on", "auto"),
     ("hard", "rcut/diameter 1.0 every 4", "on", "auto"),
     ("hard", "rcut/diameter 1.0", "off", "auto")])
 def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel):

@@ -125,7 +125,7 @@ def patch_geometry(x2, radius2=0.5, seed=7):
     return ra, rb, (1.0 if d1 else -1.0), (1.0 if d2 else -1.0)
 
 
-@pytest.mark.parametrize("cutoff", ["cutoff hard", "cutoff shifted", "cutoff yukawa 0.7"])
+@pytest.mark.parametrize("cutoff", ["cutoff hard", "cutoff shifted", "cutoff screened 0.7"])
 def test_pair_soften_force_newton_and_energy(lmp, cutoff):
     x2 = np.array([0.95, 0.2, -0.1])
     eps = 0.25
@@ -133,7 +133,7 @@ def test_pair_soften_force_newton_and_energy(lmp, cutoff):
     ra, rb, sa, sb = patch_geometry(x2)
     d = ra - rb
     r = np.linalg.norm(d)
-    style = {"cutoff hard": CUT_HARD, "cutoff shifted": CUT_SHIFTED, "cutoff yukawa 0.7": CUT_YUKAWA}[cutoff]
+    style = {"cutoff hard": CUT_HARD, "cutoff shifted": CUT_SHIFTED, "cutoff screened 0.7": CUT_YUKAWA}[cutoff]
     fmag, eref = plummer_reference(style, r, 1.5, eps, sa * sb * 1.0 * 1.0)    # q = 10 dq = 1
     assert np.allclose(f[0], fmag * d / r, rtol=1e-10, atol=0)
     assert np.array_equal(f[1], -f[0])                      # Newton's third law
@@ -163,7 +163,9 @@ def test_pair_soften_radius_and_zero(lmp):
 
 
 @pytest.mark.parametrize("args,word", [("soften -1", "soften must be >= 0"),
-                                       ("soften/radius", "soften/radius needs a factor"),
+                                       ("soften/radius", "soften/radius must be >= 0 .a finite number., got nothing"),
+                                       ("cutoff yukawa 0.5", "now spelled cutoff screened"),
+                                       ("cutoff", "cutoff needs hard, shifted or screened"),
                                        ("softer 1", "unknown keyword softer")])
 def test_pair_soften_errors(lmp, args, word):
     lmp.commands_string("units lj\natom_style sphere\nregion box block -2 2 -2 2 -2 2\ncreate_box 1 box")

@@ -1,0 +1,88 @@
+/* ----------------------------------------------------------------------
+   Coulomb settings parser (tribo_coulomb_settings.h)
+------------------------------------------------------------------------- */
+
+#include "tribo_coulomb_settings.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+
+namespace TriboDEM {
+
+const char *const COULOMB_KEYWORDS = "cutoff, rcut, rcut/diameter, soften, soften/radius";
+
+namespace {
+
+// a whole word that is a finite number
+bool to_number(const char *word, double &value)
+{
+  if (!word || !*word) return false;
+  char *end = nullptr;
+  errno = 0;
+  value = std::strtod(word, &end);
+  return errno == 0 && end && *end == '\0' && std::isfinite(value);
+}
+
+// the value of keyword arg[iarg] (at arg[iarg + 1 + offset]) as a number >= 0 (> 0 when positive)
+int number_after(int narg, const char *const *arg, int iarg, int offset, bool positive, const char *what,
+                 double &value, std::string &error)
+{
+  const int at = iarg + 1 + offset;
+  if (at >= narg || !to_number(arg[at], value) || (positive ? value <= 0.0 : value < 0.0)) {
+    error = std::string(what) + (positive ? " must be > 0" : " must be >= 0") + " (a finite number), got " +
+        (at < narg ? arg[at] : "nothing");
+    return -1;
+  }
+  return 2 + offset;
+}
+
+}    // namespace
+
+int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, int iarg,
+                          std::string &error)
+{
+  const std::string key = arg[iarg];
+  if (key == "cutoff") {
+    const std::string law = iarg + 1 < narg ? arg[iarg + 1] : "";
+    if (law == "hard" || law == "shifted") {
+      s.law = law == "hard" ? CUT_HARD : CUT_SHIFTED;
+      return 2;
+    }
+    if (law == "screened") {
+      const int used = number_after(narg, arg, iarg, 1, true, "cutoff screened LAMBDA (screening length)",
+                                    s.lambda, error);
+      if (used > 0) s.law = CUT_YUKAWA;
+      return used;
+    }
+    if (law == "yukawa")
+      error = "cutoff yukawa is now spelled cutoff screened LAMBDA (under pair_style hybrid/overlay the "
+              "word yukawa starts LAMMPS' pair style yukawa)";
+    else if (law.empty())
+      error = "cutoff needs hard, shifted or screened LAMBDA, got nothing (under pair_style "
+              "hybrid/overlay, cutoff yukawa is cut short by LAMMPS' pair style yukawa: write cutoff "
+              "screened LAMBDA)";
+    else
+      error = "cutoff must be hard, shifted or screened LAMBDA, got " + law;
+    return -1;
+  }
+  if (key == "rcut" || key == "rcut/diameter") {
+    double value;
+    const int used = number_after(narg, arg, iarg, 0, true, key.c_str(), value, error);
+    if (used < 0) return used;
+    s.rcut = key == "rcut" ? value : 0.0;
+    s.rcut_factor = key == "rcut" ? 0.0 : value;
+    return used;
+  }
+  if (key == "soften" || key == "soften/radius") {
+    double value;
+    const int used = number_after(narg, arg, iarg, 0, false, key.c_str(), value, error);
+    if (used < 0) return used;
+    s.soften = key == "soften" ? value : 0.0;
+    s.soften_factor = key == "soften" ? 0.0 : value;
+    return used;
+  }
+  return 0;
+}
+
+}    // namespace TriboDEM
