@@ -112,22 +112,24 @@ class PatchState(AnalysisBase):
         self.results = Results()
 
     def _single_frame(self):
-        from lammps_plugins.patch_physics import generate
+        from lammps_plugins.patch_physics import generate, output_columns
 
         ts = self._ts
         atoms = self.universe.atoms
         n_max = max(self.counts.values())
-        col = lambda k: np.asarray(ts.data[f"f_tribo[{k}]"], dtype=float)  # noqa: E731
-        quats = np.column_stack([col(k) for k in (2, 3, 4, 5)])
-        charges = np.column_stack([col(6 + 1 + k) for k in range(n_max)])
+        layout = output_columns()
+        col = lambda k: np.asarray(ts.data[f"f_tribo[{k + 1}]"], dtype=float)  # noqa: E731  (0-based k)
+        quats = np.column_stack([col(k) for k in range(layout.quat.start, layout.quat.stop)])
+        charges = np.column_stack([col(layout.patch0 + k) for k in range(n_max)])
+        keys = col(layout.patch_key).astype(np.int64)
         gens = np.full((len(atoms), n_max, 3), np.nan)
         donor = np.zeros((len(atoms), n_max), dtype=bool)
         seed, p, dim = int(self.params["seed"]), float(self.params["p"]), int(self.params["dimension"])
-        for row, (tag, typ) in enumerate(zip(atoms.ids, atoms.types.astype(int))):
+        for row, (tag, key, typ) in enumerate(zip(atoms.ids, keys, atoms.types.astype(int))):
             n = self.counts[typ]
-            status, g, d = generate(seed, int(tag), n, dim=dim, d0_factor=D0_FACTOR, p=p)
+            status, g, d = generate(seed, int(key), n, dim=dim, d0_factor=D0_FACTOR, p=p)
             if status != 0:
-                raise RuntimeError(f"patch regeneration failed for grain {tag} (status {status})")
+                raise RuntimeError(f"patch regeneration failed for grain {tag} (key {key}, status {status})")
             gens[row, :n], donor[row, :n] = g, d.astype(bool)
             charges[row, n:] = np.nan
         radii = np.asarray(ts.data["radius"], dtype=float)
@@ -135,7 +137,7 @@ class PatchState(AnalysisBase):
         positions = centres[:, None, :] + radii[:, None, None] * rotate(quats, np.nan_to_num(gens))
         positions[np.isnan(gens)] = np.nan
         self.results.patches = Patches(ids=atoms.ids.copy(), types=atoms.types.astype(int), centres=centres,
-                                       radii=radii, net=col(1), positions=positions, charges=charges, donor=donor)
+                                       radii=radii, net=col(layout.net_charge), positions=positions, charges=charges, donor=donor)
         wrong = np.where(donor, charges < 0, charges > 0) & np.isfinite(charges)
         self.results.sign_violations = int(wrong.sum())
 

@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from lammps_plugins.patch_physics import output_columns
+
 from .dump import read_params
 from .io import save_figure_atomic, write_csv_atomic, write_json_atomic
 from .wall import read_bookkeeping
@@ -68,7 +70,7 @@ def grain_table(run_dir: Path, params: dict) -> pd.DataFrame:
     R, Rd, L = float(params["radius"]), float(params["tube_radius"]), float(params["tube_length"])
     table = final[["id", "x", "y", "z"]].copy()
     table["rho"] = np.hypot(table["y"], table["z"])
-    table["q"] = patches["f_tribo[1]"].to_numpy()
+    table["q"] = patches[f"f_tribo[{output_columns().net_charge + 1}]"].to_numpy()
     table["in_cup"] = table["x"] < float(params["cup_x"])
     touches = (table["rho"] >= Rd - TOUCH * R) | (table["x"] >= L - TOUCH * R)
     table["stuck"] = ~table["in_cup"] & touches

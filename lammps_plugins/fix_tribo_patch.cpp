@@ -30,6 +30,7 @@
 #include "fix_tribo_patch.h"
 
 #include "tribo_contact_list.h"
+#include "tribo_outputs.h"
 #include "tribo_patch_geometry.h"
 #include "tribo_transfer.h"
 
@@ -61,9 +62,10 @@ constexpr double NO_KEY = 1.0e300;   // "no proposal" in the conflict-resolution
 constexpr int MAXCONTACT_STACK = 64;
 constexpr double MAX_KEYED_ID = 9.0e7;
 constexpr double ELEMENTARY_CHARGE_SI = 1.602176634e-19;
-constexpr double DEFAULT_DQ_COULOMB = 4.0e-11;    // physics.md section 3
+constexpr double DEFAULT_DQ_COULOMB = 4.0e-11;    // docs/model.md, "Patch model"
+constexpr double RESTART_FORMAT = -2.0;           // global restart entry 0 (see write_restart)
+constexpr int RESTART_GLOBAL = 6;
 enum { COMM_STATE, COMM_BEST };
-enum { NCOL_FIXED = 6 };    // per-atom columns before the patch charges
 
 // hint that data needed a few iterations ahead will be read (no effect on results)
 inline void prefetch(const void *p)
@@ -83,9 +85,9 @@ constexpr int MEMORY_AHEAD = 4;      // grains ahead (contact memory rows)
 
 FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
-    pmem(nullptr), npat(nullptr), gentag(nullptr), gen(nullptr),
+    pmem(nullptr), pkey(nullptr), npat(nullptr), genkey(nullptr), gen(nullptr),
     donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), positions_step(-1), counts_stale(1),
-    comm_counts(1), nmax_best(0), candidates_built(-1), candidates_every_grain(0), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1)
+    comm_counts(1), nmax_best(0), candidates_built(-1), candidates_every_grain(0), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/patch requires atom style sphere (or a hybrid with sphere): "
@@ -95,7 +97,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
   check_feasible();
 
   ncontacts = 0;
-  ncol = NCOL_FIXED + maxpatch;
+  ncol = OUT_PATCH0 + maxpatch;
   restart_global = 1;
   restart_peratom = 1;
   create_attribute = 1;
@@ -108,20 +110,26 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
   extvector = 0;
   comm_forward = 4 + maxpatch;
   comm_reverse = maxpatch;
-  comm_border = 1 + 4 * maxpatch;
-  maxexchange = 5 + maxpatch + 2 * maxcontact + 6;
+  comm_border = 2 + 4 * maxpatch;
+  maxexchange = 6 + maxpatch + 2 * maxcontact + 6;
 
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
   atom->add_callback(Atom::RESTART);
   atom->add_callback(Atom::BORDER);
 
-  // grains present now get their state; Modify then overwrites it from a restart file
+  // grains present now get their state, their patch key is their ID (unique now, and kept
+  // through any later renumbering); Modify then overwrites all of it from a restart file
   const int nlocal = atom->nlocal;
+  tagint maxtag = 0;
   for (int i = 0; i < nlocal; i++) {
     init_atom_state(i);
+    pkey[i] = atom->tag[i];
+    maxtag = std::max(maxtag, atom->tag[i]);
     if (presaturate && (atom->mask[i] & groupbit)) presaturate_atom(i);
   }
+  MPI_Allreduce(&maxtag, &keymax, 1, MPI_LMP_TAGINT, MPI_MAX, world);
+  warn_if_redefined();
   update_outputs();
 }
 
@@ -138,7 +146,8 @@ FixTriboPatch::~FixTriboPatch()
   memory->destroy(npartner);
   memory->destroy(pmem);
   memory->destroy(npat);
-  memory->destroy(gentag);
+  memory->destroy(pkey);
+  memory->destroy(genkey);
   memory->destroy(gen);
   memory->destroy(donor);
   memory->destroy(best);
@@ -344,7 +353,73 @@ void FixTriboPatch::init()
       error->all(FLERR, "Fix tribo/patch {} needs its companion pair style: pair_style "
                  "hybrid/overlay granular ... coul/patch {} (or electrostatics no)", id, id);
   }
+  if (!electrostatics) {
+    auto *coul = dynamic_cast<PairCoulPatch *>(force->pair_match("coul/patch", 1));
+    if (coul && coul->fix_id() == id)
+      error->all(FLERR, "Fix tribo/patch {} has electrostatics no, but pair coul/patch names it: "
+                 "remove electrostatics no, or drop coul/patch from the pair style", id);
+  }
+  if (comm->style == Comm::TILED && force->newton_pair && !modify->get_fix_by_style("^NEIGH_HISTORY").empty())
+    error->all(FLERR, "Fix tribo/patch with comm_style tiled: LAMMPS' pair granular keeps its contact "
+               "history only with newton off under comm_style tiled; add: newton off");
   candidates_built = -1;    // the contact candidates are rebuilt at the next step
+  assign_patch_keys();
+}
+
+/* ----------------------------------------------------------------------
+   patch keys (docs/fix_tribo_patch.md, "Patch keys"): a grain's patches are
+   generated from (seed, key); the key is given once and then travels with the
+   grain (migration, restarts), so renumbering IDs (delete_atoms compress,
+   reset_atoms id) leaves every grain its patches. Collective, at every init:
+   grains created since (create_atoms, read_data add) get keys above every
+   key given so far, in the order of their IDs (rank-independent); grains
+   inserted during the run (fix pour, fix deposit) take ID + key_shift, which
+   is above every key since IDs only grow within a run.
+------------------------------------------------------------------------- */
+
+void FixTriboPatch::assign_patch_keys()
+{
+  const int nlocal = atom->nlocal;
+  const tagint *tag = atom->tag;
+  // max over ranks of: assigned key, -(lowest unkeyed ID), highest unkeyed ID, highest ID
+  tagint local[4] = {0, -MAXTAGINT, 0, 0};
+  for (int i = 0; i < nlocal; i++) {
+    if (pkey[i] > 0) local[0] = std::max(local[0], pkey[i]);
+    else {
+      local[1] = std::max(local[1], -tag[i]);
+      local[2] = std::max(local[2], tag[i]);
+    }
+    local[3] = std::max(local[3], tag[i]);
+  }
+  tagint global[4];
+  MPI_Allreduce(local, global, 4, MPI_LMP_TAGINT, MPI_MAX, world);
+  keymax = std::max(keymax, global[0]);
+  if (global[2] > 0) {    // unkeyed grains somewhere
+    const tagint lowest = -global[1];
+    for (int i = 0; i < nlocal; i++)
+      if (pkey[i] <= 0) pkey[i] = keymax + (tag[i] - lowest + 1);
+    keymax += global[2] - lowest + 1;
+  }
+  key_shift = std::max<tagint>(0, keymax - global[3]);
+}
+
+// the key of owned grain i, given now if it arrived during the run without one
+tagint FixTriboPatch::key_of(int i)
+{
+  if (pkey[i] <= 0) pkey[i] = atom->tag[i] + key_shift;
+  return pkey[i];
+}
+
+// a fix defined again with the same ID starts from uncharged patches: say so (LAMMPS deletes
+// the old instance, and its per-atom state, before it creates this one)
+void FixTriboPatch::warn_if_redefined()
+{
+  bool replacing = false;
+  for (int k = 0; k < modify->nfix; k++) replacing = replacing || modify->fix[k] == nullptr;
+  if (replacing && comm->me == 0)
+    error->warning(FLERR, "Fix tribo/patch {}: a fix with this ID was replaced: every grain's "
+                   "orientation and patch charges start again from zero (define it once, or use "
+                   "write_restart/read_restart to keep them)", id);
 }
 
 // the contact candidates of the current neighbour lists (rebuilt when LAMMPS reneighboured:
@@ -390,7 +465,7 @@ void FixTriboPatch::post_integrate()
     if (!(mask[i] & groupbit)) continue;
     const double w[3] = {two_d ? 0.0 : omega[i][0], two_d ? 0.0 : omega[i][1], omega[i][2]};
     quat_integrate(quat[i], w, dt);
-    for (int k = 0; k < 4; k++) out[i][1 + k] = quat[i][k];
+    for (int k = 0; k < 4; k++) out[i][OUT_QUAT + k] = quat[i][k];
   }
 }
 
@@ -403,9 +478,8 @@ void FixTriboPatch::pre_force(int)
 {
   // derived caches go stale only for grains that arrived or were created
   const int nlocal = atom->nlocal;
-  const tagint *tag = atom->tag;
   for (int i = 0; i < nlocal; i++)
-    if (gentag[i] != tag[i] || tag[i] == 0) ensure_patches(i);
+    if (genkey[i] != pkey[i] || pkey[i] <= 0) ensure_patches(i);
   // reneighbouring is decided collectively, so every rank takes the same branch
   if (neighbor->ago == 0) counts_stale = 1;
   forward_state(counts_stale);
@@ -680,7 +754,7 @@ void FixTriboPatch::settle_grain_contacts(int i, int c0, int c1)
     // early exit: the exit would be unpredictable)
     int remembered = NO_PAIR;
     bool found = false;
-    const tagint tj = tag[j];
+    const tagint tj = pkey[j];    // memory by patch key: unchanged by ID renumbering
     for (int k = 0; k < nold; k++) {
       const bool hit = !found && mem[2 * k] == tj;
       remembered = hit ? static_cast<int>(mem[2 * k + 1]) : remembered;
@@ -690,7 +764,7 @@ void FixTriboPatch::settle_grain_contacts(int i, int c0, int c1)
     ncode[slot] = remembered;
     if (logfp && log_contacts)
       fprintf(logfp, "C " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d\n",
-              update->ntimestep, tag[i], tj, code / maxpatch, code % maxpatch);
+              update->ntimestep, tag[i], tag[j], code / maxpatch, code % maxpatch);
     if (attempt_due(rule, remembered, code)) {
       const int a = code / maxpatch, b = code % maxpatch;
       const int dir = transfer_direction(donor[i][a], count[i][a], donor[j][b], count[j][b], cap);
@@ -728,7 +802,7 @@ bigint FixTriboPatch::resolve_and_apply(double keybase)
     keyed.push_back(t.j);
   }
   comm_mode = COMM_BEST;
-  comm->reverse_comm(this, maxpatch);
+  comm->reverse_comm(this);    // comm_reverse = maxpatch (CommTiled takes no variable size)
   comm->forward_comm(this, maxpatch);
 
   // the deciding rank settles the memory and logs its winning proposals
@@ -816,17 +890,17 @@ int FixTriboPatch::patches_for(int i) const
 
 void FixTriboPatch::ensure_patches(int i)
 {
-  const tagint t = atom->tag[i];
-  if (gentag[i] == t && t != 0) return;
+  const tagint key = key_of(i);
+  if (genkey[i] == key) return;
   const int n = patches_for(i);
   npat[i] = n;
-  gentag[i] = t;
+  genkey[i] = key;
   if (n == 0) return;
   const double angle = d0_factor * ideal_angular_spacing(n, domain->dimension);
-  if (generate_patches(seed, t, n, domain->dimension, angle, pdonor, MAX_TRIES,
+  if (generate_patches(seed, key, n, domain->dimension, angle, pdonor, MAX_TRIES,
                        PatchSet{gen[i], donor[i]}) != GENERATE_OK)
     error->one(FLERR, "Fix tribo/patch: d0 factor {} is infeasible for {} patches (grain {})",
-               d0_factor, n, t);
+               d0_factor, n, atom->tag[i]);
 }
 
 void FixTriboPatch::init_atom_state(int i)
@@ -835,7 +909,8 @@ void FixTriboPatch::init_atom_state(int i)
   quat[i][1] = quat[i][2] = quat[i][3] = 0.0;
   for (int k = 0; k < maxpatch; k++) count[i][k] = 0;
   npartner[i] = 0;
-  gentag[i] = 0;
+  pkey[i] = 0;
+  genkey[i] = 0;
   npat[i] = 0;
 }
 
@@ -853,13 +928,18 @@ void FixTriboPatch::update_outputs()
 {
   const int nlocal = atom->nlocal;
   double *q = atom->q_flag ? atom->q : nullptr;
-  for (int i = 0; i < nlocal; i++) {
-    if (gentag[i] != atom->tag[i] || atom->tag[i] == 0) ensure_patches(i);
-    for (int k = 0; k < 4; k++) out[i][1 + k] = quat[i][k];
-    out[i][5] = npat[i];
-    update_output_row(i, q);
-  }
+  for (int i = 0; i < nlocal; i++) update_full_row(i, q);
   vector_step = -1;
+}
+
+// every output column of owned grain i (its state is complete: arrival, creation, restart)
+void FixTriboPatch::update_full_row(int i, double *q)
+{
+  if (genkey[i] != pkey[i] || pkey[i] <= 0) ensure_patches(i);
+  for (int k = 0; k < 4; k++) out[i][OUT_QUAT + k] = quat[i][k];
+  out[i][OUT_NPATCH] = npat[i];
+  out[i][OUT_PATCH_KEY] = static_cast<double>(pkey[i]);
+  update_output_row(i, q);
 }
 
 // the columns of owned grain i that follow its counts: net charge, patch charges, atom->q
@@ -868,9 +948,9 @@ void FixTriboPatch::update_output_row(int i, double *q)
   long long sum = 0;
   for (int k = 0; k < maxpatch; k++) {
     sum += count[i][k];
-    out[i][NCOL_FIXED + k] = count[i][k] * dq;
+    out[i][OUT_PATCH0 + k] = count[i][k] * dq;
   }
-  out[i][0] = sum * dq;
+  out[i][OUT_NET_CHARGE] = sum * dq;
   if (q && (atom->mask[i] & groupbit)) q[i] = sum * dq;
 }
 
@@ -936,7 +1016,8 @@ void FixTriboPatch::grow_arrays(int nmax)
   memory->grow(npartner, nmax, "tribo/patch:npartner");
   memory->grow(pmem, nmax, 2 * maxcontact, "tribo/patch:pmem");
   memory->grow(npat, nmax, "tribo/patch:npat");
-  memory->grow(gentag, nmax, "tribo/patch:gentag");
+  memory->grow(pkey, nmax, "tribo/patch:pkey");
+  memory->grow(genkey, nmax, "tribo/patch:genkey");
   memory->grow(gen, nmax, 3 * maxpatch, "tribo/patch:gen");
   memory->grow(donor, nmax, maxpatch, "tribo/patch:donor");
   memory->grow(best, nmax, maxpatch, "tribo/patch:best");
@@ -959,7 +1040,8 @@ void FixTriboPatch::copy_arrays(int i, int j, int)
   npartner[j] = npartner[i];
   for (int k = 0; k < 2 * npartner[i]; k++) pmem[j][k] = pmem[i][k];
   npat[j] = npat[i];
-  gentag[j] = gentag[i];
+  pkey[j] = pkey[i];
+  genkey[j] = genkey[i];
   for (int k = 0; k < 3 * maxpatch; k++) gen[j][k] = gen[i][k];
   for (int k = 0; k < ncol; k++) out[j][k] = out[i][k];
   for (int k = 0; k < 6; k++) hold[j][k] = hold[i][k];
@@ -981,6 +1063,7 @@ int FixTriboPatch::pack_state(int i, double *buf) const
 {
   int m = 0;
   for (int k = 0; k < 4; k++) buf[m++] = quat[i][k];
+  buf[m++] = ubuf(pkey[i]).d;
   for (int k = 0; k < maxpatch; k++) buf[m++] = ubuf(count[i][k]).d;
   buf[m++] = ubuf(npartner[i]).d;
   for (int k = 0; k < npartner[i]; k++) {
@@ -994,13 +1077,14 @@ int FixTriboPatch::unpack_state(int i, const double *buf)
 {
   int m = 0;
   for (int k = 0; k < 4; k++) quat[i][k] = buf[m++];
+  pkey[i] = (tagint) ubuf(buf[m++]).i;
   for (int k = 0; k < maxpatch; k++) count[i][k] = (int) ubuf(buf[m++]).i;
   npartner[i] = (int) ubuf(buf[m++]).i;
   for (int k = 0; k < npartner[i]; k++) {
     pmem[i][2 * k] = (tagint) ubuf(buf[m++]).i;
     pmem[i][2 * k + 1] = (int) ubuf(buf[m++]).i;
   }
-  gentag[i] = 0;    // regenerate the derived cache where the atom lands
+  genkey[i] = 0;    // regenerate the derived cache where the atom lands
   return m;
 }
 
@@ -1015,6 +1099,9 @@ int FixTriboPatch::unpack_exchange(int i, double *buf)
 {
   int m = unpack_state(i, buf);
   for (int k = 0; k < 6; k++) hold[i][k] = buf[m++];
+  // the output row travels as state: rebuilt here, so per-atom output read between runs
+  // (write_dump after balance) is right for grains that moved
+  update_full_row(i, atom->q_flag ? atom->q : nullptr);
   return m;
 }
 
@@ -1037,16 +1124,17 @@ void FixTriboPatch::unpack_restart(int nlocal, int nth)
   m++;
   unpack_state(nlocal, &extra[nlocal][m]);
   for (int k = 0; k < 6; k++) hold[nlocal][k] = 0.0;
+  update_full_row(nlocal, atom->q_flag ? atom->q : nullptr);
 }
 
 int FixTriboPatch::size_restart(int i)
 {
-  return 6 + maxpatch + 2 * npartner[i];
+  return 7 + maxpatch + 2 * npartner[i];
 }
 
 int FixTriboPatch::maxsize_restart()
 {
-  return 6 + maxpatch + 2 * maxcontact;
+  return 7 + maxpatch + 2 * maxcontact;
 }
 
 /* ----------------------------------------------------------------------
@@ -1059,6 +1147,7 @@ int FixTriboPatch::pack_border(int n, int *list_send, double *buf)
   for (int ii = 0; ii < n; ii++) {
     const int i = list_send[ii];
     if (i < atom->nlocal) ensure_patches(i);
+    buf[m++] = ubuf(pkey[i]).d;
     buf[m++] = ubuf(npat[i]).d;
     for (int k = 0; k < npat[i]; k++) {
       buf[m++] = gen[i][3 * k];
@@ -1074,6 +1163,7 @@ int FixTriboPatch::unpack_border(int n, int first, double *buf)
 {
   int m = 0;
   for (int i = first; i < first + n; i++) {
+    pkey[i] = (tagint) ubuf(buf[m++]).i;
     npat[i] = (int) ubuf(buf[m++]).i;
     for (int k = 0; k < npat[i]; k++) {
       gen[i][3 * k] = buf[m++];
@@ -1081,7 +1171,7 @@ int FixTriboPatch::unpack_border(int n, int first, double *buf)
       gen[i][3 * k + 2] = buf[m++];
       donor[i][k] = (int) ubuf(buf[m++]).i;
     }
-    gentag[i] = atom->tag[i];
+    genkey[i] = pkey[i];
     npartner[i] = 0;
   }
   return m;
@@ -1162,17 +1252,24 @@ void FixTriboPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
 void FixTriboPatch::write_restart(FILE *fp)
 {
   if (comm->me != 0) return;
-  double list[4] = {static_cast<double>(ntransfer_total), static_cast<double>(maxpatch),
-                    static_cast<double>(seed), static_cast<double>(maxcontact)};
-  int size = 4 * sizeof(double);
+  // first entry: the format (negative, where files before patch keys held the transfer count)
+  double list[RESTART_GLOBAL] = {RESTART_FORMAT, static_cast<double>(ntransfer_total),
+                                 static_cast<double>(maxpatch), static_cast<double>(seed),
+                                 static_cast<double>(maxcontact), static_cast<double>(keymax)};
+  int size = RESTART_GLOBAL * sizeof(double);
   fwrite(&size, sizeof(int), 1, fp);
-  fwrite(list, sizeof(double), 4, fp);
+  fwrite(list, sizeof(double), RESTART_GLOBAL, fp);
 }
 
 void FixTriboPatch::restart(char *buf)
 {
   auto *list_in = reinterpret_cast<double *>(buf);
+  if (list_in[0] != RESTART_FORMAT)
+    error->all(FLERR, "Fix tribo/patch: the restart file was written by an earlier version of the "
+               "fix (without patch keys) and cannot be read by this one");
+  list_in++;
   ntransfer_total = static_cast<bigint>(list_in[0]);
+  keymax = std::max(keymax, static_cast<tagint>(list_in[4]));
   if (static_cast<int>(list_in[1]) != maxpatch || static_cast<int>(list_in[3]) != maxcontact)
     error->all(FLERR, "Fix tribo/patch: restart file has {} patches and maxcontact {} per "
                "grain, this fix {} and {}: use the same npatch and maxcontact settings",
@@ -1188,7 +1285,7 @@ double FixTriboPatch::memory_usage()
   const double nmax = atom->nmax;
   double bytes = nmax * 4 * sizeof(double);                          // quat
   bytes += nmax * maxpatch * (2 * sizeof(int) + 5 * sizeof(double));  // count, donor, gen, best
-  bytes += nmax * (2 * sizeof(int) + sizeof(tagint));                 // npartner, npat, gentag
+  bytes += nmax * (2 * sizeof(int) + 2 * sizeof(tagint));             // npartner, npat, pkey, genkey
   bytes += nmax * maxcontact * 2 * sizeof(tagint);                     // contact memory
   bytes += nmax * (ncol + 6) * sizeof(double);                        // output, held forces
   bytes += cp_x.capacity() * 4 * sizeof(double) + cp_start.capacity() * sizeof(int);

@@ -108,9 +108,12 @@ class FixTriboPatch : public Fix {
   tagint **pmem;      // per remembered contact k: [2k] partner ID, [2k+1] touching patch
                       // pair code of the last settled attempt (one row: few cache lines)
 
-  // ---- per-atom derived cache (regenerated from seed and ID, never saved) ----
+  tagint *pkey;       // patch key: patches are generated from (seed, key); given once, never
+                      // changed (0: not given yet), see assign_patch_keys()
+
+  // ---- per-atom derived cache (regenerated from seed and key, never saved) ----
   int *npat;          // patch count of the grain (0 outside the group)
-  tagint *gentag;     // ID the cache was generated for (0: not generated)
+  tagint *genkey;     // key the cache was generated for (0: not generated)
   double **gen;       // unit generators, body frame, 3 per patch
   int **donor;        // donor flag per patch
   double **best;      // scratch: best attempt key per patch during conflict resolution
@@ -145,6 +148,8 @@ class FixTriboPatch : public Fix {
   bigint ncontact_last;       // grain-grain contacts when last counted (global)
   bigint vector_step;         // step of the cached global vector
   std::vector<double> vector_cache;
+  tagint keymax;              // largest patch key given so far (global)
+  tagint key_shift;           // keys of grains inserted during a run: ID + key_shift
 
   struct Attempt {
     int i, a, j, b, slot;     // lower-ID grain i (owned) patch a, partner j patch b
@@ -164,6 +169,10 @@ class FixTriboPatch : public Fix {
   std::vector<Contact> grouped;
 
   void update_open_sides();
+  void assign_patch_keys();
+  tagint key_of(int i);
+  void warn_if_redefined();
+  void update_full_row(int i, double *q);
   void parse_args(int narg, char **arg);
   void check_feasible();
   int patches_for(int i) const;

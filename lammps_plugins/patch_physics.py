@@ -2,7 +2,9 @@
 
 The same C++ code as fix tribo/patch (tribo_patch_geometry.h, tribo_transfer.h, tribo_coulomb.h),
 for unit tests and for the analysis, which regenerates each grain's patches from the seed and
-the atom id instead of storing them (docs/fix_tribo_patch.md).
+the grain's patch key (an output column of the fix) instead of storing them
+(docs/fix_tribo_patch.md). `output_columns()` is the fix's per-atom column layout, read from the
+C++ definition (tribo_outputs.h), the only place it is written down.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import functools
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -27,6 +30,9 @@ def physics() -> ctypes.CDLL:
     sig = {
         "tribodem_generate_patches": (ctypes.c_int, [ctypes.c_int64, ctypes.c_int64, ctypes.c_int, ctypes.c_int,
                                                      ctypes.c_double, ctypes.c_double, ctypes.c_int, DBL_P, INT_P]),
+        "tribodem_output_columns": (None, [INT_P]),
+        "tribodem_parse_coulomb": (ctypes.c_int, [ctypes.c_int, ctypes.POINTER(ctypes.c_char_p), ctypes.c_int,
+                                                  DBL_P, ctypes.c_char_p, ctypes.c_int]),
         "tribodem_ideal_angular_spacing": (ctypes.c_double, [ctypes.c_int, ctypes.c_int]),
         "tribodem_nearest_patch": (ctypes.c_int, [DBL_P, ctypes.c_int, DBL_P]),
         "tribodem_quat_rotate": (None, [DBL_P, DBL_P, DBL_P]),
@@ -63,3 +69,32 @@ def generate(seed: int, tag: int, n: int, dim: int = 3, d0_factor: float = 0.5, 
     status = lib.tribodem_generate_patches(seed, tag, n, dim, angle, p, max_tries, dptr(gen),
                                            donor.ctypes.data_as(INT_P))
     return status, gen, donor
+
+
+class OutputColumns(NamedTuple):
+    """0-based columns of fix tribo/patch's per-atom array (LAMMPS' f_ID[k] is column k - 1)."""
+
+    net_charge: int
+    quat: slice          # w, x, y, z
+    npatch: int
+    patch_key: int
+    patch0: int          # charge of patch k in column patch0 + k
+
+
+@functools.lru_cache(maxsize=1)
+def output_columns() -> OutputColumns:
+    cols = np.zeros(5, dtype=np.intc)
+    physics().tribodem_output_columns(cols.ctypes.data_as(INT_P))
+    q, quat, npatch, key, patch0 = (int(c) for c in cols)
+    return OutputColumns(q, slice(quat, quat + 4), npatch, key, patch0)
+
+
+def parse_coulomb(words: list[str]) -> tuple[int, dict, str]:
+    """Parse the Coulomb keyword at words[0] as pair coul/patch and fix tribo/wall do: (words
+    used, settings, error text); used 0: not a Coulomb keyword, -1: refused."""
+    arr = (ctypes.c_char_p * len(words))(*(w.encode() for w in words))
+    out = np.zeros(6)
+    message = ctypes.create_string_buffer(512)
+    used = physics().tribodem_parse_coulomb(len(words), arr, 0, dptr(out), message, len(message))
+    names = ("law", "lambda", "rcut", "rcut_factor", "soften", "soften_factor")
+    return used, dict(zip(names, out.tolist())), message.value.decode()

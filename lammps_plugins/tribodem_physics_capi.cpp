@@ -7,14 +7,47 @@
 
 #include "tribo_contact_list.h"
 #include "tribo_coulomb.h"
+#include "tribo_coulomb_settings.h"
+#include "tribo_outputs.h"
 #include "tribo_patch_geometry.h"
 #include "tribo_transfer.h"
 
+#include <algorithm>
 #include <cstdint>
+#include <string>
 
 using namespace TriboDEM;
 
 extern "C" {
+
+// per-atom output layout of fix tribo/patch (tribo_outputs.h): net charge, first quaternion
+// column, patch count, patch key, first patch charge (0-based)
+void tribodem_output_columns(int *columns)
+{
+  columns[0] = OUT_NET_CHARGE;
+  columns[1] = OUT_QUAT;
+  columns[2] = OUT_NPATCH;
+  columns[3] = OUT_PATCH_KEY;
+  columns[4] = OUT_PATCH0;
+}
+
+// parse a Coulomb keyword as pair coul/patch and fix tribo/wall do (tribo_coulomb_settings.h):
+// returns words used (0: not a Coulomb keyword, -1: error, text in message); values in out[6] =
+// law, lambda, rcut, rcut_factor, soften, soften_factor
+int tribodem_parse_coulomb(int narg, const char *const *arg, int iarg, double *out, char *message, int len)
+{
+  CoulombSettings s;
+  std::string error;
+  const int used = parse_coulomb_keyword(s, narg, arg, iarg, error);
+  const double values[6] = {static_cast<double>(s.law), s.lambda, s.rcut, s.rcut_factor, s.soften, s.soften_factor};
+  for (int k = 0; k < 6; k++) out[k] = values[k];
+  if (len > 0) {
+    const size_t n = std::min(error.size(), static_cast<size_t>(len - 1));
+    error.copy(message, n);
+    message[n] = '\0';
+  }
+  return used;
+}
 
 int tribodem_generate_patches(int64_t seed, int64_t tag, int n, int dimension,
                               double min_angle, double p, int max_tries, double *gen,

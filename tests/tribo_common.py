@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lammps_plugins.patch_physics import DBL_P, INT_P, PHYSICS_FILE, dptr, generate, physics  # noqa: F401
+from lammps_plugins.patch_physics import DBL_P, INT_P, PHYSICS_FILE, dptr, generate, output_columns, physics  # noqa: F401
 
 def quat_to_matrix(q) -> np.ndarray:
     """Rotation matrix (body -> world) of the unit quaternion (w, x, y, z), independent of the C++."""
@@ -21,8 +21,10 @@ def quat_to_matrix(q) -> np.ndarray:
     ])
 
 
-# per-atom output columns of fix tribo/patch (0-based here; docs number them from 1)
-COL_Q, COL_QUAT, COL_NPATCH, COL_PATCH0 = 0, slice(1, 5), 5, 6
+# per-atom output columns of fix tribo/patch (0-based here; docs number them from 1), from the C++
+_COLUMNS = output_columns()
+COL_Q, COL_QUAT, COL_NPATCH, COL_KEY, COL_PATCH0 = (_COLUMNS.net_charge, _COLUMNS.quat, _COLUMNS.npatch,
+                                                    _COLUMNS.patch_key, _COLUMNS.patch0)
 # global vector (0-based)
 VEC_ABSQ, VEC_NETQ, VEC_NTRANSFER, VEC_NCONTACT, VEC_TYPE0 = 0, 1, 2, 3, 4
 
