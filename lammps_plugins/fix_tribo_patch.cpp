@@ -168,8 +168,7 @@ void FixTriboPatch::parse_args(int narg, char **arg)
   patch_area = 0.0;
   maxpatch = 0;
   pdonor = 0.5;
-  // default quantum 4e-11 C in the deck's charge unit (force->qelectron = e in that unit)
-  dq = DEFAULT_DQ_COULOMB / ELEMENTARY_CHARGE_SI * force->qelectron;
+  dq = 0.0;    // not given (see below)
   cap = 10;
   qmax_value = 0.0;
   d0_factor = 0.5;
@@ -279,6 +278,14 @@ void FixTriboPatch::parse_args(int narg, char **arg)
     }
   }
 
+  if (dq == 0.0) {
+    // default quantum 4e-11 C in the deck's charge unit (force->qelectron = e in that unit);
+    // reduced units have no charge unit tied to the coulomb, so there it must be given
+    if (utils::strmatch(update->unit_style, "^lj$"))
+      error->all(FLERR, "Fix tribo/patch: units lj have no charge unit tied to the coulomb: give the "
+                 "charge quantum with keyword dq (> 0, in reduced charge units)");
+    dq = DEFAULT_DQ_COULOMB / ELEMENTARY_CHARGE_SI * force->qelectron;
+  }
   if (qmax_value > 0.0) {
     // q_max must hold a whole number of quanta: the cap is a transfer count
     const double ratio = qmax_value / dq;

@@ -507,6 +507,16 @@ void PairCoulPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
 
 double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double, double &fforce)
 {
+  // the patch forces depend on where grains i and j are and how they are turned, not on r alone:
+  // only a call for the actual pair (compute pair/local) has a meaning; pair_write asks for
+  // distances the pair does not have (docs/pair_coul_patch.md, "Restrictions")
+  double **xa = atom->x;
+  const double dx = xa[i][0] - xa[j][0], dy = xa[i][1] - xa[j][1], dz = xa[i][2] - xa[j][2];
+  const double actual = dx * dx + dy * dy + dz * dz;
+  if (std::fabs(actual - rsq) > 1.0e-8 * std::max(actual, rsq))
+    error->one(FLERR, "Pair coul/patch: single() was asked for a distance grains {} and {} do not have "
+               "(pair_write is not supported: the patch forces depend on the grains' orientations, not on r)",
+               atom->tag[i], atom->tag[j]);
   double fi[3] = {0.0, 0.0, 0.0}, ti[3] = {0.0, 0.0, 0.0}, tj[3] = {0.0, 0.0, 0.0};
   fix->ensure_patch_positions();
   const int *start = fix->cp_start_ptr();

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from tribo_common import (COL_NPATCH, COL_PATCH0, COL_QUAT, VEC_ABSQ, VEC_NCONTACT, VEC_NETQ,
+from tribo_common import (LJ_DQ, COL_NPATCH, COL_PATCH0, COL_QUAT, VEC_ABSQ, VEC_NCONTACT, VEC_NETQ,
                                 VEC_NTRANSFER, VEC_TYPE0, agitate_commands, gas_deck, gather_state,
                                 generate)
 
@@ -310,7 +310,7 @@ timestep 0.002
 
 def test_si_units_default_quantum(lmp):
     # the same gas scaled to 1 mm glass grains; default dq = 4e-11 C
-    deck = gas_deck(fix_args="npatch 8 p 0.5 seed 11")
+    deck = gas_deck(fix_args="npatch 8 p 0.5 seed 11").replace(f" dq {LJ_DQ}", "")
     deck = deck.replace("units lj", "units si")
     scale = 1e-3
     out = []

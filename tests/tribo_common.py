@@ -29,6 +29,9 @@ COL_Q, COL_QUAT, COL_NPATCH, COL_KEY, COL_PATCH0 = (_COLUMNS.net_charge, _COLUMN
 VEC_ABSQ, VEC_NETQ, VEC_NTRANSFER, VEC_NCONTACT, VEC_TYPE0 = 0, 1, 2, 3, 4
 
 
+LJ_DQ = 0.01    # charge quantum of the lj test decks (reduced units have no default)
+
+
 def shaken_box_deck(*, n_grains=40, box=6.0, units="lj", npatch="npatch 8", p=0.5, seed=11,
                     extra_fix="", electrostatics=False, pair_extra="", dimension=3,
                     atom_style="sphere", radius_spec="set type 1 diameter 1.0", ntypes=1,
@@ -43,6 +46,7 @@ def shaken_box_deck(*, n_grains=40, box=6.0, units="lj", npatch="npatch 8", p=0.
     else:
         scale, dens, kn, dt = 1e-3, 2500.0, 200.0, 2e-5
     L = box * scale
+    lj_dq = f" dq {LJ_DQ}" if units == "lj" and " dq " not in f" {extra_fix} " else ""    # no lj default
     zhi = L if dimension == 3 else 0.5 * scale
     zlo = 0.0 if dimension == 3 else -0.5 * scale
     if electrostatics:
@@ -67,7 +71,7 @@ create_box {ntypes} box
 set group all density {dens}
 {pair}
 timestep {dt}
-fix tp all tribo/patch {npatch} p {p} seed {seed} {efix} {extra_fix}
+fix tp all tribo/patch {npatch} p {p} seed {seed} {efix} {extra_fix}{lj_dq}
 fix nve all nve/sphere {'disc' if dimension == 2 else ''}
 {'fix e2d all enforce2d' if dimension == 2 else ''}
 """
@@ -96,6 +100,8 @@ def gas_deck(*, n_side=4, spacing=1.5, units="lj", fix_args="npatch 8 p 0.5 seed
     alone, or "coul" for hybrid/overlay granular + coul/patch (fix ID tp)."""
     if units != "lj":
         raise ValueError("gas_deck builds lj decks; scale them yourself for other units")
+    if " dq " not in f" {fix_args} ":
+        fix_args += f" dq {LJ_DQ}"    # units lj have no default charge quantum
     rng = np.random.default_rng(seed)
     L = n_side * spacing
     cells = list(np.ndindex(*(n_side,) * dimension))
