@@ -62,7 +62,7 @@ constexpr double NO_KEY = 1.0e300;   // "no proposal" in the conflict-resolution
 constexpr int MAXCONTACT_STACK = 64;
 constexpr double MAX_KEYED_ID = 9.0e7;
 constexpr double ELEMENTARY_CHARGE_SI = 1.602176634e-19;
-constexpr double DEFAULT_DQ_COULOMB = 4.0e-11;    // docs/model.md, "Patch model"
+constexpr double DEFAULT_DQ_COULOMB = 4.0e-11;    // docs/fix_tribo_patch.md, "Default"
 constexpr double RESTART_FORMAT = -2.0;           // global restart entry 0 (see write_restart)
 constexpr int RESTART_GLOBAL = 6;
 enum { COMM_STATE, COMM_BEST };
@@ -87,7 +87,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
     pmem(nullptr), pkey(nullptr), npat(nullptr), genkey(nullptr), gen(nullptr),
     donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), positions_step(-1), counts_stale(1),
-    comm_counts(1), nmax_best(0), candidates_built(-1), candidates_every_grain(0), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0)
+    comm_counts(1), nmax_best(0), candidates_built(-1), candidates_every_grain(0), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0), charge_at_creation(0.0)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/patch requires atom style sphere (or a hybrid with sphere): "
@@ -130,6 +130,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
   }
   MPI_Allreduce(&maxtag, &keymax, 1, MPI_LMP_TAGINT, MPI_MAX, world);
   warn_if_redefined();
+  charge_at_creation = group_abs_charge();
   update_outputs();
 }
 
@@ -371,6 +372,32 @@ void FixTriboPatch::init()
                "history only with newton off under comm_style tiled; add: newton off");
   candidates_built = -1;    // the contact candidates are rebuilt at the next step
   assign_patch_keys();
+  warn_if_charges_replaced();
+}
+
+// sum of |q| over the grains of the group (0 without atom->q)
+double FixTriboPatch::group_abs_charge() const
+{
+  double local = 0.0, global = 0.0;
+  if (atom->q_flag)
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & groupbit) local += std::fabs(atom->q[i]);
+  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
+  return global;
+}
+
+// grains that carried charges q when the fix was defined (read_data of a write_data file)
+// but whose patch state did not come from a restart: their charges are gone, say so once
+void FixTriboPatch::warn_if_charges_replaced()
+{
+  if (charge_at_creation <= 0.0) return;
+  const double now = group_abs_charge();
+  if (now < 0.5 * charge_at_creation && comm->me == 0)
+    error->warning(FLERR, "Fix tribo/patch {}: the grains carried charges (sum |q| = {:.6g}) when the fix "
+                   "was defined, but no patch state: the fix starts from uncharged patches and sets q "
+                   "to their charge (write_data keeps no patch charges; use write_restart)", id,
+                   charge_at_creation);
+  charge_at_creation = 0.0;
 }
 
 /* ----------------------------------------------------------------------

@@ -150,6 +150,7 @@ class FixTriboPatch : public Fix {
   std::vector<double> vector_cache;
   tagint keymax;              // largest patch key given so far (global)
   tagint key_shift;           // keys of grains inserted during a run: ID + key_shift
+  double charge_at_creation;  // sum |q| of the group when the fix was defined (checked at init)
 
   struct Attempt {
     int i, a, j, b, slot;     // lower-ID grain i (owned) patch a, partner j patch b
@@ -172,6 +173,8 @@ class FixTriboPatch : public Fix {
   void assign_patch_keys();
   tagint key_of(int i);
   void warn_if_redefined();
+  double group_abs_charge() const;
+  void warn_if_charges_replaced();
   void update_full_row(int i, double *q);
   void parse_args(int narg, char **arg);
   void check_feasible();

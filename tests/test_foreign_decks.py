@@ -357,3 +357,18 @@ def test_redefining_the_fix_warns(tmp_path):
                           timeout=120)
     assert proc.returncode == 0, proc.stdout[-2000:]
     assert "a fix with this ID was replaced" in proc.stdout
+
+
+def test_write_data_then_read_data_warns_that_patch_charges_are_gone(tmp_path):
+    deck = tmp_path / "in.data"
+    charged = gas(n_side=3).replace("atom_style sphere", "atom_style hybrid sphere charge")
+    deck.write_text(charged + "velocity all create 3.0 3 loop geom\nrun 600\nmass * 1.0\nwrite_data charged.data\n"
+                    "clear\natom_style hybrid sphere charge\nread_data charged.data\n" +
+                    "\n".join(line for line in charged.splitlines()
+                              if line.split()[:1] and line.split()[0] in ("pair_style", "pair_coeff", "fix",
+                                                                          "comm_modify", "timestep")) +
+                    "\nrun 0\n")
+    proc = subprocess.run([str(_lmp_exe()), "-in", str(deck)], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stdout[-2000:]
+    assert "write_data keeps no patch charges" in proc.stdout
