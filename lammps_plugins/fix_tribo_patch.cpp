@@ -30,6 +30,7 @@
 #include "fix_tribo_patch.h"
 
 #include "tribo_contact_list.h"
+#include "tribo_contact_model.h"
 #include "tribo_outputs.h"
 #include "tribo_patch_geometry.h"
 #include "tribo_transfer.h"
@@ -799,9 +800,10 @@ void FixTriboPatch::settle_grain_contacts(int i, int c0, int c1)
     if (logfp && log_contacts)
       fprintf(logfp, "C " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d\n",
               update->ntimestep, tag[i], tag[j], code / maxpatch, code % maxpatch);
-    if (attempt_due(rule, remembered, code)) {
-      const int a = code / maxpatch, b = code % maxpatch;
-      const int dir = transfer_direction(donor[i][a], count[i][a], donor[j][b], count[j][b], cap);
+    const int a = code / maxpatch, b = code % maxpatch;
+    int dir;
+    if (contact_attempt(rule, remembered != NO_PAIR, remembered, code, {donor[i][a], count[i][a]},
+                        {donor[j][b], count[j][b]}, cap, dir)) {
       if (dir != 0) attempts.push_back({i, a, j, b, slot, 0.0, dir});
       else ncode[slot] = code;    // settled without transfer
     }

@@ -36,8 +36,10 @@
 #include "fix_tribo_wall.h"
 
 #include "fix_tribo_patch.h"
+#include "tribo_contact_model.h"
 #include "tribo_patch_geometry.h"
 #include "tribo_transfer.h"
+#include "tribo_wall_region.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -47,6 +49,7 @@
 #include "input.h"
 #include "memory.h"
 #include "modify.h"
+#include "region.h"
 #include "update.h"
 #include "variable.h"
 
@@ -61,12 +64,13 @@ using namespace TriboDEM;
 namespace {
 constexpr int SIZE_VECTOR = 11;
 constexpr int MAX_GRID_CELLS = 1 << 20;    // bound on the lookup grid of charged wall patches
+constexpr double RESTART_FORMAT = -3.0;      // global restart entry 0 (sparse wall patches)
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
 
 FixTriboWall::FixTriboWall(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), tribo(nullptr), theta_index(-1), theta(0.0), mem(nullptr),
+    Fix(lmp, narg, arg), tribo(nullptr), cylinder(nullptr), nmem(0), theta_index(-1), theta(0.0), mem(nullptr),
     ntransfer_total(0), ncontact_local(0), vector_step(-1)
 {
   if (domain->dimension != 3)
@@ -74,25 +78,29 @@ FixTriboWall::FixTriboWall(LAMMPS *lmp, int narg, char **arg) :
   if (!atom->radius_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/wall requires atom style sphere: grains need radius and torque");
   parse_args(narg, arg);
-
-  tess.build(cyl, patch_area);
-  const int n = tess.npatch();
-  wdonor.resize(n);
-  for (int k = 0; k < n; k++) wdonor[k] = wall_patch_donor(seed, k, pD);
-  wcount.assign(n, 0);
+  if (region_id.empty()) {
+    auto cyl_surface = std::make_unique<CylinderSurface>(cyl, patch_area);
+    cylinder = cyl_surface.get();
+    surface = std::move(cyl_surface);
+  } else {
+    surface = std::make_unique<RegionSurface>(domain->get_region_by_id(region_id), patch_area);
+  }
+  nmem = 2 * surface->nparts();
 
   restart_global = 1;
   restart_peratom = 1;
   create_attribute = 1;
   vector_flag = 1;
   size_vector = SIZE_VECTOR;
-  array_flag = 1;
-  size_array_rows = n;
+  // one row per wall patch where the patches are known in advance (cylinder); a region wall's
+  // patches exist where grains touch it (see the vector)
+  array_flag = cylinder ? 1 : 0;
+  size_array_rows = cylinder ? static_cast<int>(surface->npatch()) : 0;
   size_array_cols = 6;
   extarray = 0;
   global_freq = 1;
   extvector = 0;
-  maxexchange = NMEM;
+  maxexchange = nmem;
   for (double &v : flocal) v = 0.0;
 
   grow_arrays(atom->nmax);
@@ -115,29 +123,16 @@ FixTriboWall::~FixTriboWall()
 
 void FixTriboWall::parse_args(int narg, char **arg)
 {
-  if (narg < 11 || strcmp(arg[4], "cylinder") != 0)
+  if (narg < 6)
     error->all(FLERR, "Fix tribo/wall: expected fix ID group tribo/wall TRIBO-FIX-ID cylinder "
-               "DIM C1 C2 RADIUS LO HI [keyword value ...]");
+               "DIM C1 C2 RADIUS LO HI | region REGION-ID [keyword value ...]");
   tribo_id = arg[3];
   tribo = dynamic_cast<FixTriboPatch *>(modify->get_fix_by_id(tribo_id));
   if (!tribo)
     error->all(FLERR, "Fix tribo/wall: {} is not a fix tribo/patch (define fix tribo/patch "
                "before fix tribo/wall)", tribo_id);
 
-  const std::string dim = arg[5];
-  if (dim != "x" && dim != "y" && dim != "z")
-    error->all(FLERR, "Fix tribo/wall: cylinder axis must be x, y or z, got {}", dim);
-  cyl.axis = dim[0] - 'x';
-  // C1 C2 as in region cylinder: the first and second of the other coordinates in x, y, z order
-  const int other[3][2] = {{1, 2}, {0, 2}, {0, 1}};
-  cyl.centre[other[cyl.axis][0]] = utils::numeric(FLERR, arg[6], false, lmp);
-  cyl.centre[other[cyl.axis][1]] = utils::numeric(FLERR, arg[7], false, lmp);
-  cyl.radius = utils::numeric(FLERR, arg[8], false, lmp);
-  if (cyl.radius <= 0.0) error->all(FLERR, "Fix tribo/wall: cylinder radius must be > 0, got {}", cyl.radius);
-  parse_bound(arg[9], 0);
-  parse_bound(arg[10], 1);
-  if (cyl.hi <= cyl.lo)
-    error->all(FLERR, "Fix tribo/wall: cylinder LO {} must be below HI {}", cyl.lo, cyl.hi);
+  int iarg = parse_geometry(narg, arg);
 
   pD = 0.5;
   patch_area = 0.0;
@@ -146,7 +141,6 @@ void FixTriboWall::parse_args(int narg, char **arg)
   seed = 1;
   coulomb = CoulombSettings();
 
-  int iarg = 11;
   auto need = [&](int nvalues, const char *keyword) {
     if (iarg + nvalues >= narg)
       error->all(FLERR, "Fix tribo/wall: keyword {} needs {} value(s)", keyword, nvalues);
@@ -179,6 +173,9 @@ void FixTriboWall::parse_args(int narg, char **arg)
       iarg += 2;
     } else if (key == "rotate") {
       need(1, "rotate");
+      if (!region_id.empty())
+        error->all(FLERR, "Fix tribo/wall: rotate is for cylinder walls; a region wall moves and turns "
+                   "with its region (region ... move/rotate)");
       if (!utils::strmatch(arg[iarg + 1], "^v_"))
         error->all(FLERR, "Fix tribo/wall: rotate needs an equal-style variable v_NAME (wall angle "
                    "in radians about +axis), got {}", arg[iarg + 1]);
@@ -202,6 +199,37 @@ void FixTriboWall::parse_args(int narg, char **arg)
     error->all(FLERR, "Fix tribo/wall: keyword patch_area (wall patch area, > 0) is required");
   kernel.style = coulomb.law;
   kernel.lambda = coulomb.lambda;
+}
+
+// the wall geometry after TRIBO-ID: `cylinder DIM C1 C2 RADIUS LO HI` or `region ID`;
+// returns the index of the first keyword
+int FixTriboWall::parse_geometry(int narg, char **arg)
+{
+  const std::string kind = arg[4];
+  if (kind == "region") {
+    region_id = arg[5];
+    if (!domain->get_region_by_id(region_id))
+      error->all(FLERR, "Fix tribo/wall: region {} does not exist", region_id);
+    return 6;
+  }
+  if (kind != "cylinder" || narg < 11)
+    error->all(FLERR, "Fix tribo/wall: expected fix ID group tribo/wall TRIBO-FIX-ID cylinder "
+               "DIM C1 C2 RADIUS LO HI | region REGION-ID [keyword value ...], got {}", kind);
+  const std::string dim = arg[5];
+  if (dim != "x" && dim != "y" && dim != "z")
+    error->all(FLERR, "Fix tribo/wall: cylinder axis must be x, y or z, got {}", dim);
+  cyl.axis = dim[0] - 'x';
+  // C1 C2 as in region cylinder: the first and second of the other coordinates in x, y, z order
+  const int other[3][2] = {{1, 2}, {0, 2}, {0, 1}};
+  cyl.centre[other[cyl.axis][0]] = utils::numeric(FLERR, arg[6], false, lmp);
+  cyl.centre[other[cyl.axis][1]] = utils::numeric(FLERR, arg[7], false, lmp);
+  cyl.radius = utils::numeric(FLERR, arg[8], false, lmp);
+  if (cyl.radius <= 0.0) error->all(FLERR, "Fix tribo/wall: cylinder radius must be > 0, got {}", cyl.radius);
+  parse_bound(arg[9], 0);
+  parse_bound(arg[10], 1);
+  if (cyl.hi <= cyl.lo)
+    error->all(FLERR, "Fix tribo/wall: cylinder LO {} must be below HI {}", cyl.lo, cyl.hi);
+  return 11;
 }
 
 // LO/HI: a number (a flat cap there) or INF/EDGE (open end at the box bound)
@@ -240,6 +268,11 @@ void FixTriboWall::init()
       error->all(FLERR, "Fix tribo/wall: rotate variable {} must be equal-style", theta_name);
   }
   kernel.ke = force->qqrd2e;
+  if (!region_id.empty()) {
+    Region *region = domain->get_region_by_id(region_id);
+    if (!region) error->all(FLERR, "Fix tribo/wall: region {} no longer exists", region_id);
+    static_cast<RegionSurface *>(surface.get())->set_region(region);
+  }
 }
 
 void FixTriboWall::setup(int)
@@ -251,7 +284,13 @@ void FixTriboWall::setup(int)
 
 void FixTriboWall::update_theta()
 {
-  theta = theta_index >= 0 ? input->variable->compute_equal(theta_index) : 0.0;
+  // the wall's pose of this step: the cylinder's angle, or the region's move/rotate state
+  if (cylinder) {
+    theta = theta_index >= 0 ? input->variable->compute_equal(theta_index) : 0.0;
+    cylinder->set_angle(theta);
+  } else {
+    domain->get_region_by_id(region_id)->prematch();
+  }
 }
 
 /* ---------------------------------------------------------------------- */
@@ -286,38 +325,73 @@ void FixTriboWall::find_proposals()
   const int *npat = tribo->patch_numbers();
   const int cap = tribo->count_cap();
   const int rule = tribo->transfer_rule();
-  const int maxp = tribo->max_patches();
+  const int nparts = surface->nparts();
+  std::vector<WallContact> touch(nparts);
+  std::vector<char> touched(nparts);
 
   for (int i = 0; i < atom->nlocal; i++) {
     const bool active = (mask[i] & groupbit) && npat[i] > 0;
-    bool proposed = false;
-    for (int part = 0; part < NPART; part++) {
-      int *m = &mem[i][2 * part];
-      WallPoint p;
-      if (!active || !wall_point(cyl, part, x[i], p) || p.h >= radius[i]) {
-        m[0] = m[1] = -1;    // no contact with this part: the next touch is an onset
-        continue;
+    int ntouch = 0;
+    if (active) {
+      try {
+        ntouch = surface->touching(x[i], radius[i], touch.data());
+      } catch (std::exception &e) {
+        error->one(FLERR, "Fix tribo/wall: {} (grain {})", e.what(), atom->tag[i]);
       }
+    }
+    std::fill(touched.begin(), touched.end(), 0);
+    bool proposed = false;
+    for (int k = 0; k < ntouch; k++) {
+      const WallContact &c = touch[k];
+      bigint *m = &mem[i][2 * c.part];
+      touched[c.part] = 1;
       ncontact_local++;
-      const int w = tess.patch_at(part, p.w, p.rho, p.phi - theta);
+      double anchor[3];
+      const long long w = surface->patch_at(c, anchor);
+      if (w < 0 || proposed) continue;    // one wall transfer per grain and step: the others retry
       // touching grain patch: direction from the centre to the wall, in the body frame
-      const double out[3] = {-p.n[0], -p.n[1], -p.n[2]};
+      const double out[3] = {-c.n[0], -c.n[1], -c.n[2]};
       double body[3];
       quat_rotate_inverse(quat[i], out, body);
       const int a = nearest_patch(gen[i], npat[i], body);
-      const int code = patch_pair_code(w, a, maxp);
-      const int remembered = m[0] < 0 ? NO_PAIR : patch_pair_code(m[0], m[1], maxp);
-      if (!attempt_due(rule, remembered, code) || proposed) continue;
-      const int dir = transfer_direction(donor[i][a], count[i][a], wdonor[w], grounded ? 0 : wcount[w], cap);
+      int dir;
+      using Touching = std::pair<long long, long long>;
+      if (!contact_attempt(rule, m[0] >= 0, Touching(m[0], m[1]), Touching(w, a), {donor[i][a], count[i][a]},
+                           {wall_donor(w), grounded ? 0 : wall_count(w)}, cap, dir))
+        continue;
       if (dir == 0) {    // settled without transfer
         m[0] = w;
         m[1] = a;
         continue;
       }
-      proposals.push_back({i, part, w, a, dir});
-      proposed = true;    // one wall transfer per grain and step: the others retry
+      Proposal p{i, c.part, w, a, dir, {anchor[0], anchor[1], anchor[2]}};
+      proposals.push_back(p);
+      proposed = true;
     }
+    // no contact with a part: the next touch there is an onset
+    for (int part = 0; part < nparts; part++)
+      if (!touched[part]) mem[i][2 * part] = mem[i][2 * part + 1] = -1;
   }
+}
+
+int FixTriboWall::wall_count(long long key) const
+{
+  const auto it = charged.find(key);
+  return it == charged.end() ? 0 : it->second.count;
+}
+
+int FixTriboWall::wall_donor(long long key) const
+{
+  return wall_patch_donor(seed, key, pD);
+}
+
+// change wall patch `key` by delta (its anchor set when it first holds charge)
+void FixTriboWall::add_to_wall(long long key, int delta, const double *anchor)
+{
+  auto it = charged.find(key);
+  if (it == charged.end()) it = charged.emplace(key, WallPatch{0, {anchor[0], anchor[1], anchor[2]}}).first;
+  it->second.count += delta;
+  if (it->second.count == 0) charged.erase(it);
 }
 
 /* ----------------------------------------------------------------------
@@ -333,30 +407,41 @@ bigint FixTriboWall::apply_transfers()
     return nall;
   }
 
-  // insulating: gather (wall patch, grain ID, direction) of every proposal
+  // insulating: gather (wall patch, grain ID, direction) and the anchor of every proposal
   const tagint *tag = atom->tag;
   std::vector<long long> mine;
+  std::vector<double> mine_anchor;
   mine.reserve(3 * proposals.size());
   for (const auto &p : proposals) {
     mine.push_back(p.w);
     mine.push_back(tag[p.i]);
     mine.push_back(p.dir);
+    mine_anchor.insert(mine_anchor.end(), p.anchor, p.anchor + 3);
   }
-  int nmine = static_cast<int>(mine.size());
+  const int nmine = static_cast<int>(proposals.size());
   std::vector<int> counts(comm->nprocs), displs(comm->nprocs, 0);
   MPI_Allgather(&nmine, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
-  int ntotal = 0;
+  int nprop = 0;
   for (int r = 0; r < comm->nprocs; r++) {
-    displs[r] = ntotal;
-    ntotal += counts[r];
+    displs[r] = nprop;
+    nprop += counts[r];
   }
-  if (ntotal == 0) return 0;
-  std::vector<long long> all(ntotal);
-  MPI_Allgatherv(mine.data(), nmine, MPI_LONG_LONG, all.data(), counts.data(), displs.data(),
-                 MPI_LONG_LONG, world);
+  if (nprop == 0) return 0;
+  std::vector<long long> all(3 * nprop);
+  std::vector<double> all_anchor(3 * nprop);
+  {
+    std::vector<int> counts3(counts), displs3(displs);
+    for (int r = 0; r < comm->nprocs; r++) {
+      counts3[r] *= 3;
+      displs3[r] *= 3;
+    }
+    MPI_Allgatherv(mine.data(), 3 * nmine, MPI_LONG_LONG, all.data(), counts3.data(), displs3.data(),
+                   MPI_LONG_LONG, world);
+    MPI_Allgatherv(mine_anchor.data(), 3 * nmine, MPI_DOUBLE, all_anchor.data(), counts3.data(),
+                   displs3.data(), MPI_DOUBLE, world);
+  }
 
   // on each wall patch the smallest grain ID wins (same answer on every rank)
-  const int nprop = ntotal / 3;
   std::vector<int> order(nprop);
   for (int k = 0; k < nprop; k++) order[k] = k;
   std::sort(order.begin(), order.end(), [&](int u, int v) {
@@ -367,12 +452,11 @@ bigint FixTriboWall::apply_transfers()
   for (int k = 0; k < nprop; k++) {
     const int u = order[k];
     if (k > 0 && all[3 * order[k - 1]] == all[3 * u]) continue;
-    wcount[all[3 * u]] -= static_cast<int>(all[3 * u + 2]);
+    add_to_wall(all[3 * u], -static_cast<int>(all[3 * u + 2]), &all_anchor[3 * u]);
     winners.emplace_back(all[3 * u], all[3 * u + 1]);
   }
   for (const auto &p : proposals)
-    if (std::binary_search(winners.begin(), winners.end(),
-                           std::make_pair(static_cast<long long>(p.w), static_cast<long long>(tag[p.i]))))
+    if (std::binary_search(winners.begin(), winners.end(), std::make_pair(p.w, static_cast<long long>(tag[p.i]))))
       apply_won(p);
   return static_cast<bigint>(winners.size());
 }
@@ -438,15 +522,16 @@ void FixTriboWall::image_forces()
     if (!(mask[i] & groupbit) || npat[i] == 0) continue;
     const double rc = cutoff_of(radius[i]), eps2 = soften2_of(radius[i]);
     kernel.eps = std::sqrt(eps2);
-    WallPoint pc;
+    WallContact pc;
     // every patch is at least h_centre - R from the wall: skip grains whose images are all beyond r_cut
-    if (nearest_wall_point(cyl, x[i], pc) < 0 || 2.0 * (pc.h - radius[i]) >= rc) continue;
+    if (!surface->nearest(x[i], 0.5 * rc + radius[i], pc)) continue;
     charged_patches(i, xa, qa);
     for (size_t a = 0; a < qa.size(); a++) {
-      WallPoint p;
+      WallContact p;
       // point charges: a patch at or beyond the wall (overlap) has no image outside the metal
-      // and is skipped; softened charges pass continuously through h = 0
-      if (nearest_wall_point(cyl, &xa[3 * a], p) < 0 || (eps2 == 0.0 && p.h <= 0.0)) continue;
+      // and is skipped; softened charges pass continuously through h = 0 (where the geometry
+      // gives distances beyond the wall: the cylinder; a region wall ends at h = 0)
+      if (!surface->nearest(&xa[3 * a], 0.5 * rc, p) || (eps2 == 0.0 && p.h <= 0.0)) continue;
       const double dist = 2.0 * p.h;
       if (std::fabs(dist) >= rc) continue;
       const double q = qa[a];
@@ -487,12 +572,11 @@ void FixTriboWall::wall_patch_forces()
 {
   const double dq = tribo->charge_quantum();
   std::vector<double> wx, wq;
-  for (int k = 0; k < tess.npatch(); k++) {
-    if (wcount[k] == 0) continue;
+  for (const auto &[key, patch] : charged) {
     double p[3];
-    tess.world_position(cyl, k, theta, p);
+    surface->patch_position(key, patch.anchor, p);
     wx.insert(wx.end(), p, p + 3);
-    wq.push_back(wcount[k] * dq);
+    wq.push_back(patch.count * dq);
   }
   const int nw = static_cast<int>(wq.size());
   if (nw == 0) return;
@@ -599,14 +683,14 @@ double FixTriboWall::compute_vector(int n)
     double global[6];
     MPI_Allreduce(local, global, 6, MPI_DOUBLE, MPI_SUM, world);
     double wall = 0.0;
-    for (int c : wcount) wall += c;
+    for (const auto &entry : charged) wall += entry.second.count;
     vector_cache = {wall * dq,
                     global[0] * dq,
                     (wall + global[0]) * dq,
                     static_cast<double>(ntransfer_total),
                     global[1],
-                    static_cast<double>(tess.npatch()),
-                    tess.mean_area(),
+                    static_cast<double>(cylinder ? surface->npatch() : static_cast<long long>(charged.size())),
+                    surface->mean_patch_area(),
                     global[2],
                     global[3],
                     global[4],
@@ -623,11 +707,12 @@ double FixTriboWall::compute_vector(int n)
 
 double FixTriboWall::compute_array(int row, int col)
 {
-  if (col == 0) return wcount[row] * tribo->charge_quantum();
-  if (col == 1) return wdonor[row];
-  if (col == 5) return tess.area(row);
+  if (col == 0) return wall_count(row) * tribo->charge_quantum();
+  if (col == 1) return wall_donor(row);
+  if (col == 5) return surface->patch_area(row);
+  const double no_anchor[3] = {0.0, 0.0, 0.0};
   double x[3];
-  tess.world_position(cyl, row, theta, x);
+  surface->patch_position(row, no_anchor, x);
   return x[col - 2];
 }
 
@@ -637,36 +722,36 @@ double FixTriboWall::compute_array(int row, int col)
 
 void FixTriboWall::grow_arrays(int nmax)
 {
-  memory->grow(mem, nmax, NMEM, "tribo/wall:mem");
+  memory->grow(mem, nmax, nmem, "tribo/wall:mem");
 }
 
 void FixTriboWall::copy_arrays(int i, int j, int)
 {
-  for (int k = 0; k < NMEM; k++) mem[j][k] = mem[i][k];
+  for (int k = 0; k < nmem; k++) mem[j][k] = mem[i][k];
 }
 
 void FixTriboWall::set_arrays(int i)
 {
-  for (int k = 0; k < NMEM; k++) mem[i][k] = -1;
+  for (int k = 0; k < nmem; k++) mem[i][k] = -1;
 }
 
 int FixTriboWall::pack_exchange(int i, double *buf)
 {
-  for (int k = 0; k < NMEM; k++) buf[k] = ubuf(mem[i][k]).d;
-  return NMEM;
+  for (int k = 0; k < nmem; k++) buf[k] = ubuf(mem[i][k]).d;
+  return nmem;
 }
 
 int FixTriboWall::unpack_exchange(int i, double *buf)
 {
-  for (int k = 0; k < NMEM; k++) mem[i][k] = (int) ubuf(buf[k]).i;
-  return NMEM;
+  for (int k = 0; k < nmem; k++) mem[i][k] = (bigint) ubuf(buf[k]).i;
+  return nmem;
 }
 
 int FixTriboWall::pack_restart(int i, double *buf)
 {
-  buf[0] = NMEM + 1;
-  for (int k = 0; k < NMEM; k++) buf[1 + k] = ubuf(mem[i][k]).d;
-  return NMEM + 1;
+  buf[0] = nmem + 1;
+  for (int k = 0; k < nmem; k++) buf[1 + k] = ubuf(mem[i][k]).d;
+  return nmem + 1;
 }
 
 void FixTriboWall::unpack_restart(int nlocal, int nth)
@@ -675,17 +760,17 @@ void FixTriboWall::unpack_restart(int nlocal, int nth)
   int m = 0;
   for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
   m++;
-  for (int k = 0; k < NMEM; k++) mem[nlocal][k] = (int) ubuf(extra[nlocal][m + k]).i;
+  for (int k = 0; k < nmem; k++) mem[nlocal][k] = (bigint) ubuf(extra[nlocal][m + k]).i;
 }
 
 int FixTriboWall::size_restart(int)
 {
-  return NMEM + 1;
+  return nmem + 1;
 }
 
 int FixTriboWall::maxsize_restart()
 {
-  return NMEM + 1;
+  return nmem + 1;
 }
 
 /* ----------------------------------------------------------------------
@@ -695,9 +780,17 @@ int FixTriboWall::maxsize_restart()
 void FixTriboWall::write_restart(FILE *fp)
 {
   if (comm->me != 0) return;
-  std::vector<double> list = {static_cast<double>(ntransfer_total), static_cast<double>(tess.npatch()),
-                              static_cast<double>(seed)};
-  for (int c : wcount) list.push_back(c);
+  // format, transfers, patch count (-1: region), seed, charged patches, then per charged
+  // patch: key, count, anchor (3); keys < 2^63 travel as two exact halves
+  std::vector<double> list = {RESTART_FORMAT, static_cast<double>(ntransfer_total),
+                              static_cast<double>(surface->npatch()), static_cast<double>(seed),
+                              static_cast<double>(charged.size())};
+  for (const auto &[key, patch] : charged) {
+    list.push_back(static_cast<double>(key >> 32));
+    list.push_back(static_cast<double>(key & 0xffffffffLL));
+    list.push_back(patch.count);
+    list.insert(list.end(), patch.anchor, patch.anchor + 3);
+  }
   int size = static_cast<int>(list.size() * sizeof(double));
   fwrite(&size, sizeof(int), 1, fp);
   fwrite(list.data(), sizeof(double), list.size(), fp);
@@ -706,18 +799,27 @@ void FixTriboWall::write_restart(FILE *fp)
 void FixTriboWall::restart(char *buf)
 {
   auto *list = reinterpret_cast<double *>(buf);
-  const int n = static_cast<int>(list[1]);
-  if (n != tess.npatch())
+  if (list[0] != RESTART_FORMAT)
+    error->all(FLERR, "Fix tribo/wall: the restart file was written by an earlier version of the fix "
+               "and cannot be read by this one");
+  const long long n = static_cast<long long>(list[2]);
+  if (n != surface->npatch())
     error->all(FLERR, "Fix tribo/wall: restart file has {} wall patches, this fix {}: use the same "
-               "cylinder and patch_area", n, tess.npatch());
-  if (static_cast<bigint>(list[2]) != seed && comm->me == 0)
+               "wall geometry and patch_area", n, surface->npatch());
+  if (static_cast<bigint>(list[3]) != seed && comm->me == 0)
     error->warning(FLERR, "Fix tribo/wall: seed differs from the restart file; wall donors change");
-  ntransfer_total = static_cast<bigint>(list[0]);
-  for (int k = 0; k < n; k++) wcount[k] = static_cast<int>(list[3 + k]);
+  ntransfer_total = static_cast<bigint>(list[1]);
+  charged.clear();
+  const long long ncharged = static_cast<long long>(list[4]);
+  const double *entry = list + 5;
+  for (long long k = 0; k < ncharged; k++, entry += 6) {
+    const long long key = (static_cast<long long>(entry[0]) << 32) | static_cast<long long>(entry[1]);
+    charged[key] = WallPatch{static_cast<int>(entry[2]), {entry[3], entry[4], entry[5]}};
+  }
 }
 
 double FixTriboWall::memory_usage()
 {
-  return static_cast<double>(atom->nmax) * NMEM * sizeof(int) +
-      2.0 * tess.npatch() * sizeof(int);
+  return static_cast<double>(atom->nmax) * nmem * sizeof(bigint) +
+      static_cast<double>(charged.size()) * (sizeof(WallPatch) + 4 * sizeof(void *));
 }

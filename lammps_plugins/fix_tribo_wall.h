@@ -11,7 +11,10 @@
 #include "tribo_coulomb.h"
 #include "tribo_coulomb_settings.h"
 #include "tribo_wall_geometry.h"
+#include "tribo_wall_surface.h"
 
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -42,12 +45,14 @@ class FixTriboWall : public Fix {
   double memory_usage() override;
 
  private:
-  enum { NMEM = 2 * TriboDEM::NPART };    // per part: wall patch, grain patch (-1: none)
-
   std::string tribo_id;
   class FixTriboPatch *tribo;
-  TriboDEM::WallCylinder cyl;
-  TriboDEM::WallTessellation tess;
+  // the wall: a cylinder given by its numbers, or any region (tribo_wall_surface.h)
+  std::unique_ptr<TriboDEM::WallSurface> surface;
+  TriboDEM::CylinderSurface *cylinder;    // the same object when the wall is a cylinder
+  std::string region_id;
+  TriboDEM::WallCylinder cyl;    // parsed cylinder geometry
+  int nmem;                      // per grain: 2 per wall part (wall patch key, grain patch; -1: none)
   double pD, patch_area;
   int grounded, electrostatics;
   bigint seed;
@@ -57,8 +62,13 @@ class FixTriboWall : public Fix {
   int theta_index;
   double theta;
 
-  std::vector<int> wdonor, wcount;   // wall patches (replicated on every rank)
-  int **mem;                         // per grain: remembered touching pair per wall part
+  // charged wall patches (replicated on every rank): key -> count and anchor (wall frame)
+  struct WallPatch {
+    int count;
+    double anchor[3];
+  };
+  std::map<long long, WallPatch> charged;
+  bigint **mem;                      // per grain: remembered touching pair per wall part
 
   bigint ntransfer_total;
   bigint ncontact_local;
@@ -67,12 +77,19 @@ class FixTriboWall : public Fix {
   std::vector<double> vector_cache;
 
   struct Proposal {
-    int i, part, w, a, dir;
+    int i, part;
+    long long w;
+    int a, dir;
+    double anchor[3];
   };
   std::vector<Proposal> proposals;
 
   void parse_args(int narg, char **arg);
   void parse_bound(const char *arg, int end);
+  int parse_geometry(int narg, char **arg);
+  int wall_count(long long key) const;
+  int wall_donor(long long key) const;
+  void add_to_wall(long long key, int delta, const double *anchor);
   void update_theta();
   void find_proposals();
   bigint apply_transfers();

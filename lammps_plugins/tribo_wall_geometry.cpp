@@ -172,11 +172,65 @@ void WallTessellation::world_position(const WallCylinder &cyl, int k, double the
   x[cyl.iv()] = cyl.centre[cyl.iv()] + rho * std::sin(phiw);
 }
 
-int wall_patch_donor(long long seed, int k, double pD)
+int wall_patch_donor(long long seed, long long k, double pD)
 {
-  // negative stream IDs: wall patches never share a stream with a grain (IDs > 0)
-  SplitMix64 rng(grain_stream_seed(seed, -1 - static_cast<long long>(k)));
+  // negative stream IDs: wall patches never share a stream with a grain (keys > 0)
+  SplitMix64 rng(grain_stream_seed(seed, -1 - k));
   return rng.uniform() < pD ? 1 : 0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+namespace {
+void fill_contact(const WallCylinder &cyl, const double *x, int part, const WallPoint &p, WallContact &c)
+{
+  c.h = p.h;
+  c.part = part;
+  for (int d = 0; d < 3; d++) {
+    c.n[d] = p.n[d];
+    c.at[d] = x[d] - p.h * p.n[d];
+  }
+  (void) cyl;
+}
+}    // namespace
+
+CylinderSurface::CylinderSurface(const WallCylinder &cylinder, double area) : cyl(cylinder)
+{
+  tess.build(cyl, area);
+}
+
+int CylinderSurface::touching(const double *x, double r, WallContact *c)
+{
+  int n = 0;
+  for (int part = 0; part < NPART; part++) {
+    WallPoint p;
+    if (!wall_point(cyl, part, x, p) || p.h >= r) continue;
+    fill_contact(cyl, x, part, p, c[n++]);
+  }
+  return n;
+}
+
+bool CylinderSurface::nearest(const double *x, double reach, WallContact &c)
+{
+  WallPoint p;
+  const int part = nearest_wall_point(cyl, x, p);
+  if (part < 0 || p.h >= reach) return false;
+  fill_contact(cyl, x, part, p, c);
+  return true;
+}
+
+long long CylinderSurface::patch_at(const WallContact &c, double *anchor) const
+{
+  const double u = c.at[cyl.iu()] - cyl.centre[cyl.iu()], v = c.at[cyl.iv()] - cyl.centre[cyl.iv()];
+  const double rho = c.part == PART_SIDE ? cyl.radius : std::sqrt(u * u + v * v);
+  const double w = c.part == PART_SIDE ? c.at[cyl.axis] : (c.part == PART_LO ? cyl.lo : cyl.hi);
+  for (int d = 0; d < 3; d++) anchor[d] = 0.0;
+  return tess.patch_at(c.part, w, rho, std::atan2(v, u) - angle);
+}
+
+void CylinderSurface::patch_position(long long key, const double *, double *x) const
+{
+  tess.world_position(cyl, static_cast<int>(key), angle, x);
 }
 
 }    // namespace TriboDEM

@@ -19,6 +19,8 @@
 #ifndef TRIBODEM_TRIBO_WALL_GEOMETRY_H
 #define TRIBODEM_TRIBO_WALL_GEOMETRY_H
 
+#include "tribo_wall_surface.h"
+
 #include <vector>
 
 namespace TriboDEM {
@@ -80,7 +82,29 @@ class WallTessellation {
 
 // donor flag of wall patch k: independent draw < p_D from the SplitMix64 stream of
 // (seed, k), so any rank regenerates the same wall
-int wall_patch_donor(long long seed, int k, double pD);
+int wall_patch_donor(long long seed, long long k, double pD);
+
+// the cylinder as a WallSurface, turned by angle() about its axis; keys are the
+// tessellation's patch indices, anchors are not needed (patch centres are known)
+class CylinderSurface : public WallSurface {
+ public:
+  CylinderSurface(const WallCylinder &cylinder, double area);
+  void set_angle(double theta) { angle = theta; }
+  const WallCylinder &cylinder() const { return cyl; }
+  int nparts() const override { return NPART; }
+  int touching(const double *x, double r, WallContact *c) override;
+  bool nearest(const double *x, double reach, WallContact &c) override;
+  long long patch_at(const WallContact &c, double *anchor) const override;
+  void patch_position(long long key, const double *anchor, double *x) const override;
+  long long npatch() const override { return tess.npatch(); }
+  double patch_area(long long key) const override { return tess.area(static_cast<int>(key)); }
+  double mean_patch_area() const override { return tess.mean_area(); }
+
+ private:
+  WallCylinder cyl;
+  WallTessellation tess;
+  double angle = 0.0;
+};
 
 }    // namespace TriboDEM
 

@@ -6,6 +6,7 @@
 ------------------------------------------------------------------------- */
 
 #include "tribo_contact_list.h"
+#include "tribo_contact_model.h"
 #include "tribo_coulomb.h"
 #include "tribo_coulomb_settings.h"
 #include "tribo_outputs.h"
@@ -13,12 +14,25 @@
 #include "tribo_transfer.h"
 
 #include <algorithm>
+#include <utility>
 #include <cstdint>
 #include <string>
 
 using namespace TriboDEM;
 
 extern "C" {
+
+// the contact rule for any contact type (tribo_contact_model.h): touching pair (now_a, now_b),
+// remembered pair (mem_a, mem_b) if has_memory; returns whether an attempt is due, its direction
+// in *dir
+int tribodem_contact_attempt(int rule, int has_memory, long long mem_a, long long mem_b, long long now_a,
+                             long long now_b, int donor_a, int count_a, int donor_b, int count_b, int cap,
+                             int *dir)
+{
+  return contact_attempt(rule, has_memory != 0, std::make_pair(mem_a, mem_b), std::make_pair(now_a, now_b),
+                         PatchState{donor_a, count_a}, PatchState{donor_b, count_b}, cap, *dir)
+      ? 1 : 0;
+}
 
 // per-atom output layout of fix tribo/patch (tribo_outputs.h): net charge, first quaternion
 // column, patch count, patch key, first patch charge (0-based)
