@@ -31,6 +31,14 @@ def physics() -> ctypes.CDLL:
         "tribodem_generate_patches": (ctypes.c_int, [ctypes.c_int64, ctypes.c_int64, ctypes.c_int, ctypes.c_int,
                                                      ctypes.c_double, ctypes.c_double, ctypes.c_int, DBL_P, INT_P]),
         "tribodem_output_columns": (None, [INT_P]),
+        "tribodem_contact_attempt": (ctypes.c_int, [ctypes.c_int, ctypes.c_int] + [ctypes.c_longlong] * 4
+                                     + [ctypes.c_int] * 5 + [INT_P]),
+        "tribodem_lattice_cell_key": (ctypes.c_longlong, [DBL_P, ctypes.c_double]),
+        "tribodem_wall_patch_donor": (ctypes.c_int, [ctypes.c_longlong, ctypes.c_longlong, ctypes.c_double]),
+        "tribodem_cylinder_touching": (ctypes.c_int, [ctypes.c_int, DBL_P] + [ctypes.c_double] * 3
+                                       + [ctypes.c_int] * 2 + [ctypes.c_double] * 2 + [DBL_P, ctypes.c_double,
+                                                                                       INT_P, DBL_P,
+                                                                                       ctypes.POINTER(ctypes.c_longlong)]),
         "tribodem_parse_coulomb": (ctypes.c_int, [ctypes.c_int, ctypes.POINTER(ctypes.c_char_p), ctypes.c_int,
                                                   DBL_P, ctypes.c_char_p, ctypes.c_int]),
         "tribodem_ideal_angular_spacing": (ctypes.c_double, [ctypes.c_int, ctypes.c_int]),
@@ -98,3 +106,15 @@ def parse_coulomb(words: list[str]) -> tuple[int, dict, str]:
     used = physics().tribodem_parse_coulomb(len(words), arr, 0, dptr(out), message, len(message))
     names = ("law", "lambda", "rcut", "rcut_factor", "soften", "soften_factor")
     return used, dict(zip(names, out.tolist())), message.value.decode()
+
+
+def contact_attempt(rule: int, remembered: tuple[int, int] | None, now: tuple[int, int], side_a: tuple[int, int],
+                    side_b: tuple[int, int], cap: int) -> tuple[bool, int]:
+    """The contact rule of both contact types (tribo_contact_model.h): (attempt due, direction);
+    remembered None: a new contact; sides are (donor flag, count)."""
+    direction = ctypes.c_int(0)
+    mem = remembered or (0, 0)
+    due = physics().tribodem_contact_attempt(rule, remembered is not None, mem[0], mem[1], now[0], now[1],
+                                             side_a[0], side_a[1], side_b[0], side_b[1], cap,
+                                             ctypes.byref(direction))
+    return bool(due), direction.value

@@ -179,6 +179,19 @@ int wall_patch_donor(long long seed, long long k, double pD)
   return rng.uniform() < pD ? 1 : 0;
 }
 
+long long lattice_cell_key(const double *p, double s)
+{
+  constexpr int KEY_BITS = 21;
+  constexpr long long KEY_OFFSET = 1LL << (KEY_BITS - 1);
+  long long key = 0;
+  for (int d = 0; d < 3; d++) {
+    const long long k = static_cast<long long>(std::floor(p[d] / s)) + KEY_OFFSET;
+    if (k < 0 || k >= (1LL << KEY_BITS)) return -1;
+    key = (key << KEY_BITS) | k;
+  }
+  return key;
+}
+
 /* ---------------------------------------------------------------------- */
 
 namespace {

@@ -84,6 +84,10 @@ class WallTessellation {
 // (seed, k), so any rank regenerates the same wall
 int wall_patch_donor(long long seed, long long k, double pD);
 
+// key (>= 0) of the cubic lattice cell of side s holding point p (region walls,
+// tribo_wall_region.h); -1 outside the key range (2^20 cells from the origin on each axis)
+long long lattice_cell_key(const double *p, double s);
+
 // the cylinder as a WallSurface, turned by angle() about its axis; keys are the
 // tessellation's patch indices, anchors are not needed (patch centres are known)
 class CylinderSurface : public WallSurface {

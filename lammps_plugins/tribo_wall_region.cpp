@@ -14,9 +14,6 @@ using LAMMPS_NS::Region;
 namespace TriboDEM {
 
 namespace {
-constexpr int KEY_BITS = 21;
-constexpr long long KEY_OFFSET = 1LL << (KEY_BITS - 1);
-
 // read access to the region's rotation axis (protected in Region): a pointer to member formed
 // in a derived class may be applied to any Region
 struct RegionFrame : public Region {
@@ -47,17 +44,6 @@ void fill(const Region::Contact &rc, const double *x, WallContact &c)
   }
 }
 }    // namespace
-
-long long lattice_cell_key(const double *p, double s)
-{
-  long long key = 0;
-  for (int d = 0; d < 3; d++) {
-    const long long k = static_cast<long long>(std::floor(p[d] / s)) + KEY_OFFSET;
-    if (k < 0 || k >= (1LL << KEY_BITS)) return -1;
-    key = (key << KEY_BITS) | k;
-  }
-  return key;
-}
 
 RegionSurface::RegionSurface(Region *r, double patch_area) :
     region(r), area(patch_area), side(std::sqrt(1.5 * patch_area))

@@ -19,6 +19,7 @@
 #ifndef TRIBODEM_TRIBO_WALL_REGION_H
 #define TRIBODEM_TRIBO_WALL_REGION_H
 
+#include "tribo_wall_geometry.h"
 #include "tribo_wall_surface.h"
 
 namespace LAMMPS_NS {
@@ -49,9 +50,6 @@ class RegionSurface : public WallSurface {
   void to_region_frame(double *x) const;
   void to_world(double *x) const;
 };
-
-// key of the lattice cell (side s) holding point p; -1 if outside the key range
-long long lattice_cell_key(const double *p, double s);
 
 }    // namespace TriboDEM
 

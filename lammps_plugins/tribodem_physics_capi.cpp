@@ -12,6 +12,7 @@
 #include "tribo_outputs.h"
 #include "tribo_patch_geometry.h"
 #include "tribo_transfer.h"
+#include "tribo_wall_geometry.h"
 
 #include <algorithm>
 #include <utility>
@@ -32,6 +33,44 @@ int tribodem_contact_attempt(int rule, int has_memory, long long mem_a, long lon
   return contact_attempt(rule, has_memory != 0, std::make_pair(mem_a, mem_b), std::make_pair(now_a, now_b),
                          PatchState{donor_a, count_a}, PatchState{donor_b, count_b}, cap, *dir)
       ? 1 : 0;
+}
+
+// region-wall patches (tribo_wall_geometry.h): lattice cell key of point p, cell side s
+long long tribodem_lattice_cell_key(const double *p, double s)
+{
+  return lattice_cell_key(p, s);
+}
+
+int tribodem_wall_patch_donor(long long seed, long long key, double pD)
+{
+  return wall_patch_donor(seed, key, pD);
+}
+
+// the cylinder wall as a WallSurface: contacts of the sphere (x, r) with the cylinder (axis,
+// centre c, radius R, lo, hi, caps) turned by theta; fills per contact: part, h, patch key
+int tribodem_cylinder_touching(int axis, const double *c, double R, double lo, double hi, int cap_lo, int cap_hi,
+                               double area, double theta, const double *x, double r, int *part, double *h,
+                               long long *key)
+{
+  WallCylinder cyl;
+  cyl.axis = axis;
+  for (int d = 0; d < 3; d++) cyl.centre[d] = c[d];
+  cyl.radius = R;
+  cyl.lo = lo;
+  cyl.hi = hi;
+  cyl.cap[0] = cap_lo != 0;
+  cyl.cap[1] = cap_hi != 0;
+  CylinderSurface surface(cyl, area);
+  surface.set_angle(theta);
+  WallContact contacts[NPART];
+  const int n = surface.touching(x, r, contacts);
+  for (int k = 0; k < n; k++) {
+    double anchor[3];
+    part[k] = contacts[k].part;
+    h[k] = contacts[k].h;
+    key[k] = surface.patch_at(contacts[k], anchor);
+  }
+  return n;
 }
 
 // per-atom output layout of fix tribo/patch (tribo_outputs.h): net charge, first quaternion

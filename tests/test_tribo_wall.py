@@ -354,14 +354,14 @@ from driver.lammps_env import new_lammps
 import sys
 sys.path.insert(0, TESTS)
 from test_tribo_wall import drum_deck
-from tribo_common import gather_state
+from tribo_common import COL_PATCH0, gather_state
 comm = MPI.COMM_WORLD
 lmp = new_lammps(["-log", "none", "-screen", "none"], comm=comm)
 lmp.commands_string(drum_deck(p=0.3, pD=0.7, wall="WALL"))
 lmp.command("run 1500")
 ids, arr = gather_state(lmp, comm)
 out = {"ntr": lmp.extract_fix("tw", 0, 1, 3), "qwall": lmp.extract_fix("tw", 0, 1, 0),
-       "qgrain": lmp.extract_fix("tw", 0, 1, 1), "charges": arr[:, 6:14].tolist()}
+       "qgrain": lmp.extract_fix("tw", 0, 1, 1), "charges": arr[:, COL_PATCH0:COL_PATCH0 + 8].tolist()}
 if comm.rank == 0:
     json.dump(out, open("result.json", "w"))
 """
