@@ -46,7 +46,6 @@
 #include "pair.h"
 #include "update.h"
 
-#include "pair_coul_patch.h"
 
 #include <cmath>
 #include <cstring>
@@ -87,7 +86,7 @@ constexpr int MEMORY_AHEAD = 4;      // grains ahead (contact memory rows)
 FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
     pmem(nullptr), pkey(nullptr), npat(nullptr), genkey(nullptr), gen(nullptr),
-    donor(nullptr), best(nullptr), out(nullptr), hold(nullptr), positions_step(-1), counts_stale(1),
+    donor(nullptr), best(nullptr), out(nullptr), positions_step(-1), counts_stale(1),
     comm_counts(1), nmax_best(0), candidates_built(-1), candidates_every_grain(0), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0), charge_at_creation(0.0)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
@@ -112,7 +111,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
   comm_forward = 4 + maxpatch;
   comm_reverse = maxpatch;
   comm_border = 2 + 4 * maxpatch;
-  maxexchange = 6 + maxpatch + 2 * maxcontact + 6;
+  maxexchange = 6 + maxpatch + 2 * maxcontact;
 
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
@@ -154,7 +153,6 @@ FixTriboPatch::~FixTriboPatch()
   memory->destroy(donor);
   memory->destroy(best);
   memory->destroy(out);
-  memory->destroy(hold);
   if (logfp) fclose(logfp);
 }
 
@@ -356,18 +354,17 @@ void FixTriboPatch::init()
   if (!force->pair)
     error->all(FLERR, "Fix tribo/patch requires a pair style (pair_style hybrid/overlay granular "
                "... coul/patch {})", id);
-  if (electrostatics) {
-    auto *coul = dynamic_cast<PairCoulPatch *>(force->pair_match("coul/patch", 1));
-    if (!coul || coul->fix_id() != id)
-      error->all(FLERR, "Fix tribo/patch {} needs its companion pair style: pair_style "
-                 "hybrid/overlay granular ... coul/patch {} (or electrostatics no)", id, id);
-  }
-  if (!electrostatics) {
-    auto *coul = dynamic_cast<PairCoulPatch *>(force->pair_match("coul/patch", 1));
-    if (coul && coul->fix_id() == id)
-      error->all(FLERR, "Fix tribo/patch {} has electrostatics no, but pair coul/patch names it: "
-                 "remove electrostatics no, or drop coul/patch from the pair style", id);
-  }
+  // the companion pair names its fix through extract() (no style includes another's header)
+  Pair *coul = force->pair_match("coul/patch", 1);
+  int dim = 0;
+  const char *named = coul ? static_cast<const char *>(coul->extract("tribo_patch_fix", dim)) : nullptr;
+  const bool companion = named && strcmp(named, id) == 0;
+  if (electrostatics && !companion)
+    error->all(FLERR, "Fix tribo/patch {} needs its companion pair style: pair_style "
+               "hybrid/overlay granular ... coul/patch {} (or electrostatics no)", id, id);
+  if (!electrostatics && companion)
+    error->all(FLERR, "Fix tribo/patch {} has electrostatics no, but pair coul/patch names it: "
+               "remove electrostatics no, or drop coul/patch from the pair style", id);
   if (comm->style == Comm::TILED && force->newton_pair && !modify->get_fix_by_style("^NEIGH_HISTORY").empty())
     error->all(FLERR, "Fix tribo/patch with comm_style tiled: LAMMPS' pair granular keeps its contact "
                "history only with newton off under comm_style tiled; add: newton off");
@@ -523,6 +520,12 @@ void FixTriboPatch::pre_force(int)
   // the pair's patch positions of this step are built on demand (ensure_patch_positions):
   // with a multi-rate pair (every K) only on the steps it computes forces
   positions_step = -1;
+}
+
+ChargedPatches FixTriboPatch::charged_patches()
+{
+  ensure_patch_positions();
+  return {cp_start.data(), cp_x.data(), cp_y.data(), cp_z.data(), cp_q.data()};
 }
 
 void FixTriboPatch::ensure_patch_positions()
@@ -1062,7 +1065,6 @@ void FixTriboPatch::grow_arrays(int nmax)
     for (int k = 0; k < maxpatch; k++) best[i][k] = NO_KEY;
   nmax_best = std::max(nmax_best, nmax);
   memory->grow(out, nmax, ncol, "tribo/patch:out");
-  memory->grow(hold, nmax, 6, "tribo/patch:hold");
   array_atom = out;
 }
 
@@ -1080,7 +1082,6 @@ void FixTriboPatch::copy_arrays(int i, int j, int)
   genkey[j] = genkey[i];
   for (int k = 0; k < 3 * maxpatch; k++) gen[j][k] = gen[i][k];
   for (int k = 0; k < ncol; k++) out[j][k] = out[i][k];
-  for (int k = 0; k < 6; k++) hold[j][k] = hold[i][k];
 }
 
 // a grain created during the run (fix pour, create_atoms): identity orientation, no charge;
@@ -1089,7 +1090,6 @@ void FixTriboPatch::set_arrays(int i)
 {
   init_atom_state(i);
   for (int k = 0; k < ncol; k++) out[i][k] = 0.0;
-  for (int k = 0; k < 6; k++) hold[i][k] = 0.0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -1126,15 +1126,12 @@ int FixTriboPatch::unpack_state(int i, const double *buf)
 
 int FixTriboPatch::pack_exchange(int i, double *buf)
 {
-  int m = pack_state(i, buf);
-  for (int k = 0; k < 6; k++) buf[m++] = hold[i][k];
-  return m;
+  return pack_state(i, buf);
 }
 
 int FixTriboPatch::unpack_exchange(int i, double *buf)
 {
-  int m = unpack_state(i, buf);
-  for (int k = 0; k < 6; k++) hold[i][k] = buf[m++];
+  const int m = unpack_state(i, buf);
   // the output row travels as state: rebuilt here, so per-atom output read between runs
   // (write_dump after balance) is right for grains that moved
   update_full_row(i, atom->q_flag ? atom->q : nullptr);
@@ -1159,7 +1156,6 @@ void FixTriboPatch::unpack_restart(int nlocal, int nth)
   for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
   m++;
   unpack_state(nlocal, &extra[nlocal][m]);
-  for (int k = 0; k < 6; k++) hold[nlocal][k] = 0.0;
   update_full_row(nlocal, atom->q_flag ? atom->q : nullptr);
 }
 
@@ -1323,7 +1319,7 @@ double FixTriboPatch::memory_usage()
   bytes += nmax * maxpatch * (2 * sizeof(int) + 5 * sizeof(double));  // count, donor, gen, best
   bytes += nmax * (2 * sizeof(int) + 2 * sizeof(tagint));             // npartner, npat, pkey, genkey
   bytes += nmax * maxcontact * 2 * sizeof(tagint);                     // contact memory
-  bytes += nmax * (ncol + 6) * sizeof(double);                        // output, held forces
+  bytes += nmax * ncol * sizeof(double);                              // output
   bytes += cp_x.capacity() * 4 * sizeof(double) + cp_start.capacity() * sizeof(int);
   return bytes;
 }

@@ -8,13 +8,14 @@
 
 #include "fix.h"
 #include "tribo_contact_list.h"
+#include "tribo_patch_view.h"
 
 #include <cstdio>
 #include <vector>
 
 namespace LAMMPS_NS {
 
-class FixTriboPatch : public Fix {
+class FixTriboPatch : public Fix, public TriboDEM::PatchSource {
  public:
   FixTriboPatch(class LAMMPS *, int, char **);
   ~FixTriboPatch() override;
@@ -47,36 +48,16 @@ class FixTriboPatch : public Fix {
   double compute_vector(int) override;
   double memory_usage() override;
 
-  // ---- interface for pair coul/patch ----
-  // World-frame positions and charges of the CHARGED patches of every owned and ghost
-  // grain: patches of atom i are entries [cp_start[i], cp_start[i+1]) of cp_x, cp_y, cp_z,
-  // cp_q. Valid for the current step after ensure_patch_positions() (any time after this
-  // fix's pre_force; built once per step, only on the steps that ask).
-  void ensure_patch_positions();
-  const int *cp_start_ptr() const { return cp_start.data(); }
-  const double *cp_x_ptr() const { return cp_x.data(); }
-  const double *cp_y_ptr() const { return cp_y.data(); }
-  const double *cp_z_ptr() const { return cp_z.data(); }
-  const double *cp_q_ptr() const { return cp_q.data(); }
-  // per-atom force (3) and torque (3) held by pair coul/patch between multi-rate refreshes;
-  // migrates with the atoms (not saved in restarts: the pair refreshes at every run start)
-  double **held_forces() { return hold; }
-  int max_patches() const { return maxpatch; }
-
-  // ---- interface for fix tribo/wall (grain-wall transfers, wall electrostatics) ----
-  // Per-atom patch state of owned grains (valid after this fix's pre_force); fix tribo/wall
-  // changes only count[][] of grains it owns and then calls refresh_outputs() on every rank.
-  int **patch_counts() { return count; }
-  int **patch_donors() const { return donor; }
-  double **patch_generators() const { return gen; }
-  double **orientations() const { return quat; }
-  const int *patch_numbers() const { return npat; }
-  int count_cap() const { return cap; }
-  double charge_quantum() const { return dq; }
-  int transfer_rule() const { return rule; }
-  // collective: per-atom outputs and atom->q after counts were changed from outside
-  // (ghosts get the new counts at the next pre_force)
-  void refresh_outputs()
+  // ---- PatchSource: what pair coul/patch and fix tribo/wall see (tribo_patch_view.h) ----
+  TriboDEM::ChargedPatches charged_patches() override;
+  TriboDEM::GrainPatches grain_patches(int i) const override
+  {
+    return {npat[i], gen[i], donor[i], count[i], quat[i]};
+  }
+  TriboDEM::ChargingRule charging_rule() const override { return {cap, dq, rule}; }
+  void apply_wall_transfer(int i, int patch, int dir) override { count[i][patch] += dir; }
+  // ghosts get the new counts at the next pre_force
+  void wall_transfers_done() override
   {
     update_outputs();
     counts_stale = 1;
@@ -118,13 +99,13 @@ class FixTriboPatch : public Fix {
   int **donor;        // donor flag per patch
   double **best;      // scratch: best attempt key per patch during conflict resolution
   double **out;       // per-atom output array
-  double **hold;      // see held_forces()
   int ncol;
 
   // ---- charged-patch cache for the pair style ----
   std::vector<int> cp_start;
   std::vector<double> cp_x, cp_y, cp_z, cp_q;
   bigint positions_step;      // step of the cp_* arrays (-1: stale)
+  void ensure_patch_positions();
 
   // ---- what the per-step work may skip ----
   // ghost counts are sent only when some count changed or the ghosts were rebuilt;

@@ -35,9 +35,9 @@
 
 #include "fix_tribo_wall.h"
 
-#include "fix_tribo_patch.h"
 #include "tribo_contact_model.h"
 #include "tribo_patch_geometry.h"
+#include "tribo_patch_view.h"
 #include "tribo_transfer.h"
 #include "tribo_wall_region.h"
 
@@ -127,7 +127,7 @@ void FixTriboWall::parse_args(int narg, char **arg)
     error->all(FLERR, "Fix tribo/wall: expected fix ID group tribo/wall TRIBO-FIX-ID cylinder "
                "DIM C1 C2 RADIUS LO HI | region REGION-ID [keyword value ...]");
   tribo_id = arg[3];
-  tribo = dynamic_cast<FixTriboPatch *>(modify->get_fix_by_id(tribo_id));
+  tribo = dynamic_cast<PatchSource *>(modify->get_fix_by_id(tribo_id));
   if (!tribo)
     error->all(FLERR, "Fix tribo/wall: {} is not a fix tribo/patch (define fix tribo/patch "
                "before fix tribo/wall)", tribo_id);
@@ -254,7 +254,7 @@ int FixTriboWall::setmask()
 
 void FixTriboWall::init()
 {
-  tribo = dynamic_cast<FixTriboPatch *>(modify->get_fix_by_id(tribo_id));
+  tribo = dynamic_cast<PatchSource *>(modify->get_fix_by_id(tribo_id));
   if (!tribo) error->all(FLERR, "Fix tribo/wall: fix tribo/patch {} no longer exists", tribo_id);
   // the grain-grain transfers of a step must be settled before the wall's (counts of
   // owned grains are current, ghost counts are refreshed by tribo/patch next step)
@@ -302,7 +302,7 @@ void FixTriboWall::post_force(int)
   const bigint nwon = apply_transfers();
   ntransfer_total += nwon;
   // collective: every rank refreshes, so tribo/patch's outputs stay consistent everywhere
-  if (nwon > 0) tribo->refresh_outputs();
+  if (nwon > 0) tribo->wall_transfers_done();
   compute_forces();
   vector_step = -1;
 }
@@ -318,19 +318,14 @@ void FixTriboWall::find_proposals()
   double **x = atom->x;
   const double *radius = atom->radius;
   const int *mask = atom->mask;
-  int **count = tribo->patch_counts();
-  int **donor = tribo->patch_donors();
-  double **gen = tribo->patch_generators();
-  double **quat = tribo->orientations();
-  const int *npat = tribo->patch_numbers();
-  const int cap = tribo->count_cap();
-  const int rule = tribo->transfer_rule();
+  const ChargingRule charging = tribo->charging_rule();
   const int nparts = surface->nparts();
   std::vector<WallContact> touch(nparts);
   std::vector<char> touched(nparts);
 
   for (int i = 0; i < atom->nlocal; i++) {
-    const bool active = (mask[i] & groupbit) && npat[i] > 0;
+    const GrainPatches grain = tribo->grain_patches(i);
+    const bool active = (mask[i] & groupbit) && grain.n > 0;
     int ntouch = 0;
     if (active) {
       try {
@@ -352,12 +347,13 @@ void FixTriboWall::find_proposals()
       // touching grain patch: direction from the centre to the wall, in the body frame
       const double out[3] = {-c.n[0], -c.n[1], -c.n[2]};
       double body[3];
-      quat_rotate_inverse(quat[i], out, body);
-      const int a = nearest_patch(gen[i], npat[i], body);
+      quat_rotate_inverse(grain.quat, out, body);
+      const int a = nearest_patch(grain.generators, grain.n, body);
       int dir;
       using Touching = std::pair<long long, long long>;
-      if (!contact_attempt(rule, m[0] >= 0, Touching(m[0], m[1]), Touching(w, a), {donor[i][a], count[i][a]},
-                           {wall_donor(w), grounded ? 0 : wall_count(w)}, cap, dir))
+      if (!contact_attempt(charging.rule, m[0] >= 0, Touching(m[0], m[1]), Touching(w, a),
+                           {grain.donor[a], grain.count[a]}, {wall_donor(w), grounded ? 0 : wall_count(w)},
+                           charging.cap, dir))
         continue;
       if (dir == 0) {    // settled without transfer
         m[0] = w;
@@ -464,7 +460,7 @@ bigint FixTriboWall::apply_transfers()
 // the grain side of a won transfer (dir +1: the grain patch donates) and the contact memory
 void FixTriboWall::apply_won(const Proposal &p)
 {
-  tribo->patch_counts()[p.i][p.a] += p.dir;
+  tribo->apply_wall_transfer(p.i, p.a, p.dir);
   mem[p.i][2 * p.part] = p.w;
   mem[p.i][2 * p.part + 1] = p.a;
 }
@@ -516,10 +512,9 @@ void FixTriboWall::image_forces()
   double **x = atom->x;
   const double *radius = atom->radius;
   const int *mask = atom->mask;
-  const int *npat = tribo->patch_numbers();
   std::vector<double> xa, qa;
   for (int i = 0; i < atom->nlocal; i++) {
-    if (!(mask[i] & groupbit) || npat[i] == 0) continue;
+    if (!(mask[i] & groupbit) || tribo->grain_patches(i).n == 0) continue;
     const double rc = cutoff_of(radius[i]), eps2 = soften2_of(radius[i]);
     kernel.eps = std::sqrt(eps2);
     WallContact pc;
@@ -549,19 +544,16 @@ void FixTriboWall::charged_patches(int i, std::vector<double> &xa, std::vector<d
 {
   double **x = atom->x;
   const double ri = atom->radius[i];
-  int **count = tribo->patch_counts();
-  double **gen = tribo->patch_generators();
-  double **quat = tribo->orientations();
-  const int n = tribo->patch_numbers()[i];
-  const double dq = tribo->charge_quantum();
+  const GrainPatches grain = tribo->grain_patches(i);
+  const double dq = tribo->charging_rule().dq;
   xa.clear();
   qa.clear();
-  for (int k = 0; k < n; k++) {
-    if (count[i][k] == 0) continue;
+  for (int k = 0; k < grain.n; k++) {
+    if (grain.count[k] == 0) continue;
     double g[3];
-    quat_rotate(quat[i], &gen[i][3 * k], g);
+    quat_rotate(grain.quat, &grain.generators[3 * k], g);
     for (int d = 0; d < 3; d++) xa.push_back(x[i][d] + ri * g[d]);
-    qa.push_back(count[i][k] * dq);
+    qa.push_back(grain.count[k] * dq);
   }
 }
 
@@ -570,7 +562,7 @@ void FixTriboWall::charged_patches(int i, std::vector<double> &xa, std::vector<d
 // size max(r_cut + R) over this rank's grains, so each grain visits only nearby cells
 void FixTriboWall::wall_patch_forces()
 {
-  const double dq = tribo->charge_quantum();
+  const double dq = tribo->charging_rule().dq;
   std::vector<double> wx, wq;
   for (const auto &[key, patch] : charged) {
     double p[3];
@@ -584,10 +576,9 @@ void FixTriboWall::wall_patch_forces()
   double **x = atom->x;
   const double *radius = atom->radius;
   const int *mask = atom->mask;
-  const int *npat = tribo->patch_numbers();
   double reach = 0.0;
   for (int i = 0; i < atom->nlocal; i++)
-    if ((mask[i] & groupbit) && npat[i] > 0) reach = std::max(reach, cutoff_of(radius[i]) + radius[i]);
+    if ((mask[i] & groupbit) && tribo->grain_patches(i).n > 0) reach = std::max(reach, cutoff_of(radius[i]) + radius[i]);
   if (reach == 0.0) return;
 
   // grid over the bounding box of the charged wall patches
@@ -623,7 +614,7 @@ void FixTriboWall::wall_patch_forces()
 
   std::vector<double> xa, qa;
   for (int i = 0; i < atom->nlocal; i++) {
-    if (!(mask[i] & groupbit) || npat[i] == 0) continue;
+    if (!(mask[i] & groupbit) || tribo->grain_patches(i).n == 0) continue;
     const double rc = cutoff_of(radius[i]), rc2 = rc * rc, eps2 = soften2_of(radius[i]);
     kernel.eps = std::sqrt(eps2);
     const double ri = rc + radius[i];
@@ -671,14 +662,13 @@ void FixTriboWall::wall_patch_forces()
 double FixTriboWall::compute_vector(int n)
 {
   if (vector_step != update->ntimestep) {
-    const double dq = tribo->charge_quantum();
-    int **count = tribo->patch_counts();
-    const int *npat = tribo->patch_numbers();
+    const double dq = tribo->charging_rule().dq;
     // integer counts summed in doubles are exact (< 2^53): grain + wall is exactly 0
     double local[6] = {0.0, static_cast<double>(ncontact_local), flocal[0], flocal[1], flocal[2], flocal[3]};
     for (int i = 0; i < atom->nlocal; i++) {
       if (!(atom->mask[i] & groupbit)) continue;
-      for (int k = 0; k < npat[i]; k++) local[0] += count[i][k];
+      const GrainPatches grain = tribo->grain_patches(i);
+      for (int k = 0; k < grain.n; k++) local[0] += grain.count[k];
     }
     double global[6];
     MPI_Allreduce(local, global, 6, MPI_DOUBLE, MPI_SUM, world);
@@ -707,7 +697,7 @@ double FixTriboWall::compute_vector(int n)
 
 double FixTriboWall::compute_array(int row, int col)
 {
-  if (col == 0) return wall_count(row) * tribo->charge_quantum();
+  if (col == 0) return wall_count(row) * tribo->charging_rule().dq;
   if (col == 1) return wall_donor(row);
   if (col == 5) return surface->patch_area(row);
   const double no_anchor[3] = {0.0, 0.0, 0.0};

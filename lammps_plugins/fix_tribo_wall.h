@@ -10,6 +10,7 @@
 
 #include "tribo_coulomb.h"
 #include "tribo_coulomb_settings.h"
+#include "tribo_patch_view.h"
 #include "tribo_wall_geometry.h"
 #include "tribo_wall_surface.h"
 
@@ -46,7 +47,7 @@ class FixTriboWall : public Fix {
 
  private:
   std::string tribo_id;
-  class FixTriboPatch *tribo;
+  TriboDEM::PatchSource *tribo;    // the grains' patches (fix tribo/patch, tribo_patch_view.h)
   // the wall: a cylinder given by its numbers, or any region (tribo_wall_surface.h)
   std::unique_ptr<TriboDEM::WallSurface> surface;
   TriboDEM::CylinderSurface *cylinder;    // the same object when the wall is a cylinder

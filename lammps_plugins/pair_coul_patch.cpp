@@ -29,7 +29,7 @@
 
 #include "pair_coul_patch.h"
 
-#include "fix_tribo_patch.h"
+#include "fix_coul_patch_hold.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -54,7 +54,7 @@ using namespace TriboDEM;
 /* ---------------------------------------------------------------------- */
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
-    Pair(lmp), fix(nullptr), every(1), last_refresh(-1),
+    Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), use_avx512(false)
 {
   single_enable = 1;
@@ -72,6 +72,7 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
 
 PairCoulPatch::~PairCoulPatch()
 {
+  if (hold && modify->get_fix_by_id(hold_id)) modify->delete_fix(hold_id);
   delete[] svector;
   delete[] pvector;
   memory->destroy(fnew);
@@ -124,6 +125,14 @@ void PairCoulPatch::settings(int narg, char **arg)
   kernel.lambda = coulomb.lambda;
 }
 
+// the fix tribo/patch this pair takes its charges from, for that fix's check of its companion
+void *PairCoulPatch::extract(const char *name, int &dim)
+{
+  dim = 0;
+  if (strcmp(name, "tribo_patch_fix") == 0) return const_cast<char *>(fixid.c_str());
+  return nullptr;
+}
+
 void PairCoulPatch::coeff(int narg, char **arg)
 {
   if (narg != 2) error->all(FLERR, "Pair coul/patch: pair_coeff takes only the two types (pair_coeff * *)");
@@ -141,9 +150,16 @@ void PairCoulPatch::init_style()
 {
   if (!atom->radius_flag || !atom->torque_flag)
     error->all(FLERR, "Pair coul/patch requires atom style sphere (radius and torque per atom)");
-  fix = dynamic_cast<FixTriboPatch *>(modify->get_fix_by_id(fixid));
-  if (!fix)
+  patches = dynamic_cast<PatchSource *>(modify->get_fix_by_id(fixid));
+  if (!patches)
     error->all(FLERR, "Pair coul/patch: {} is not the ID of a fix tribo/patch (its companion fix)", fixid);
+  // the multi-rate update keeps its held forces in an internal per-atom fix that migrates with
+  // the atoms (created once, kept across runs: held forces are refreshed at every run start)
+  if (every > 1 && !hold) {
+    hold_id = std::string("COUL_PATCH_HOLD_") + fixid;
+    hold = dynamic_cast<FixCoulPatchHold *>(modify->get_fix_by_id(hold_id));
+    if (!hold) hold = dynamic_cast<FixCoulPatchHold *>(modify->add_fix(hold_id + " all COUL/PATCH/HOLD"));
+  }
   // AVX-512 kernel where the CPU has it; TRIBODEM_GENERIC_KERNEL=1 forces the generic code
   // (tests compare both)
 #if TRIBODEM_AVX512_PATH
@@ -205,9 +221,10 @@ PairCoulPatch::PairTerms PairCoulPatch::pair_terms(double radi, double radj) con
 void PairCoulPatch::gather_blocks()
 {
   const int nall = atom->nlocal + atom->nghost;
-  const int *start = fix->cp_start_ptr();
-  const double *px = fix->cp_x_ptr(), *py = fix->cp_y_ptr(), *pz = fix->cp_z_ptr();
-  const double *pq = fix->cp_q_ptr();
+  const ChargedPatches cp = patches->charged_patches();
+  const int *start = cp.start;
+  const double *px = cp.x, *py = cp.y, *pz = cp.z;
+  const double *pq = cp.q;
   bstart.resize(nall + 1);
   int nb = 0;
   for (int i = 0; i < nall; i++) {
@@ -362,7 +379,6 @@ void PairCoulPatch::with_kernel(Fn &&fn) const
 // patch forces of this step (fblocks); returns the energy
 double PairCoulPatch::patch_forces(int newton_pair)
 {
-  fix->ensure_patch_positions();
   gather_blocks();
   fblocks.assign(blocks.size(), ForceBlock{});
   double energy = 0.0;
@@ -379,8 +395,9 @@ double PairCoulPatch::patch_forces(int newton_pair)
 
 void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const
 {
-  const int *start = fix->cp_start_ptr();
-  const double *px = fix->cp_x_ptr(), *py = fix->cp_y_ptr(), *pz = fix->cp_z_ptr();
+  const ChargedPatches cp = patches->charged_patches();
+  const int *start = cp.start;
+  const double *px = cp.x, *py = cp.y, *pz = cp.z;
   double **x = atom->x;
   for (int i = 0; i < ngrains; i++) {
     if (start[i] == start[i + 1]) continue;
@@ -436,7 +453,7 @@ void PairCoulPatch::multirate_compute()
 {
   const int nlocal = atom->nlocal;
   const bigint step = update->ntimestep;
-  double **hold = fix->held_forces();
+  double **held = hold->values();
   if (last_refresh < 0 || step - last_refresh >= every) {
     const int nall = nlocal + atom->nghost;
     if (atom->nmax > maxheld) {
@@ -450,17 +467,17 @@ void PairCoulPatch::multirate_compute()
     held_energy = patch_forces(newton_pair);
     patch_forces_to_grains(newton_pair ? nall : nlocal, fnew, fnew, 3);
     if (newton_pair) comm->reverse_comm(this);
-    if (last_refresh >= 0) measure_staleness(nlocal, hold);
+    if (last_refresh >= 0) measure_staleness(nlocal, held);
     for (int i = 0; i < nlocal; i++)
-      for (int k = 0; k < 6; k++) hold[i][k] = fnew[i][k];
+      for (int k = 0; k < 6; k++) held[i][k] = fnew[i][k];
     last_refresh = step;
   }
   double **f = atom->f;
   double **torque = atom->torque;
   for (int i = 0; i < nlocal; i++)
     for (int k = 0; k < 3; k++) {
-      f[i][k] += hold[i][k];
-      torque[i][k] += hold[i][3 + k];
+      f[i][k] += held[i][k];
+      torque[i][k] += held[i][3 + k];
     }
   if (eflag_global) eng_coul += held_energy;
 }
@@ -518,10 +535,10 @@ double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double,
                "(pair_write is not supported: the patch forces depend on the grains' orientations, not on r)",
                atom->tag[i], atom->tag[j]);
   double fi[3] = {0.0, 0.0, 0.0}, ti[3] = {0.0, 0.0, 0.0}, tj[3] = {0.0, 0.0, 0.0};
-  fix->ensure_patch_positions();
-  const int *start = fix->cp_start_ptr();
-  const double *px = fix->cp_x_ptr(), *py = fix->cp_y_ptr(), *pz = fix->cp_z_ptr();
-  const double *pq = fix->cp_q_ptr();
+  const ChargedPatches cp = patches->charged_patches();
+  const int *start = cp.start;
+  const double *px = cp.x, *py = cp.y, *pz = cp.z;
+  const double *pq = cp.q;
   double **x = atom->x;
   const PairTerms t = pair_terms(atom->radius[i], atom->radius[j]);
   const double rc2 = t.rc * t.rc;

@@ -12,6 +12,7 @@
 #include "tribo_coulomb.h"
 #include "tribo_coulomb_settings.h"
 #include "tribo_patch_kernel.h"
+#include "tribo_patch_view.h"
 
 #include <string>
 #include <vector>
@@ -31,11 +32,13 @@ class PairCoulPatch : public Pair {
   int pack_reverse_comm(int, int, double *) override;
   double memory_usage() override;
   void unpack_reverse_comm(int, int *, double *) override;
-  const std::string &fix_id() const { return fixid; }
+  void *extract(const char *, int &) override;
 
  private:
   std::string fixid;
-  class FixTriboPatch *fix;
+  TriboDEM::PatchSource *patches;    // the charges (fix tribo/patch, tribo_patch_view.h)
+  class FixCoulPatchHold *hold;       // held forces of the multi-rate update (internal fix)
+  std::string hold_id;
   TriboDEM::CoulombKernel kernel;
   TriboDEM::CoulombSettings coulomb;    // law, cut-off and softening (tribo_coulomb_settings.h)
   std::vector<double> maxrad;    // largest radius per type (neighbour cut-off)

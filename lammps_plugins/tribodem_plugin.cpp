@@ -10,6 +10,7 @@
 #include "lammps.h"
 #include "pair.h"
 
+#include "fix_coul_patch_hold.h"
 #include "fix_tribo_patch.h"
 #include "fix_tribo_wall.h"
 #include "pair_cohesion_bond.h"
@@ -48,6 +49,8 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   add("pair", "coul/patch", "Coulomb forces between charged surface patches of grains (tribodem)");
   plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboPatch>;
   add("fix", "tribo/patch", "Patch-model triboelectric charging of grains (tribodem)");
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixCoulPatchHold>;
+  add("fix", "COUL/PATCH/HOLD", "internal: held forces of pair coul/patch's multi-rate update (tribodem)");
   plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboWall>;
   add("fix", "tribo/wall", "Charged container walls (wall patches, image charges) for tribo/patch grains (tribodem)");
 }
