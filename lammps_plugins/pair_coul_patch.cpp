@@ -55,7 +55,7 @@ using namespace TriboDEM;
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
-    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), use_avx512(false)
+    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean(0.0), use_avx512(false)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -170,6 +170,7 @@ void PairCoulPatch::init_style()
 #endif
   last_refresh = -1;    // a run starts with fresh patch forces
   nstale = 0;           // and a new mean of their change (pvector[1])
+  stale_last = stale_mean = 0.0;
   pvector[0] = pvector[1] = 0.0;
   kernel.ke = force->qqrd2e;
   neighbor->add_request(this);
@@ -493,9 +494,12 @@ void PairCoulPatch::measure_staleness(int nlocal, double **held)
     }
   MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
   if (global[1] <= 0.0) return;
-  pvector[0] = std::sqrt(global[0] / global[1]);
+  stale_last = std::sqrt(global[0] / global[1]);
   nstale++;
-  pvector[1] += (pvector[0] - pvector[1]) / nstale;
+  stale_mean += (stale_last - stale_mean) / nstale;
+  // compute pair sums pvector over the ranks (it expects per-rank parts): rank 0 holds the values
+  pvector[0] = comm->me == 0 ? stale_last : 0.0;
+  pvector[1] = comm->me == 0 ? stale_mean : 0.0;
 }
 
 int PairCoulPatch::pack_reverse_comm(int n, int first, double *buf)

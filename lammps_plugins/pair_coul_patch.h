@@ -50,6 +50,7 @@ class PairCoulPatch : public Pair {
   double **fnew;              // force (3) and torque (3) per atom being computed
   double held_energy;
   bigint nstale;
+  double stale_last, stale_mean;    // force change at the last refresh, its mean over the run
   void multirate_compute();
   void measure_staleness(int nlocal, double **held);
 
