@@ -73,11 +73,12 @@ FixTriboWall::FixTriboWall(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), tribo(nullptr), cylinder(nullptr), nmem(0), theta_index(-1), theta(0.0), mem(nullptr),
     ntransfer_total(0), ncontact_local(0), vector_step(-1)
 {
-  if (domain->dimension != 3)
-    error->all(FLERR, "Fix tribo/wall supports 3D systems only (dimension 3)");
   if (!atom->radius_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/wall requires atom style sphere: grains need radius and torque");
   parse_args(narg, arg);
+  if (region_id.empty() && domain->dimension != 3)
+    error->all(FLERR, "Fix tribo/wall: cylinder walls are 3D only (dimension 3); in 2D give the wall "
+               "as a region (region REGION-ID)");
   if (region_id.empty()) {
     auto cyl_surface = std::make_unique<CylinderSurface>(cyl, patch_area);
     cylinder = cyl_surface.get();

@@ -245,3 +245,51 @@ def test_region_wall_errors(lmp, wall_args, message):
                         f"fix tw all tribo/wall tp {wall_args} ")
     with pytest.raises(Exception, match=message):
         lmp.commands_string(deck)
+
+
+def test_2d_exterior_moving_region_walls(lmp):
+    # the recoater's kind of wall: a 2D monolayer, a floor and a moving blade given as `side out`
+    # blocks (grains outside them), each charging the grains through its own fix tribo/wall
+    rng = np.random.default_rng(5)
+    atoms = "\n".join(f"create_atoms 1 single {x + rng.uniform(-0.03, 0.03):.4f} {y:.4f} 0.0"
+                      for x in np.arange(-2.5, 2.6, 1.1) for y in (0.7, 1.8))
+    lmp.commands_string(f"""
+units lj
+dimension 2
+atom_style sphere
+boundary f f p
+comm_modify vel yes
+region box block -4 14 -1 12 -0.5 0.5
+create_box 1 box
+{atoms}
+set type 1 diameter 1.0
+set type 1 density 1.0
+pair_style hybrid/overlay granular coul/patch tp
+pair_coeff * * granular {GRAN}
+pair_coeff * * coul/patch
+timestep 0.002
+variable bx equal 0.5*time
+region floor block -4 14 -1 0 INF INF side out units box
+region blade block -3.8 -3.4 0 3.5 INF INF side out move v_bx NULL NULL units box
+fix tp all tribo/patch npatch 8 p 0.0 seed 5 dq 0.002
+fix wf all tribo/wall tp region floor pD 1.0 patch_area 0.3 type insulating seed 3 soften/radius 0.5
+fix wb all tribo/wall tp region blade pD 1.0 patch_area 0.3 type grounded seed 4 soften/radius 0.5
+fix df all wall/gran/region granular {GRAN} region floor
+fix db all wall/gran/region granular {GRAN} region blade
+fix g all gravity 1.0 vector 0 -1 0
+fix nve all nve/sphere disc
+fix e2d all enforce2d
+thermo_modify norm no
+run 3000
+""")
+    floor = [lmp.extract_fix("wf", 0, 1, k) for k in range(5)]
+    blade = [lmp.extract_fix("wb", 0, 1, k) for k in range(5)]
+    assert lmp.get_natoms() == 10
+    assert floor[W_NTRANSFER] > 5 and blade[W_NTRANSFER] > 0      # the moving blade swept grains
+    assert blade[W_QWALL] == 0.0                                   # grounded: holds nothing
+    q_grains = lmp.extract_fix("tp", 0, 1, 1)
+    assert q_grains < 0 and floor[W_QWALL] > 0
+    # the floor holds what the grains gave it; what they gave the grounded blade went to ground
+    dq = 0.002
+    assert floor[W_QWALL] == pytest.approx(floor[W_NTRANSFER] * dq, abs=1e-12)
+    assert -q_grains == pytest.approx((floor[W_NTRANSFER] + blade[W_NTRANSFER]) * dq, abs=1e-12)
