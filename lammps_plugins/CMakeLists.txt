@@ -1,4 +1,4 @@
-# Builds tribodemplugin.so against the PyPI `lammps` wheel (see ../shared/spec/toolchain.md):
+# Builds tribodemplugin.so against the PyPI `lammps` wheel (docs/architecture.md, "Building"):
 # the wheel's CMake package is broken, so find its headers through Python, take MPICH's
 # headers from the `mpich` distribution, and link nothing: LAMMPS and MPI symbols resolve
 # when the module is loaded into `lmp` or into Python's liblammps.

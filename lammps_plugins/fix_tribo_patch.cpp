@@ -1,5 +1,5 @@
 /* ----------------------------------------------------------------------
-   fix tribo/patch: patch-model triboelectric charging (physics.md section 3)
+   fix tribo/patch: patch-model triboelectric charging (docs/model.md, "Patch model")
 
    Every grain carries n Voronoi surface patches (generators regenerated on
    demand from seed, atom ID and n: tribo_patch_geometry.h) and a unit

@@ -1,6 +1,6 @@
 /* -*- c++ -*- ----------------------------------------------------------
    fix tribo/patch: patch-model triboelectric charging of grains
-   (physics.md section 3; docs/fix_tribo_patch.md).
+   (docs/model.md, "Patch model"; docs/fix_tribo_patch.md).
 ------------------------------------------------------------------------- */
 
 #ifndef LMP_FIX_TRIBO_PATCH_H

@@ -1,5 +1,5 @@
 /* ----------------------------------------------------------------------
-   fix tribo/wall: charged container walls (physics.md section 4)
+   fix tribo/wall: charged container walls (docs/model.md, "Charged walls")
 
    The wall is a cylinder about a coordinate axis with optional flat end
    caps (the geometry of the `region cylinder` the deck gives to fix
@@ -506,7 +506,7 @@ void FixTriboWall::add_patch_force(int i, const double *xa, const double *f)
   torque[i][2] += r[0] * f[1] - r[1] * f[0];
 }
 
-// grounded wall (physics.md section 4): image -q across the tangent plane at the nearest wall
+// grounded wall (docs/model.md, "Charged walls"): image -q across the tangent plane at the nearest wall
 // point, at distance 2h; force k_e q (-q) / (2h)^2 along the normal, i.e. towards the wall
 void FixTriboWall::image_forces()
 {

@@ -1,6 +1,6 @@
 /* -*- c++ -*- ----------------------------------------------------------
    fix tribo/wall: charged container walls for fix tribo/patch grains
-   (physics.md section 4; docs/fix_tribo_wall.md).
+   (docs/model.md, "Charged walls"; docs/fix_tribo_wall.md).
 ------------------------------------------------------------------------- */
 
 #ifndef LMP_FIX_TRIBO_WALL_H

@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    pair_style cohesion/bond: Bond-number cohesion between grains
-   (tribodem, physics.md section 2; doc page docs/pair_cohesion_bond.md).
+   (tribodem, docs/model.md, "Cohesion"; doc page docs/pair_cohesion_bond.md).
 
    A central attraction between grain surfaces, F0 at contact and in overlap, falling to
    zero at a surface separation equal to the range R (CohesionBondLaw in the header).

@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    pair_style cohesion/bond: Bond-number cohesion between grains
-   (tribodem, physics.md section 2; doc page docs/pair_cohesion_bond.md).
+   (tribodem, docs/model.md, "Cohesion"; doc page docs/pair_cohesion_bond.md).
 ------------------------------------------------------------------------- */
 
 #ifndef LMP_PAIR_COHESION_BOND_H
@@ -12,7 +12,7 @@ namespace LAMMPS_NS {
 
 /* The force law alone, with plain inputs and outputs, so that it can be read and checked
    without the neighbour loop (same split as GRANULAR's granular_model).
-   physics.md section 2, with delta the surface separation and n the unit vector j -> i:
+   docs/model.md, "Cohesion", with delta the surface separation and n the unit vector j -> i:
      F(delta) = F0 ((delta/R)^2 - 1)   0 <= delta <= R
               = -F0                    delta < 0 (overlap: constant, maximum attraction)
               = 0                      delta > R

@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    pair coul/patch: every charged patch a of grain A and b of grain B
-   interact by Coulomb's law at the patch positions (physics.md section 3):
+   interact by Coulomb's law at the patch positions (docs/model.md, "Electrostatics"):
      F_ab = k_e q_a q_b (r_a - r_b) / |r_a - r_b|^3   on a, -F_ab on b,
    with a hard, shifted-force or Yukawa cut-off (tribo_coulomb.h). The
    force acts at the patch, so grain A also feels (r_a - r_A) x F_ab.

@@ -1,6 +1,6 @@
 /* -*- c++ -*- ----------------------------------------------------------
    pair coul/patch: Coulomb forces between charged surface patches of
-   grains (physics.md section 3, "Electrostatics"; docs/pair_coul_patch.md).
+   grains (docs/model.md, "Electrostatics"; docs/pair_coul_patch.md).
    Patch positions and charges come from fix tribo/patch.
 ------------------------------------------------------------------------- */
 

@@ -1,5 +1,5 @@
 /* ----------------------------------------------------------------------
-   Patch-patch Coulomb kernels (physics.md section 3, "Electrostatics"):
+   Patch-patch Coulomb kernels (docs/model.md, "Electrostatics"):
    hard cut-off, shifted-force cut-off, Debye/Yukawa screening with a
    cut-off, each optionally Plummer-softened. For a patch pair at distance
    r < rc with charges qa, qb:

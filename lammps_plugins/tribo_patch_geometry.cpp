@@ -18,7 +18,7 @@ double ideal_angular_spacing(int n, int dimension)
 
 static void random_direction(SplitMix64 &rng, int dimension, double *v)
 {
-  // physics.md section 3: theta = 2 pi u, phi = acos(2 v - 1) is uniform on the sphere
+  // docs/model.md, "Patch model": theta = 2 pi u, phi = acos(2 v - 1) is uniform on the sphere
   const double theta = 2.0 * M_PI * rng.uniform();
   if (dimension == 2) {
     v[0] = std::cos(theta);

@@ -1,5 +1,5 @@
 /* ----------------------------------------------------------------------
-   Patch geometry of the tribocharging patch model (physics.md section 3):
+   Patch geometry of the tribocharging patch model (docs/model.md, "Patch model"):
    reproducible generator placement, nearest-patch lookup in the body
    frame, and quaternion rotation / integration. Plain inputs and outputs,
    no LAMMPS dependency, so unit tests drive it through tribodem_physics.so.
@@ -37,7 +37,7 @@ class SplitMix64 {
 uint64_t grain_stream_seed(int64_t seed, int64_t tag);
 
 // Ideal angular spacing of n generators on the unit sphere (3D: sqrt(4 pi / n)) or
-// circle (2D: 2 pi / n); d_0 = factor * R * ideal_spacing (physics.md section 3).
+// circle (2D: 2 pi / n); d_0 = factor * R * ideal_spacing (docs/model.md, "Patch model").
 double ideal_angular_spacing(int n, int dimension);
 
 struct PatchSet {
@@ -94,7 +94,7 @@ inline void quat_rotate_inverse(const double *q, const double *v, double *out)
 }
 
 // Advance q by the exact rotation of angle |w| dt about w/|w| (w: world-frame angular
-// velocity, physics.md section 3): q <- dq(w dt) * q, then renormalise so that round-off
+// velocity, docs/model.md, "Patch model"): q <- dq(w dt) * q, then renormalise so that round-off
 // never accumulates into a non-unit quaternion.
 void quat_integrate(double *q, const double *w, double dt);
 

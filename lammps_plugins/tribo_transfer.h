@@ -1,5 +1,5 @@
 /* ----------------------------------------------------------------------
-   Charge transfer rule of the patch model (physics.md section 3).
+   Charge transfer rule of the patch model (docs/model.md, "Transfer rule").
    A patch's state is a signed transfer count c: charge = c * dq, donors
    count up (c >= 0), acceptors count down (c <= 0); |c| <= cap (q_max/dq).
    No LAMMPS dependency (unit-tested through tribodem_physics.so).

@@ -1,5 +1,5 @@
 /* ----------------------------------------------------------------------
-   Container wall of fix tribo/wall (physics.md section 4): a cylinder of
+   Container wall of fix tribo/wall (docs/model.md, "Charged walls"): a cylinder of
    radius R about a coordinate axis, with optional flat end caps, and its
    structured patch tessellation in the wall's own (rotating) frame.
    No LAMMPS dependency.
