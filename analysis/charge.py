@@ -37,11 +37,21 @@ def n_types(params: dict) -> int:
 
 
 def patch_counts(params: dict) -> dict[int, int]:
-    """Same rule as driver.tribo.patch_counts, from the resolved parameters."""
+    """Patches per atom type: the deck's own counts (n_patches, n_patches_2 of deck_values.json),
+    else the rule of driver.tribo.patch_counts from the resolved parameters."""
     counts = {1: int(params["n_patches"])}
     if params.get("bidisperse"):
-        counts[2] = max(1, round(params["n_patches"] * params["size_ratio"] ** 2))
+        if "n_patches_2" in params:
+            counts[2] = int(params["n_patches_2"])
+        else:
+            x = params["n_patches"] * params["size_ratio"] ** 2
+            counts[2] = max(1, int(np.floor(x + 0.5)))  # LAMMPS' round(), as the deck
     return counts
+
+
+def patch_seed(params: dict) -> int:
+    """The seed of the grain patches: the deck's patch_seed, else the run's seed."""
+    return int(params.get("patch_seed", params["seed"]))
 
 
 def read_charge_log(run_dir: Path, params: dict) -> pd.DataFrame:
@@ -124,7 +134,7 @@ class PatchState(AnalysisBase):
         keys = col(layout.patch_key).astype(np.int64)
         gens = np.full((len(atoms), n_max, 3), np.nan)
         donor = np.zeros((len(atoms), n_max), dtype=bool)
-        seed, p, dim = int(self.params["seed"]), float(self.params["p"]), int(self.params["dimension"])
+        seed, p, dim = patch_seed(self.params), float(self.params["p"]), int(self.params["dimension"])
         for row, (tag, key, typ) in enumerate(zip(atoms.ids, keys, atoms.types.astype(int))):
             n = self.counts[typ]
             status, g, d = generate(seed, int(key), n, dim=dim, d0_factor=D0_FACTOR, p=p)
@@ -193,6 +203,9 @@ def multirate_summary(run_dir: Path, params: dict) -> dict:
     if int(params.get("coulomb_every", 1)) <= 1 or not params.get("coulomb", True):
         return {}
     path = Path(run_dir) / MULTIRATE_FILE
+    if not path.is_file():  # K raised by hand in a deck rendered for K = 1: the deck has no error output
+        return {"coulomb_every": int(params["coulomb_every"]), "coulomb_force_change_last": None,
+                "coulomb_force_change_mean": None}
     table = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=["step", "last", "mean"])
     return {"coulomb_every": int(params["coulomb_every"]),
             "coulomb_force_change_last": float(table["last"].iloc[-1]),

@@ -6,9 +6,9 @@ from __future__ import annotations
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from .dump import SECTION_COLUMNS  # noqa: E402
@@ -22,7 +22,8 @@ def _type_label(t: int, params: dict) -> str:
 
 
 def charge_vs_time(log, params: dict, summary: dict):
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
+    fig = Figure(figsize=(7, 6.5))  # not pyplot: nothing stays open after the figure is saved
+    top, bottom = fig.subplots(2, 1, sharex=True)
     t = log["time"].to_numpy()
     top.plot(t, log["Q_abs"] * NANO, color="k", label="|Q| = sum of |q| over all patches")
     top.axhline(summary["Q_transferred_theory"] * NANO, color="tab:red", ls="--",
@@ -46,7 +47,8 @@ def charge_vs_time(log, params: dict, summary: dict):
 
 
 def grain_charge_histogram(patches, params: dict):
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    fig = Figure(figsize=(6.5, 4.2))
+    ax = fig.subplots()
     q = patches.net * NANO
     span = max(np.abs(q).max(), 1e-12)
     bins = np.linspace(-span, span, 31)
@@ -65,7 +67,8 @@ def patch_snapshot(patches, params: dict):
     """Cross-section: grains coloured by net charge; their patches on the visible side as dots,
     red for donors and blue for acceptors, the dot size growing with |q|."""
     iy, iz = SECTION_COLUMNS[int(params["dimension"])]
-    fig, ax = plt.subplots(figsize=(7.2, 6.4))
+    fig = Figure(figsize=(7.2, 6.4))
+    ax = fig.subplots()
     q = patches.net * NANO
     vmax = max(np.abs(q).max(), 1e-12)
     circles = PatchCollection([Circle((c[iy], c[iz]), r) for c, r in zip(patches.centres, patches.radii)],

@@ -1,6 +1,7 @@
 """A run folder's dump as an MDAnalysis Universe, the analysed frames, the cross-section.
 
-A run folder holds `params.json` (resolved parameters) and `dump.lammpstrj` (LAMMPS
+A run folder holds `params.json` (resolved parameters; overlaid with the values the deck ran
+with, `deck_values.json`, see deck_values.py) and `dump.lammpstrj` (LAMMPS
 `dump custom` text, columns ``id type radius x y z vx vy vz ...``, SI units, all frames in one
 file). MDAnalysis' LAMMPSDUMP reader assumes Angstrom/ps but converts nothing for dumps; we
 still pass ``convert_units=False`` so the numbers stay SI, and pass ``dt`` (s) so that
@@ -37,7 +38,12 @@ SECTION_COLUMNS = {2: (0, 1), 3: (1, 2)}
 
 
 def read_params(run_dir: str | os.PathLike, scenario: str, required: tuple[str, ...]) -> dict:
-    """DIR/params.json of a `scenario` run, checked for the keys an analysis needs."""
+    """The parameters a `scenario` run ran with: DIR/params.json (the request), checked for the
+    keys an analysis needs, overlaid with the values the deck itself wrote when it started
+    (DIR/deck_values.json, deck_values.py): a deck edited by hand is measured with its own values,
+    and the result's `edited_in_deck` names what differs from the request."""
+    from .deck_values import ran_parameters
+
     path = Path(run_dir) / PARAMS_FILE
     if not path.is_file():
         raise FileNotFoundError(f"no {PARAMS_FILE} in run folder {run_dir}")
@@ -47,7 +53,7 @@ def read_params(run_dir: str | os.PathLike, scenario: str, required: tuple[str, 
         raise ValueError(f"{path}: missing parameter(s) {', '.join(missing)}")
     if params["scenario"] != scenario:
         raise ValueError(f"{path}: scenario is {params['scenario']!r}; the {scenario} analysis needs {scenario!r}")
-    return params
+    return ran_parameters(params, run_dir)
 
 
 def load_params(run_dir: str | os.PathLike) -> dict:

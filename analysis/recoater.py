@@ -33,6 +33,7 @@ import pandas as pd
 from MDAnalysis.analysis.base import AnalysisBase
 from MDAnalysis.coordinates.memory import MemoryReader
 
+from .deck_values import provenance
 from .dump import read_params
 from .interface import highest_per_bin
 from .io import save_figure_atomic, write_csv_atomic, write_json_atomic
@@ -48,8 +49,21 @@ OUTPUT_FILES = ("layers.csv", "profiles.csv", "bed.png", "sigma.png", SUMMARY_FI
 # ----------------------------------------------------------------------------------------------
 
 def load_params(run_dir: str | os.PathLike) -> dict:
-    """DIR/params.json of a recoater run, with the keys the analysis needs."""
-    return read_params(run_dir, "recoater", REQUIRED_PARAMS)
+    """The parameters of a recoater run (DIR/params.json, with the keys the analysis needs,
+    overlaid with the values its deck ran with: dump.read_params). The pass end steps and floor
+    levels follow from the deck's own phase steps and layer thickness; the machine's lengths in
+    diameters from its lengths in m."""
+    params = read_params(run_dir, "recoater", REQUIRED_PARAMS)
+    n = len(params["layer_dumps"])
+    if "pass_steps" in params:
+        params["pass_end_steps"] = [k * int(params["pass_steps"]) for k in range(1, n + 1)]
+    params["floor_levels"] = [-k * float(params["layer_m"]) for k in range(1, n + 1)]
+    d = float(params["diameter"])
+    for key, metres in (("length", "container_length"), ("depth", "container_depth"), ("gap", "gap_m"),
+                        ("layer_thickness", "layer_m")):
+        if metres in params and params.get(key) is not None:
+            params[key] = float(params[metres]) / d
+    return params
 
 
 @dataclass
@@ -270,6 +284,7 @@ def summarize(params: dict, table: pd.DataFrame, profile: SurfaceProfile) -> dic
         "bond": float(params["bond"]), "radius": float(params["radius"]),
         "container_length": float(params["container_length"]), "layer_m": float(params["layer_m"]),
         "speed": params.get("speed"), "gap": params.get("gap"), "layer_thickness": params.get("layer_thickness"),
+        **provenance(params),
     }
 
 
@@ -290,10 +305,11 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     save_figure_atomic(recoater_plots.sigma_vs_layer(table), run_dir / "sigma.png")
     summary = summarize(params, table, profile)
     if params.get("tribo"):  # grain-grain tribocharging: the charge moved while spreading
-        from .charge import read_charge_log
+        from .charge import multirate_summary, read_charge_log
 
         log = read_charge_log(run_dir, params)
         summary.update(Q_transferred=float(log["Q_abs"].iloc[-1]), Q_net=float(log["Q_net"].iloc[-1]),
                        n_transfers=int(log["transfers"].iloc[-1]))
+        summary.update(multirate_summary(run_dir, params))  # coulomb_every > 1: the error of the held forces
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
     return summary

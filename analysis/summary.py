@@ -1,6 +1,9 @@
 """Analyse one drum run folder: measurements, tables, plots, and DIR/summary.json last.
 
-`analyze_run(run_dir)` reads DIR/params.json and DIR/dump.lammpstrj (see dump.py), runs
+`analyze_run(run_dir)` reads DIR/params.json, overlaid with the values the deck ran with
+(DIR/deck_values.json: an edited deck is measured with its own omega, p, dt, steps...; the
+summary's `edited_in_deck` lists what differs from params.json), and DIR/dump.lammpstrj (see
+dump.py), runs
 InterfaceAnalysis and VelocityProfile over the frames at or after analysis_start_step, and
 writes, each atomically (io.py):
 - DIR/interface.csv: per bin y, coverage, mean height, sigma, sigma*, free-surface flag;
@@ -25,6 +28,7 @@ import pandas as pd
 from . import plots, theory
 from .dump import analysis_frames, open_run
 from .interface import COVERAGE_MIN, InterfaceAnalysis
+from .deck_values import provenance
 from .io import json_ready, save_figure_atomic, write_csv_atomic, write_json_atomic
 from .velocity import VelocityProfile
 
@@ -68,6 +72,7 @@ def summarize(params: dict, interface: InterfaceAnalysis, profile: VelocityProfi
         "dimension": int(params["dimension"]), "drum_radius": float(params["drum_radius"]),
         "radius": float(params["radius"]), "omega": float(params["omega"]),
         "omega_rpm": params.get("omega_rpm"), "n_grains": params.get("n_grains"),
+        **provenance(params),
     }
 
 

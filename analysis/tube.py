@@ -24,6 +24,8 @@ import pandas as pd
 
 from lammps_plugins.patch_physics import output_columns
 
+from .charge import multirate_summary
+from .deck_values import provenance
 from .dump import read_params
 from .io import save_figure_atomic, write_csv_atomic, write_json_atomic
 from .wall import read_bookkeeping
@@ -111,6 +113,7 @@ def summarize(params: dict, grains: pd.DataFrame, book: dict, end_step: int, wal
         "run_time": end_step * dt,
         "halted": bool(end_step < int(params["run_steps"])),
         "wall_time": wall_time,
+        **provenance(params),
     }
 
 
@@ -133,6 +136,7 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     if int(book["step"]) != end_step:
         raise ValueError(f"{run_dir}: the wall bookkeeping is at step {book['step']}, {FINAL_FILE} at {end_step}")
     summary = summarize(params, grains, book, end_step, wall_time)
+    summary.update(multirate_summary(run_dir, params))  # coulomb_every > 1: the error of the held forces
     write_csv_atomic(run_dir / "grains.csv", grains)
     save_figure_atomic(tube_plots.final_state(grains, params), run_dir / "final.png")
     save_figure_atomic(tube_plots.charge_vs_time(charge, wall, params), run_dir / "charge_time.png")

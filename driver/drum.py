@@ -19,6 +19,7 @@ DECK_NAME = "in.drum.lmp"
 DATA_FILE = "initial.data"
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz"
+DECK_VALUES_FILE = "deck_values.json"  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
 
 
 def derived(params: DrumParameters) -> dict:
@@ -56,16 +57,22 @@ def context(params: DrumParameters) -> dict:
         "title": f"Rotating drum, {p.dimension}D, {p.n_grains} grains, {p.omega_rpm:g} rpm, Bo = {p.bond:g}"
                  + (f", tribocharging p = {p.p:g}" if p.tribo else ""),
         "deck_name": DECK_NAME,
+        "deck_values_file": DECK_VALUES_FILE,
         "data_file": DATA_FILE,
         "dump_file": DUMP_FILE,
         "dump_columns": DUMP_COLUMNS + (" q" if tribo["tribo"] else ""),
         "dimension": p.dimension,
         "boundary": ("p f f" if p.ends == "periodic" else "f f f") if axis_3d else "f f p",
         "steps_per_contact": p.steps_per_contact,
+        "min_radius": p.min_radius,
+        "settle_time": p.settle_time,
+        "run_time": p.run_time,
+        "transient_time": p.transient_time,
+        "dump_interval": p.dump_interval,
+        "thermo_interval": p.thermo_interval,
         "skin": 0.3 * p.radius,
         "gravity": p.gravity,
         "gravity_vector": "0 0 -1" if axis_3d else "0 -1 0",
-        "contact": p.contact().lammps_coefficients(p.radius),
         "bond": p.bond,
         "cohesion_range": p.radius,
         "drum_radius": p.drum_radius,

@@ -44,6 +44,7 @@ DATA_FILE = "initial.data"
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz"
 LAYER_DUMP = "layer_{:03d}.lammpstrj"
+DECK_VALUES_FILE = "deck_values.json"  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
 
 BLADE_THICKNESS = 2.0   # recoater wall thickness, in d
 MARGIN = 1.0            # clearance between the parked recoater and the container edge, in d
@@ -124,7 +125,7 @@ class Machine:
 def phase_steps(p: RecoaterParameters, dt: float) -> dict[str, int]:
     """Step counts of the phases of one pass, as the deck computes them (round(duration / dt))."""
     m = Machine.of(p)
-    dt = rendered(dt)
+    dt = float(f"{dt:.15g}")  # the deck computes dt itself; LAMMPS references a variable with 15 digits
     return {
         "fill_steps": lammps_round(rendered(p.fill_time) / dt),
         "lower_steps": lammps_round(rendered(p.lower_time) / dt),
@@ -182,16 +183,19 @@ def context(params: RecoaterParameters) -> dict:
         "title": (f"Recoater, 2D: L = {p.length:g} d, gap {p.gap:g} d, {p.n_layers} layers of {p.layer_thickness:g} d, "
                   f"{p.speed * 1e3:.4g} mm/s, Bo = {p.bond:g}"),
         "deck_name": DECK_NAME,
+        "deck_values_file": DECK_VALUES_FILE,
         "data_file": DATA_FILE,
         "dump_file": DUMP_FILE,
         "dump_columns": DUMP_COLUMNS + (" q" if p.tribo else ""),
         "dimension": 2,
         "boundary": "f f p",
         "steps_per_contact": p.steps_per_contact,
+        "min_radius": p.min_radius,
+        "dump_interval": p.dump_interval,
+        "thermo_interval": p.thermo_interval,
         "skin": 0.3 * p.radius,
         "gravity": p.gravity,
         "gravity_vector": "0 -1 0",
-        "contact": p.contact().lammps_coefficients(p.radius),
         "bond": p.bond,
         "cohesion_range": p.radius,
         "parameters": p.model_dump(),

@@ -3,6 +3,7 @@ scenarios, and the analytic saturation charge of physics.md section 6."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -12,12 +13,18 @@ MULTIRATE_FILE = "coulomb_multirate.dat"    # coulomb_every > 1: staleness of th
 PATCH_FILE = "patches.lammpstrj"
 
 
+def lammps_round(value: float) -> int:
+    """LAMMPS' round() of an equal-style variable: half away from zero (Python's round() is
+    half to even), so that the driver and the deck's own formulas agree."""
+    return int(math.floor(value + 0.5)) if value >= 0 else int(math.ceil(value - 0.5))
+
+
 def patch_counts(params) -> dict[int, int]:
     """Patches per atom type: n on the small grains, n (R_L/R_S)^2 on the large ones (constant
-    patch area, physics.md section 3)."""
+    patch area, physics.md section 3; the deck's n_patches_2 = round(n_patches size_ratio^2))."""
     counts = {1: params.n_patches}
     if getattr(params, "bidisperse", False):
-        counts[2] = max(1, round(params.n_patches * params.size_ratio**2))
+        counts[2] = max(1, lammps_round(params.n_patches * float(f"{params.size_ratio:.12g}") ** 2))
     return counts
 
 
@@ -39,22 +46,23 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
     if not getattr(params, "tribo", False):
         return {"tribo": False, "coulomb": False, "atom_style": "sphere"}
     counts = patch_counts(params)
-    spec = (f"npatch {counts[1]}" if len(counts) == 1
-            else " ".join(f"npatch/type {t} {n}" for t, n in counts.items()))
+    # the counts are deck variables (n_patches, n_patches_2: base.lmp.j2)
+    spec = "npatch ${n_patches}" if len(counts) == 1 else "npatch/type 1 ${n_patches} npatch/type 2 ${n_patches_2}"
     style = coulomb_law(params)
     cutoff = (f"rcut {params.coulomb_cutoff * 2 * params.radius:.12g}" if absolute_cutoff
               else f"rcut/diameter {params.coulomb_cutoff:.12g}")
     coulomb_style = f"{style} {cutoff}"
     if params.patch_softening > 0:
         coulomb_style += f" soften/radius {params.patch_softening:.12g}"
-    if params.coulomb_every > 1:
-        coulomb_style += f" every {params.coulomb_every}"
+    coulomb_style += " every ${coulomb_every}"  # the deck variable coulomb_every (base.lmp.j2)
     return {
         "tribo": True,
         "coulomb": params.coulomb,
         "atom_style": "hybrid sphere charge",
         "tribo_fix": {
             "patch_spec": spec,
+            "patch_counts": counts,
+            "size_ratio": float(getattr(params, "size_ratio", 1.0)),
             "p": params.p,
             "dq": params.dq,
             "qmax_count": int(round(params.q_max / params.dq)),

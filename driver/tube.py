@@ -31,6 +31,7 @@ DECK_NAME = "in.tube.lmp"
 DATA_FILE = "initial.data"
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz q"
+DECK_VALUES_FILE = "deck_values.json"  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
 REST_SAMPLES = 50  # samples of the squared RMS speed averaged per rest check
 
 
@@ -79,6 +80,7 @@ def context(params: TubeParameters) -> dict:
         "title": f"Inclined tube, {p.angle:g} deg, L = {p.length:.4g} m, {p.n_grains} grains, {p.wall} wall, "
                  f"p = {p.p:g}, p_D = {p.p_D:g}",
         "deck_name": DECK_NAME,
+        "deck_values_file": DECK_VALUES_FILE,
         "data_file": DATA_FILE,
         "dump_file": DUMP_FILE,
         "dump_columns": DUMP_COLUMNS if tribo["tribo"] else DUMP_COLUMNS.removesuffix(" q"),
@@ -86,9 +88,8 @@ def context(params: TubeParameters) -> dict:
         "steps_per_contact": p.steps_per_contact,
         "skin": 0.3 * p.radius,
         "gravity": p.gravity,
-        # gravity tilted by alpha in the x-z plane: the upper end x = L is up
-        "gravity_vector": " ".join(f"{c:.12g}" for c in gravity_direction(p.angle)),
-        "contact": p.contact().lammps_coefficients(p.radius),
+        # gravity tilted by alpha in the x-z plane: the upper end x = L is up (deck variables of angle)
+        "gravity_vector": "${gravity_x} 0 ${gravity_z}",
         "bond": p.bond,
         "cohesion_range": p.radius,
         "cohesion_force": p.bond * d["reference_mass"] * p.gravity,
@@ -96,7 +97,13 @@ def context(params: TubeParameters) -> dict:
         "angle": p.angle,
         **wall_context(p),
         "rest_speed": p.rest_speed,
-        "total_mass": p.n_grains * d["reference_mass"],
+        "rest_window": p.rest_window,
+        "rest_samples": REST_SAMPLES,
+        "time_limit": p.time_limit,
+        "cup_length": p.cup_length,
+        "min_radius": p.min_radius,
+        "dump_interval": p.dump_interval,
+        "thermo_interval": p.thermo_interval,
         "parameters": p.model_dump(),
         "box": ((-margin, p.length + margin), (-1.02 * p.tube_radius, 1.02 * p.tube_radius),
                 (-1.02 * p.tube_radius, 1.02 * p.tube_radius)),

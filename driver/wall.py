@@ -33,6 +33,7 @@ def wall_context(params) -> dict[str, Any]:
         "wall": params.wall,
         "p_D": params.p_D,
         "wall_patch_area_used": wall_patch_area(params),
+        "wall_patch_area_given": params.wall_patch_area,  # None: the deck derives it from R and n_patches
         "wall_coulomb_style": wall_coulomb_style(params),
         "wall_file": WALL_FILE,
         "final_file": FINAL_FILE,

@@ -35,9 +35,14 @@ def test_tribo_mono_is_the_specified_drum():
 
 
 def test_tribo_bi_and_flow_presets():
+    """The presets' parameters; that their decks run is tests/test_presets_run.py, that the decks'
+    patch counts (8 and 32, constant patch area) are these tests/test_deck_values.py."""
+    from driver.tribo import patch_counts
+
     bi = preset("tribo-bi")
     assert bi.bidisperse and bi.size_ratio == 2 and bi.p == 0.3
-    assert "npatch/type 1 8 npatch/type 2 32" in deck("tribo-bi")  # constant patch area: 8 and 32
+    assert patch_counts(bi) == {1: 8, 2: 32}
+    assert "npatch/type 1 ${n_patches} npatch/type 2 ${n_patches_2}" in deck("tribo-bi")  # one keyword per type
     flow = preset("tribo-flow")
     assert (flow.n_grains, flow.n_patches, flow.omega_rpm, flow.q_max, flow.p) == (800, 8, 30.0, 1.8e-10, 0.5)
     assert flow.fill == 0.5
@@ -46,8 +51,9 @@ def test_tribo_bi_and_flow_presets():
 def test_tribo_deck_has_charge_style_fix_pair_and_outputs():
     text = deck("tribo-mono")
     assert "atom_style      hybrid sphere charge" in text
-    assert "fix             tribo all tribo/patch npatch 8 p ${p} dq ${dq} qmax_count ${qmax_count}" in text
-    assert "electrostatics yes" in text and "rule onset" in text
+    assert "fix             tribo all tribo/patch npatch ${n_patches} p ${p} dq ${dq} qmax_count ${qmax_count}" in text
+    assert "variable        n_patches      equal 8 " in text
+    assert "electrostatics yes" in text and "rule onset" in text and "seed ${patch_seed}" in text
     assert "pair_style      hybrid/overlay granular coul/patch tribo cutoff hard rcut/diameter 1" in text
     assert "pair_coeff      * * coul/patch" in text
     assert "f_tribo[*] file charge.dat" in text and "write_dump      all custom patches.lammpstrj" in text
@@ -64,9 +70,11 @@ def test_options_reach_the_deck():
 
 def test_multirate_option_reaches_the_deck_with_its_error_output():
     exact = deck("tribo-mono")
-    assert "soften/radius 0.5\n" in exact and "coul_multirate" not in exact
+    assert "soften/radius 0.5 every ${coulomb_every}\n" in exact and "coul_multirate" not in exact
+    assert "variable        coulomb_every  equal 1 " in exact
     text = deck("tribo-mono", coulomb_every=10)
-    assert "coul/patch tribo cutoff hard rcut/diameter 1 soften/radius 0.5 every 10\n" in text
+    assert "coul/patch tribo cutoff hard rcut/diameter 1 soften/radius 0.5 every ${coulomb_every}\n" in text
+    assert "variable        coulomb_every  equal 10 " in text
     assert "compute         coul_multirate all pair coul/patch" in text
     assert "c_coul_multirate[1] c_coul_multirate[2] file coulomb_multirate.dat" in text
     # the compute exists before thermo_style names it (LAMMPS checks at thermo_style)

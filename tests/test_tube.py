@@ -65,12 +65,18 @@ def test_grains_start_in_the_drop_zone_without_overlap(tmp_path):
 
 
 @pytest.mark.parametrize("angle, expected", [(0, (0, 0, -1)), (30, (-0.5, 0, -math.sqrt(3) / 2)), (90, (-1, 0, 0))])
-def test_deck_tilts_gravity_and_closes_the_tube(angle, expected):
+def test_deck_tilts_gravity_and_closes_the_tube(lmp, angle, expected):
     p = params(angle=angle)
     deck = render(tube.TEMPLATE, tube.context(p))
     commands = deck_commands(deck)
     grav = next(c for c in commands if c.startswith("fix") and " gravity " in c).split()
-    assert np.allclose([float(v) for v in grav[-3:]], expected, atol=1e-12)
+    assert grav[-3:] == ["${gravity_x}", "0", "${gravity_z}"]     # from the deck's variable angle
+    for command in commands:
+        if command.split()[0] == "variable" and command.split()[1] in ("angle", "gravity_x", "gravity_z"):
+            lmp.command(command)
+    direction = (lmp.extract_variable("gravity_x"), 0.0, lmp.extract_variable("gravity_z"))
+    assert np.allclose(direction, expected, atol=1e-12)
+    assert np.allclose(direction, tube.gravity_direction(angle), atol=1e-12)
     region = next(c for c in commands if c.startswith("region") and " tube " in c)
     assert "cylinder x 0 0 ${tube_radius} 0 ${tube_length}" in region and "INF" not in region
     wall = next(c for c in commands if "tribo/wall" in c)
