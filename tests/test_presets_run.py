@@ -286,8 +286,7 @@ def test_the_cases_cover_every_preset_and_the_options():
     for key, value in [("screening", "yukawa"), ("screening", "screened"), ("screening", "shifted"),
                        ("transfer_rule", "every-step"), ("coulomb", "False"), ("wall", "grounded"),
                        ("ends", "frictional"), ("ends", "frictionless"), ("bidisperse", "True"),
-                       ("load_balance", "time"), ("tribo", "True"), ("patch_softening", "0"),
-                       ("wall_patch_area", "2e-06")]:
+                       ("load_balance", "time"), ("tribo", "True"), ("patch_softening", "0")]:
         assert (key, value) in chosen, (key, value)
-    assert any("coulomb_every" in _parse(c.options) for c in OPTION_CASES)
-    assert any("bond" in _parse(c.options) for c in OPTION_CASES)
+    for key in ("coulomb_every", "bond", "debye_length", "coulomb_cutoff", "wall_patch_area", "wall_softening"):
+        assert any(key in _parse(c.options) for c in OPTION_CASES), key
