@@ -200,7 +200,7 @@ def multirate_summary(run_dir: Path, params: dict) -> dict:
     grains' patch forces between refreshes relative to their RMS, at the last refresh and its
     mean since the last `run` command started (the runner's last chunk; the pair style resets
     it at every `run`; docs/pair_coul_patch.md, "Multi-rate update"); empty for K = 1."""
-    if int(params.get("coulomb_every", 1)) <= 1 or not params.get("coulomb", True):
+    if int(params.get("coulomb_every", 1)) <= 1 or not params.get("coulomb", True) or not params.get("tribo", True):
         return {}
     path = Path(run_dir) / MULTIRATE_FILE
     if not path.is_file():  # K raised by hand in a deck rendered for K = 1: the deck has no error output

@@ -66,13 +66,16 @@ def read_last_frame(path: Path) -> pd.DataFrame:
 def grain_table(run_dir: Path, params: dict) -> pd.DataFrame:
     """Per grain: id, x, y, z, rho (distance from the axis), charge q, in_cup, stuck."""
     final = read_last_frame(run_dir / FINAL_FILE)
-    patches = read_last_frame(run_dir / PATCH_FILE)
-    if not np.array_equal(final["id"].to_numpy(), patches["id"].to_numpy()):
-        raise ValueError(f"{run_dir}: {FINAL_FILE} and {PATCH_FILE} hold different grains")
     R, Rd, L = float(params["radius"]), float(params["tube_radius"]), float(params["tube_length"])
     table = final[["id", "x", "y", "z"]].copy()
     table["rho"] = np.hypot(table["y"], table["z"])
-    table["q"] = patches[f"f_tribo[{output_columns().net_charge + 1}]"].to_numpy()
+    if params.get("tribo", True):
+        patches = read_last_frame(run_dir / PATCH_FILE)
+        if not np.array_equal(final["id"].to_numpy(), patches["id"].to_numpy()):
+            raise ValueError(f"{run_dir}: {FINAL_FILE} and {PATCH_FILE} hold different grains")
+        table["q"] = patches[f"f_tribo[{output_columns().net_charge + 1}]"].to_numpy()
+    else:  # tribo = false: the mechanics alone, no charge anywhere
+        table["q"] = 0.0
     table["in_cup"] = table["x"] < float(params["cup_x"])
     touches = (table["rho"] >= Rd - TOUCH * R) | (table["x"] >= L - TOUCH * R)
     table["stuck"] = ~table["in_cup"] & touches
@@ -124,21 +127,27 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     run_dir = Path(run_dir)
     params = read_params(run_dir, "tube", REQUIRED)
     dt = float(params["dt"])
+    tribo = bool(params.get("tribo", True))
     grains = grain_table(run_dir, params)
     end_step = read_last_frame(run_dir / FINAL_FILE).attrs["step"]
-    charge = read_table(run_dir / CHARGE_FILE, ["step", "Q_abs", "Q_net", "transfers", "contacts"], dt)
-    wall = read_table(run_dir / WALL_FILE, WALL_COLUMNS, dt)
     status = run_dir / "status.json"
     wall_time = None
     if status.is_file():
         wall_time = json.loads(status.read_text()).get("wall_time")
-    book = read_bookkeeping(run_dir)
-    if int(book["step"]) != end_step:
-        raise ValueError(f"{run_dir}: the wall bookkeeping is at step {book['step']}, {FINAL_FILE} at {end_step}")
+    if tribo:
+        charge = read_table(run_dir / CHARGE_FILE, ["step", "Q_abs", "Q_net", "transfers", "contacts"], dt)
+        wall = read_table(run_dir / WALL_FILE, WALL_COLUMNS, dt)
+        book = read_bookkeeping(run_dir)
+        if int(book["step"]) != end_step:
+            raise ValueError(f"{run_dir}: the wall bookkeeping is at step {book['step']}, {FINAL_FILE} at {end_step}")
+    else:  # an uncharged tube (tribo = false): no charge files, nothing transferred
+        book = {"step": end_step, "Q_wall": 0.0, "Q_grains": 0.0, "transfers_grain_wall": 0, "transfers_grain_grain": 0}
     summary = summarize(params, grains, book, end_step, wall_time)
+    summary["tribo"] = tribo
     summary.update(multirate_summary(run_dir, params))  # coulomb_every > 1: the error of the held forces
     write_csv_atomic(run_dir / "grains.csv", grains)
     save_figure_atomic(tube_plots.final_state(grains, params), run_dir / "final.png")
-    save_figure_atomic(tube_plots.charge_vs_time(charge, wall, params), run_dir / "charge_time.png")
+    if tribo:
+        save_figure_atomic(tube_plots.charge_vs_time(charge, wall, params), run_dir / "charge_time.png")
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
     return summary

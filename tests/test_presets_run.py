@@ -6,7 +6,7 @@ and OPTION_CASES, one run per deck-changing option (screening hard / shifted / s
 Debye length, patch cut-off, multi-rate coulomb_every, coulomb off, transfer rule, softening off,
 cohesion under tribocharging, charged drum wall insulating / grounded / given patch area,
 3D drum ends, bi-disperse grains, 2D tribocharging, load_balance=time, the tube's screened
-and uncharged-Coulomb walls, tribocharging in the recoater). Each case is shrunk with --set to a
+wall and its wall without Coulomb forces, an uncharged tube, tribocharging in the recoater). Each case is shrunk with --set to a
 few hundred steps (the durations are set in multiples of the case's own time step) and small
 grain counts.
 
@@ -130,6 +130,7 @@ OPTION_CASES = [
     Case("tube-screened-cohesion-multirate", "tube", "grounded", ("screening=yukawa", "bond=1", "coulomb_every=3")),
     Case("tube-insulating-without-coulomb-everystep", "tube", "insulating",
          ("coulomb=false", "transfer_rule=every-step")),
+    Case("tube-uncharged", "tube", "grounded", ("tribo=false",)),
     Case("recoater-tribo-shifted", "recoater", "free", ("tribo=true", "screening=shifted")),
 ]
 CASES = {case.id: case for case in PRESET_CASES + OPTION_CASES}
@@ -239,7 +240,9 @@ def check_tube(folder: Path, summary: dict, params: dict) -> None:
     for key in ("Q_all", "Q_cup", "n_cup", "n_stuck", "Q_wall", "run_time", "halted"):
         assert key in summary, key
     assert summary["n_cup"] + summary["n_stuck"] + summary["n_elsewhere"] == params["n_grains"]
-    if params["wall"] == "insulating":
+    if not params["tribo"]:  # the mechanics alone
+        assert summary["Q_all"] == summary["Q_wall"] == 0 and summary["transfers_grain_wall"] == 0
+    elif params["wall"] == "insulating":
         assert summary["Q_wall"] == pytest.approx(-summary["Q_all"], abs=1e-6 * params["dq"])
     else:
         assert summary["Q_wall"] == 0.0
