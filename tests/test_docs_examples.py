@@ -78,13 +78,6 @@ BASH = [b for b in ALL if b.language == "bash"]
 # The multi-rate measures c_ID[1], c_ID[2] of `compute pair coul/patch` come out N_ranks times
 # too large on N ranks (the pair style already sums them over the ranks and LAMMPS' compute pair
 # sums its pvector again), so the example's thermo output differs between 1 and 2 ranks.
-RANK_DEPENDENT = {
-    block.id: "compute pair coul/patch: c_ID[1], c_ID[2] (multi-rate force change) are N_ranks x the 1-rank "
-              "value: PairCoulPatch::measure_staleness already MPI_Allreduces pvector, compute pair sums it again"
-    for block in LAMMPS if block.page == "pair_coul_patch.md" and "every 5" in block.text
-}
-
-
 def test_every_block_follows_the_convention():
     for block in ALL:
         assert block.language in LANGUAGES, f"{block.id}: fence language {block.language!r}: use lammps, bash or none"
@@ -143,8 +136,7 @@ def test_lammps_example_runs(block, nprocs, tmp_path_factory):
     assert thermo_rows((folder / "log.lammps").read_text()), "no thermo output"
 
 
-@pytest.mark.parametrize("block", [pytest.param(b, marks=pytest.mark.xfail(reason=RANK_DEPENDENT[b.id], strict=True))
-                                   if b.id in RANK_DEPENDENT else b for b in LAMMPS], ids=[b.id for b in LAMMPS])
+@pytest.mark.parametrize("block", LAMMPS, ids=[b.id for b in LAMMPS])
 def test_lammps_example_is_the_same_on_1_and_2_ranks(block, tmp_path_factory):
     one, two = (run_deck(block, n, tmp_path_factory) for n in (1, 2))
     assert one[0].returncode == 0 and two[0].returncode == 0
