@@ -45,6 +45,7 @@ add_library(tribodem_physics MODULE
   ${CMAKE_CURRENT_SOURCE_DIR}/tribo_patch_geometry.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/tribo_contact_list.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/tribo_coulomb_settings.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/tribo_patch_settings.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/tribo_wall_geometry.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/tribodem_physics_capi.cpp)
 target_compile_features(tribodem_physics PRIVATE cxx_std_17)

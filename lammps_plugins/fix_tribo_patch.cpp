@@ -111,7 +111,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
   comm_forward = 4 + maxpatch;
   comm_reverse = maxpatch;
   comm_border = 2 + 4 * maxpatch;
-  maxexchange = 6 + maxpatch + 2 * maxcontact;
+  maxexchange = 6 + maxpatch + 2 * settings.maxcontact;
 
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
@@ -126,7 +126,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     init_atom_state(i);
     pkey[i] = atom->tag[i];
     maxtag = std::max(maxtag, atom->tag[i]);
-    if (presaturate && (atom->mask[i] & groupbit)) presaturate_atom(i);
+    if (settings.presaturate && (atom->mask[i] & groupbit)) presaturate_atom(i);
   }
   MPI_Allreduce(&maxtag, &keymax, 1, MPI_LMP_TAGINT, MPI_MAX, world);
   warn_if_redefined();
@@ -162,148 +162,27 @@ FixTriboPatch::~FixTriboPatch()
 
 void FixTriboPatch::parse_args(int narg, char **arg)
 {
-  const int ntypes = atom->ntypes;
-  npatch_default = 8;
-  npatch_type.assign(ntypes + 1, 0);
-  patch_area = 0.0;
-  maxpatch = 0;
-  pdonor = 0.5;
-  dq = 0.0;    // not given (see below)
-  cap = 10;
-  qmax_value = 0.0;
-  d0_factor = 0.5;
-  rule = RULE_ONSET;
-  seed = 1;
-  presaturate = 0;
-  electrostatics = 1;
-  maxcontact = 32;
-  log_contacts = 0;
-  std::string logfile;
-  int area_nmax = 0;
-
-  int iarg = 3;
-  auto need = [&](int nvalues, const char *keyword) {
-    if (iarg + nvalues >= narg)
-      error->all(FLERR, "Fix tribo/patch: keyword {} needs {} value(s)", keyword, nvalues);
-  };
-  while (iarg < narg) {
-    const std::string key = arg[iarg];
-    if (key == "npatch") {
-      need(1, "npatch");
-      npatch_default = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
-      if (npatch_default < 1)
-        error->all(FLERR, "Fix tribo/patch: npatch must be >= 1, got {}", npatch_default);
-      iarg += 2;
-    } else if (key == "npatch/type") {
-      need(2, "npatch/type");
-      int lo, hi;
-      utils::bounds(FLERR, arg[iarg + 1], 1, ntypes, lo, hi, error);
-      const int n = utils::inumeric(FLERR, arg[iarg + 2], false, lmp);
-      if (n < 1) error->all(FLERR, "Fix tribo/patch: npatch/type count must be >= 1, got {}", n);
-      for (int t = lo; t <= hi; t++) npatch_type[t] = n;
-      iarg += 3;
-    } else if (key == "npatch/area") {
-      need(2, "npatch/area");
-      patch_area = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      area_nmax = utils::inumeric(FLERR, arg[iarg + 2], false, lmp);
-      if (patch_area <= 0.0)
-        error->all(FLERR, "Fix tribo/patch: npatch/area patch area must be > 0, got {}", patch_area);
-      if (area_nmax < 1)
-        error->all(FLERR, "Fix tribo/patch: npatch/area nmax must be >= 1, got {}", area_nmax);
-      iarg += 3;
-    } else if (key == "p") {
-      need(1, "p");
-      pdonor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (pdonor < 0.0 || pdonor > 1.0)
-        error->all(FLERR, "Fix tribo/patch: donor probability p must be in [0,1], got {}", pdonor);
-      iarg += 2;
-    } else if (key == "dq") {
-      need(1, "dq");
-      dq = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (dq <= 0.0) error->all(FLERR, "Fix tribo/patch: charge quantum dq must be > 0, got {}", dq);
-      iarg += 2;
-    } else if (key == "qmax_count") {
-      need(1, "qmax_count");
-      cap = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
-      qmax_value = 0.0;
-      if (cap < 1) error->all(FLERR, "Fix tribo/patch: qmax_count must be >= 1, got {}", cap);
-      iarg += 2;
-    } else if (key == "qmax") {
-      need(1, "qmax");
-      qmax_value = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (qmax_value <= 0.0) error->all(FLERR, "Fix tribo/patch: qmax must be > 0, got {}", qmax_value);
-      iarg += 2;
-    } else if (key == "d0") {
-      need(1, "d0");
-      d0_factor = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (d0_factor < 0.0) error->all(FLERR, "Fix tribo/patch: d0 factor must be >= 0, got {}", d0_factor);
-      iarg += 2;
-    } else if (key == "rule") {
-      need(1, "rule");
-      const std::string value = arg[iarg + 1];
-      if (value == "onset") rule = RULE_ONSET;
-      else if (value == "every-step") rule = RULE_EVERY_STEP;
-      else error->all(FLERR, "Fix tribo/patch: rule must be onset or every-step, got {}", value);
-      iarg += 2;
-    } else if (key == "seed") {
-      need(1, "seed");
-      seed = utils::bnumeric(FLERR, arg[iarg + 1], false, lmp);
-      if (seed <= 0) error->all(FLERR, "Fix tribo/patch: seed must be a positive integer, got {}", seed);
-      iarg += 2;
-    } else if (key == "presaturate") {
-      need(1, "presaturate");
-      presaturate = utils::logical(FLERR, arg[iarg + 1], false, lmp);
-      iarg += 2;
-    } else if (key == "electrostatics") {
-      need(1, "electrostatics");
-      electrostatics = utils::logical(FLERR, arg[iarg + 1], false, lmp);
-      iarg += 2;
-    } else if (key == "maxcontact") {
-      need(1, "maxcontact");
-      maxcontact = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
-      if (maxcontact < 1) error->all(FLERR, "Fix tribo/patch: maxcontact must be >= 1, got {}", maxcontact);
-      iarg += 2;
-    } else if (key == "log") {
-      need(1, "log");
-      logfile = arg[iarg + 1];
-      iarg += 2;
-    } else if (key == "log/contacts") {
-      need(1, "log/contacts");
-      log_contacts = utils::logical(FLERR, arg[iarg + 1], false, lmp);
-      iarg += 2;
-    } else {
-      error->all(FLERR, "Fix tribo/patch: unknown keyword {} (allowed: npatch, npatch/type, "
-                 "npatch/area, p, dq, qmax_count, qmax, d0, rule, seed, presaturate, "
-                 "electrostatics, maxcontact, log, log/contacts)", key);
-    }
-  }
-
-  if (dq == 0.0) {
+  const std::string message = parse_patch_settings(settings, narg - 3, arg + 3, atom->ntypes);
+  if (!message.empty()) error->all(FLERR, "Fix tribo/patch: {}", message);
+  if (settings.dq == 0.0) {
     // default quantum 4e-11 C in the deck's charge unit (force->qelectron = e in that unit);
     // reduced units have no charge unit tied to the coulomb, so there it must be given
     if (utils::strmatch(update->unit_style, "^lj$"))
       error->all(FLERR, "Fix tribo/patch: units lj have no charge unit tied to the coulomb: give the "
                  "charge quantum with keyword dq (> 0, in reduced charge units)");
-    dq = DEFAULT_DQ_COULOMB / ELEMENTARY_CHARGE_SI * force->qelectron;
+    settings.dq = DEFAULT_DQ_COULOMB / ELEMENTARY_CHARGE_SI * force->qelectron;
   }
-  if (qmax_value > 0.0) {
-    // q_max must hold a whole number of quanta: the cap is a transfer count
-    const double ratio = qmax_value / dq;
-    cap = static_cast<int>(std::floor(ratio + 1.0e-9));
-    if (cap < 1)
-      error->all(FLERR, "Fix tribo/patch: qmax {} is smaller than dq {}", qmax_value, dq);
-    if (std::fabs(ratio - cap) > 1.0e-6 * ratio && comm->me == 0)
-      error->warning(FLERR, "Fix tribo/patch: qmax/dq = {} is not an integer; using a cap of {} "
-                     "transfers (q_max = {})", ratio, cap, cap * dq);
-  }
-  if (patch_area > 0.0) maxpatch = area_nmax;
-  else {
-    maxpatch = npatch_default;
-    for (int t = 1; t <= ntypes; t++) maxpatch = std::max(maxpatch, npatch_type[t]);
-  }
-  if (log_contacts && logfile.empty())
-    error->all(FLERR, "Fix tribo/patch: log/contacts yes needs a log file (keyword log)");
-  if (!logfile.empty()) {
+  std::string warning;
+  const std::string cap_error = resolve_cap(settings, warning);
+  if (!cap_error.empty()) error->all(FLERR, "Fix tribo/patch: {}", cap_error);
+  if (!warning.empty() && comm->me == 0) error->warning(FLERR, "Fix tribo/patch: {}", warning);
+  dq = settings.dq;
+  cap = settings.cap;
+  rule = settings.rule;
+  seed = settings.seed;
+  maxpatch = settings.max_patches();
+  if (!settings.logfile.empty()) {
+    std::string logfile = settings.logfile;
     if (comm->nprocs > 1) logfile += fmt::format(".{}", comm->me);
     logfp = fopen(logfile.c_str(), "w");
     if (!logfp) error->one(FLERR, "Fix tribo/patch: cannot open log file {}", logfile);
@@ -318,24 +197,17 @@ void FixTriboPatch::parse_args(int narg, char **arg)
 
 void FixTriboPatch::check_feasible()
 {
-  std::vector<int> counts;
-  if (patch_area > 0.0) {
-    for (int n = 1; n <= maxpatch; n++) counts.push_back(n);
-  } else {
-    counts.push_back(npatch_default);
-    for (int t = 1; t <= atom->ntypes; t++)
-      if (npatch_type[t] > 0) counts.push_back(npatch_type[t]);
-  }
+  const std::vector<int> counts = settings.counts_in_use();
   const int dim = domain->dimension;
   std::vector<double> g(3 * maxpatch);
   std::vector<int> d(maxpatch);
   for (int n : counts) {
-    const double angle = d0_factor * ideal_angular_spacing(n, dim);
+    const double angle = settings.d0 * ideal_angular_spacing(n, dim);
     for (int tag = 1; tag <= 4; tag++)
-      if (generate_patches(seed, tag, n, dim, angle, pdonor, MAX_TRIES, PatchSet{g.data(), d.data()}) !=
+      if (generate_patches(seed, tag, n, dim, angle, settings.p, MAX_TRIES, PatchSet{g.data(), d.data()}) !=
           GENERATE_OK)
         error->all(FLERR, "Fix tribo/patch: d0 factor {} is infeasible for {} patches per grain "
-                   "(no placement after {} restarts of {} tries per generator); use a smaller d0", d0_factor, n,
+                   "(no placement after {} restarts of {} tries per generator); use a smaller d0", settings.d0, n,
                    GENERATE_RESTARTS, MAX_TRIES);
   }
 }
@@ -359,10 +231,10 @@ void FixTriboPatch::init()
   int dim = 0;
   const char *named = coul ? static_cast<const char *>(coul->extract("tribo_patch_fix", dim)) : nullptr;
   const bool companion = named && strcmp(named, id) == 0;
-  if (electrostatics && !companion)
+  if (settings.electrostatics && !companion)
     error->all(FLERR, "Fix tribo/patch {} needs its companion pair style: pair_style "
                "hybrid/overlay granular ... coul/patch {} (or electrostatics no)", id, id);
-  if (!electrostatics && companion)
+  if (!settings.electrostatics && companion)
     error->all(FLERR, "Fix tribo/patch {} has electrostatics no, but pair coul/patch names it: "
                "remove electrostatics no, or drop coul/patch from the pair style", id);
   if (comm->style == Comm::TILED && force->newton_pair && !modify->get_fix_by_style("^NEIGH_HISTORY").empty())
@@ -635,7 +507,7 @@ template <bool STORE> bigint FixTriboPatch::scan_contacts()
   const tagint *tag = atom->tag;
   const int *mask = atom->mask;
   const int nlocal = atom->nlocal;
-  ensure_candidates(!STORE || log_contacts);
+  ensure_candidates(!STORE || settings.log_contacts);
   const int *partner = candidates.partners();
   // rows of atom->x are contiguous: index the block directly (no row-pointer loads)
   const double *x = atom->x[0];
@@ -645,7 +517,7 @@ template <bool STORE> bigint FixTriboPatch::scan_contacts()
   bigint n = 0;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit) || npat[i] == 0) continue;
-    const int oi = log_contacts ? all_open : op[i];
+    const int oi = settings.log_contacts ? all_open : op[i];
     if (STORE && oi == 0) continue;    // a closed grain transfers with nobody
     const int k1 = candidates.end(i);
     const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
@@ -661,7 +533,7 @@ template <bool STORE> bigint FixTriboPatch::scan_contacts()
       const int lo = (i & lower_i) | (j & ~lower_i);
       if (STORE) {
         store[n] = {lo, (j & lower_i) | (i & ~lower_i)};
-        n += touch & can_transfer(oi, log_contacts ? all_open : op[j]);
+        n += touch & can_transfer(oi, settings.log_contacts ? all_open : op[j]);
       } else {
         n += touch & (lo < nlocal);
       }
@@ -682,7 +554,7 @@ void FixTriboPatch::detect_contacts()
 {
   const int nlocal = atom->nlocal;
   attempts.clear();
-  ensure_candidates(log_contacts);
+  ensure_candidates(settings.log_contacts);
   // room for every candidate, so the scan stores without a branch per pair (whether a
   // candidate pair touches is unpredictable)
   if (static_cast<int>(contacts.size()) < candidates.size()) contacts.resize(candidates.size());
@@ -773,9 +645,9 @@ void FixTriboPatch::settle_grain_contacts(int i, int c0, int c1)
 {
   const tagint *tag = atom->tag;
   const int nnew = c1 - c0;
-  if (nnew > maxcontact)
+  if (nnew > settings.maxcontact)
     error->one(FLERR, "Fix tribo/patch: grain {} has {} contacts, more than maxcontact = {}; "
-               "increase maxcontact", tag[i], nnew, maxcontact);
+               "increase maxcontact", tag[i], nnew, settings.maxcontact);
   tagint newtag[MAXCONTACT_STACK];
   int newcode[MAXCONTACT_STACK];
   tagint *ntag = nnew <= MAXCONTACT_STACK ? newtag : new tagint[nnew];
@@ -800,7 +672,7 @@ void FixTriboPatch::settle_grain_contacts(int i, int c0, int c1)
     }
     ntag[slot] = tj;
     ncode[slot] = remembered;
-    if (logfp && log_contacts)
+    if (logfp && settings.log_contacts)
       fprintf(logfp, "C " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d\n",
               update->ntimestep, tag[i], tag[j], code / maxpatch, code % maxpatch);
     const int a = code / maxpatch, b = code % maxpatch;
@@ -910,17 +782,17 @@ int FixTriboPatch::patch_with_key(int i, double key) const
 int FixTriboPatch::patches_for(int i) const
 {
   if (!(atom->mask[i] & groupbit)) return 0;
-  if (patch_area > 0.0) {
+  if (settings.patch_area > 0.0) {
     const double r = atom->radius[i];
     const double area = (domain->dimension == 2) ? 2.0 * M_PI * r : 4.0 * M_PI * r * r;
-    const int n = std::max(1, static_cast<int>(std::lround(area / patch_area)));
+    const int n = std::max(1, static_cast<int>(std::lround(area / settings.patch_area)));
     if (n > maxpatch)
       error->one(FLERR, "Fix tribo/patch: grain {} of radius {} needs {} patches, more than the "
                  "npatch/area nmax {}", atom->tag[i], r, n, maxpatch);
     return n;
   }
   const int t = atom->type[i];
-  return npatch_type[t] > 0 ? npatch_type[t] : npatch_default;
+  return settings.patches_of_type(t);
 }
 
 /* ----------------------------------------------------------------------
@@ -935,11 +807,11 @@ void FixTriboPatch::ensure_patches(int i)
   npat[i] = n;
   genkey[i] = key;
   if (n == 0) return;
-  const double angle = d0_factor * ideal_angular_spacing(n, domain->dimension);
-  if (generate_patches(seed, key, n, domain->dimension, angle, pdonor, MAX_TRIES,
+  const double angle = settings.d0 * ideal_angular_spacing(n, domain->dimension);
+  if (generate_patches(seed, key, n, domain->dimension, angle, settings.p, MAX_TRIES,
                        PatchSet{gen[i], donor[i]}) != GENERATE_OK)
     error->one(FLERR, "Fix tribo/patch: d0 factor {} is infeasible for {} patches (grain {})",
-               d0_factor, n, atom->tag[i]);
+               settings.d0, n, atom->tag[i]);
 }
 
 void FixTriboPatch::init_atom_state(int i)
@@ -1053,7 +925,7 @@ void FixTriboPatch::grow_arrays(int nmax)
   memory->grow(quat, nmax, 4, "tribo/patch:quat");
   memory->grow(count, nmax, maxpatch, "tribo/patch:count");
   memory->grow(npartner, nmax, "tribo/patch:npartner");
-  memory->grow(pmem, nmax, 2 * maxcontact, "tribo/patch:pmem");
+  memory->grow(pmem, nmax, 2 * settings.maxcontact, "tribo/patch:pmem");
   memory->grow(npat, nmax, "tribo/patch:npat");
   memory->grow(pkey, nmax, "tribo/patch:pkey");
   memory->grow(genkey, nmax, "tribo/patch:genkey");
@@ -1166,7 +1038,7 @@ int FixTriboPatch::size_restart(int i)
 
 int FixTriboPatch::maxsize_restart()
 {
-  return 7 + maxpatch + 2 * maxcontact;
+  return 7 + maxpatch + 2 * settings.maxcontact;
 }
 
 /* ----------------------------------------------------------------------
@@ -1287,7 +1159,7 @@ void FixTriboPatch::write_restart(FILE *fp)
   // first entry: the format (negative, where files before patch keys held the transfer count)
   double list[RESTART_GLOBAL] = {RESTART_FORMAT, static_cast<double>(ntransfer_total),
                                  static_cast<double>(maxpatch), static_cast<double>(seed),
-                                 static_cast<double>(maxcontact), static_cast<double>(keymax)};
+                                 static_cast<double>(settings.maxcontact), static_cast<double>(keymax)};
   int size = RESTART_GLOBAL * sizeof(double);
   fwrite(&size, sizeof(int), 1, fp);
   fwrite(list, sizeof(double), RESTART_GLOBAL, fp);
@@ -1302,10 +1174,10 @@ void FixTriboPatch::restart(char *buf)
   list_in++;
   ntransfer_total = static_cast<bigint>(list_in[0]);
   keymax = std::max(keymax, static_cast<tagint>(list_in[4]));
-  if (static_cast<int>(list_in[1]) != maxpatch || static_cast<int>(list_in[3]) != maxcontact)
+  if (static_cast<int>(list_in[1]) != maxpatch || static_cast<int>(list_in[3]) != settings.maxcontact)
     error->all(FLERR, "Fix tribo/patch: restart file has {} patches and maxcontact {} per "
                "grain, this fix {} and {}: use the same npatch and maxcontact settings",
-               static_cast<int>(list_in[1]), static_cast<int>(list_in[3]), maxpatch, maxcontact);
+               static_cast<int>(list_in[1]), static_cast<int>(list_in[3]), maxpatch, settings.maxcontact);
   if (static_cast<bigint>(list_in[2]) != seed && comm->me == 0)
     error->warning(FLERR, "Fix tribo/patch: seed differs from the restart file; patches change");
 }
@@ -1318,7 +1190,7 @@ double FixTriboPatch::memory_usage()
   double bytes = nmax * 4 * sizeof(double);                          // quat
   bytes += nmax * maxpatch * (2 * sizeof(int) + 5 * sizeof(double));  // count, donor, gen, best
   bytes += nmax * (2 * sizeof(int) + 2 * sizeof(tagint));             // npartner, npat, pkey, genkey
-  bytes += nmax * maxcontact * 2 * sizeof(tagint);                     // contact memory
+  bytes += nmax * settings.maxcontact * 2 * sizeof(tagint);                     // contact memory
   bytes += nmax * ncol * sizeof(double);                              // output
   bytes += cp_x.capacity() * 4 * sizeof(double) + cp_start.capacity() * sizeof(int);
   return bytes;

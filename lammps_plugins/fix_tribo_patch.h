@@ -8,6 +8,7 @@
 
 #include "fix.h"
 #include "tribo_contact_list.h"
+#include "tribo_patch_settings.h"
 #include "tribo_patch_view.h"
 
 #include <cstdio>
@@ -64,22 +65,13 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource {
   }
 
  private:
-  // ---- parameters ----
-  int npatch_default;        // n for every type without npatch/type
-  std::vector<int> npatch_type;    // n per atom type (1..ntypes), 0 = default
-  double patch_area;         // > 0: n = round(area of grain / patch_area) (npatch/area)
+  // ---- parameters (tribo_patch_settings.h), and what follows from them in this deck ----
+  TriboDEM::PatchSettings settings;
   int maxpatch;              // width of the per-patch arrays
-  double pdonor;             // donor probability p
-  double dq;                 // charge quantum
+  double dq;                 // charge quantum (the default converted to the deck's charge unit)
   int cap;                   // q_max / dq (count cap)
-  double qmax_value;         // q_max given directly (0 if given as count)
-  double d0_factor;          // d_0 / ideal spacing
   int rule;                  // TriboDEM::TransferRule
   bigint seed;
-  int presaturate;           // start with every patch saturated (benchmarks)
-  int electrostatics;        // require pair coul/patch with this fix
-  int maxcontact;            // max contacts remembered per grain
-  int log_contacts;
   FILE *logfp;
 
   // ---- per-atom state that migrates and is saved in restarts ----

@@ -1,0 +1,179 @@
+/* ----------------------------------------------------------------------
+   fix tribo/patch keywords (tribo_patch_settings.h)
+------------------------------------------------------------------------- */
+
+#include "tribo_patch_settings.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+namespace TriboDEM {
+
+namespace {
+
+const char *const KEYWORDS = "npatch, npatch/type, npatch/area, p, dq, qmax_count, qmax, d0, rule, seed, "
+                             "presaturate, electrostatics, maxcontact, log, log/contacts";
+
+bool whole_word_number(const char *w, double &v)
+{
+  if (!w || !*w) return false;
+  char *end = nullptr;
+  errno = 0;
+  v = std::strtod(w, &end);
+  return errno == 0 && *end == '\0' && std::isfinite(v);
+}
+
+bool whole_word_integer(const char *w, long long &v)
+{
+  if (!w || !*w) return false;
+  char *end = nullptr;
+  errno = 0;
+  v = std::strtoll(w, &end, 10);
+  return errno == 0 && *end == '\0';
+}
+
+bool yes_no(const std::string &w, bool &v)
+{
+  if (w == "yes" || w == "on" || w == "true" || w == "1") return v = true, true;
+  if (w == "no" || w == "off" || w == "false" || w == "0") return v = false, true;
+  return false;
+}
+
+// a type or a range of types as LAMMPS writes them: 2, 1*3, *2, 2*, *
+bool type_range(const std::string &w, int ntypes, int &lo, int &hi)
+{
+  const auto star = w.find('*');
+  long long a, b;
+  if (star == std::string::npos) {
+    if (!whole_word_integer(w.c_str(), a)) return false;
+    lo = hi = static_cast<int>(a);
+  } else {
+    const std::string left = w.substr(0, star), right = w.substr(star + 1);
+    lo = left.empty() ? 1 : (whole_word_integer(left.c_str(), a) ? static_cast<int>(a) : -1);
+    hi = right.empty() ? ntypes : (whole_word_integer(right.c_str(), b) ? static_cast<int>(b) : -1);
+  }
+  return lo >= 1 && hi <= ntypes && lo <= hi;
+}
+
+}    // namespace
+
+int PatchSettings::max_patches() const
+{
+  if (patch_area > 0.0) return area_nmax;
+  int n = npatch;
+  for (size_t t = 1; t < npatch_type.size(); t++) n = std::max(n, npatch_type[t]);
+  return n;
+}
+
+std::vector<int> PatchSettings::counts_in_use() const
+{
+  std::vector<int> counts;
+  if (patch_area > 0.0) {
+    for (int n = 1; n <= area_nmax; n++) counts.push_back(n);
+    return counts;
+  }
+  counts.push_back(npatch);
+  for (size_t t = 1; t < npatch_type.size(); t++)
+    if (npatch_type[t] > 0) counts.push_back(npatch_type[t]);
+  return counts;
+}
+
+std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *arg, int ntypes)
+{
+  s.npatch_type.assign(ntypes + 1, 0);
+  int iarg = 0;
+  while (iarg < narg) {
+    const std::string key = arg[iarg];
+    auto value = [&](int k) -> std::string { return iarg + k < narg ? arg[iarg + k] : ""; };
+    auto bad = [&](const std::string &what) { return key + " " + what + ", got '" + value(1) + "'"; };
+    double x;
+    long long n;
+    bool flag;
+    if (key == "npatch") {
+      if (!whole_word_integer(value(1).c_str(), n) || n < 1) return bad("must be >= 1 (an integer)");
+      s.npatch = static_cast<int>(n);
+      iarg += 2;
+    } else if (key == "npatch/type") {
+      int lo, hi;
+      if (!type_range(value(1), ntypes, lo, hi))
+        return key + " needs a type or type range within 1.." + std::to_string(ntypes) + ", got '" + value(1) + "'";
+      if (!whole_word_integer(value(2).c_str(), n) || n < 1)
+        return key + " count must be >= 1 (an integer), got '" + value(2) + "'";
+      for (int t = lo; t <= hi; t++) s.npatch_type[t] = static_cast<int>(n);
+      iarg += 3;
+    } else if (key == "npatch/area") {
+      if (!whole_word_number(value(1).c_str(), x) || x <= 0.0) return bad("patch area must be > 0");
+      if (!whole_word_integer(value(2).c_str(), n) || n < 1)
+        return key + " nmax must be >= 1 (an integer), got '" + value(2) + "'";
+      s.patch_area = x;
+      s.area_nmax = static_cast<int>(n);
+      iarg += 3;
+    } else if (key == "p") {
+      if (!whole_word_number(value(1).c_str(), x) || x < 0.0 || x > 1.0)
+        return "donor probability " + bad("must be in [0,1]");
+      s.p = x;
+      iarg += 2;
+    } else if (key == "dq") {
+      if (!whole_word_number(value(1).c_str(), x) || x <= 0.0) return "charge quantum " + bad("must be > 0");
+      s.dq = x;
+      iarg += 2;
+    } else if (key == "qmax_count") {
+      if (!whole_word_integer(value(1).c_str(), n) || n < 1) return bad("must be >= 1 (an integer)");
+      s.cap = static_cast<int>(n);
+      s.qmax = 0.0;
+      iarg += 2;
+    } else if (key == "qmax") {
+      if (!whole_word_number(value(1).c_str(), x) || x <= 0.0) return bad("must be > 0");
+      s.qmax = x;
+      iarg += 2;
+    } else if (key == "d0") {
+      if (!whole_word_number(value(1).c_str(), x) || x < 0.0) return "d0 factor must be >= 0, got '" + value(1) + "'";
+      s.d0 = x;
+      iarg += 2;
+    } else if (key == "rule") {
+      if (value(1) == "onset") s.rule = RULE_ONSET;
+      else if (value(1) == "every-step") s.rule = RULE_EVERY_STEP;
+      else return bad("must be onset or every-step");
+      iarg += 2;
+    } else if (key == "seed") {
+      if (!whole_word_integer(value(1).c_str(), n) || n <= 0) return bad("must be a positive integer");
+      s.seed = n;
+      iarg += 2;
+    } else if (key == "presaturate" || key == "electrostatics" || key == "log/contacts") {
+      if (!yes_no(value(1), flag)) return bad("must be yes or no");
+      (key == "presaturate" ? s.presaturate : key == "electrostatics" ? s.electrostatics : s.log_contacts) = flag;
+      iarg += 2;
+    } else if (key == "maxcontact") {
+      if (!whole_word_integer(value(1).c_str(), n) || n < 1) return bad("must be >= 1 (an integer)");
+      s.maxcontact = static_cast<int>(n);
+      iarg += 2;
+    } else if (key == "log") {
+      if (value(1).empty()) return "log needs a file name";
+      s.logfile = value(1);
+      iarg += 2;
+    } else {
+      return "unknown keyword " + key + " (allowed: " + KEYWORDS + ")";
+    }
+  }
+  if (s.log_contacts && s.logfile.empty()) return "log/contacts yes needs a log file (keyword log)";
+  return "";
+}
+
+std::string resolve_cap(PatchSettings &s, std::string &warning)
+{
+  warning.clear();
+  if (s.qmax <= 0.0) return "";
+  // q_max must hold a whole number of quanta: the cap is a transfer count
+  const double ratio = s.qmax / s.dq;
+  s.cap = static_cast<int>(std::floor(ratio + 1.0e-9));
+  if (s.cap < 1) return "qmax " + std::to_string(s.qmax) + " is smaller than dq " + std::to_string(s.dq);
+  if (std::fabs(ratio - s.cap) > 1.0e-6 * ratio)
+    warning = "qmax/dq = " + std::to_string(ratio) + " is not an integer; using a cap of " + std::to_string(s.cap) +
+        " transfers (q_max = " + std::to_string(s.cap * s.dq) + ")";
+  return "";
+}
+
+}    // namespace TriboDEM
