@@ -41,13 +41,99 @@ def read_params(run_dir: str | os.PathLike, scenario: str, required: tuple[str, 
     path = Path(run_dir) / PARAMS_FILE
     if not path.is_file():
         raise FileNotFoundError(f"no {PARAMS_FILE} in run folder {run_dir}")
-    params = json.loads(path.read_text())
+    try:
+        params = json.loads(path.read_text())
+    except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(params, dict):
+        raise ValueError(f"{path}: not a JSON object of parameters")
     missing = [key for key in required if key not in params]
     if missing:
         raise ValueError(f"{path}: missing parameter(s) {', '.join(missing)}")
     if params["scenario"] != scenario:
         raise ValueError(f"{path}: scenario is {params['scenario']!r}; the {scenario} analysis needs {scenario!r}")
     return params
+
+
+def check_dump(path: str | os.PathLike) -> int:
+    """The number of frames of a LAMMPS `dump custom` text file, after checking every frame: the
+    header items, the atom count, the box, and n_atoms lines of as many finite numbers as there
+    are columns. ValueError (one line, naming the file, frame and step) for an empty file, a
+    truncated frame (a killed writer, a full disk), a non-number, or a NaN / infinite value."""
+    path = Path(path)
+    if path.stat().st_size == 0:
+        raise ValueError(f"{path}: empty (no frame)")
+    frames = 0
+    with open(path, encoding="utf-8", errors="replace") as handle:
+        line_no = 0
+
+        def read(expect: str | None = None) -> str:
+            nonlocal line_no
+            text = handle.readline()
+            line_no += 1
+            if not text:
+                raise ValueError(f"{path}: frame {frames + 1} is truncated at line {line_no} "
+                                 f"(the file ends inside the frame header: a killed or failed writer?)")
+            if expect is not None and not text.startswith(expect):
+                raise ValueError(f"{path}: line {line_no}: expected '{expect}', got {text.strip()[:40]!r} "
+                                 "(not a LAMMPS text dump, or corrupt)")
+            return text
+
+        def number(text: str, kind=int):
+            try:
+                return kind(text)
+            except ValueError:
+                raise ValueError(f"{path}: line {line_no}: {text.strip()[:40]!r} is not a number (corrupt dump)") from None
+
+        while True:
+            head = handle.readline()
+            line_no += 1
+            if not head:
+                break
+            while head.startswith(("ITEM: UNITS", "ITEM: TIME")) and not head.startswith("ITEM: TIMESTEP"):
+                read()  # its value
+                head = read()
+            if not head.startswith("ITEM: TIMESTEP"):
+                raise ValueError(f"{path}: line {line_no}: expected 'ITEM: TIMESTEP', got {head.strip()[:40]!r} "
+                                 "(not a LAMMPS text dump, or corrupt)")
+            step = number(read())
+            read("ITEM: NUMBER OF ATOMS")
+            n_atoms = number(read())
+            if n_atoms < 0:
+                raise ValueError(f"{path}: line {line_no}: negative atom count {n_atoms}")
+            read("ITEM: BOX BOUNDS")
+            box = [number(read(), lambda t: [float(v) for v in t.split()]) for _ in range(3)]
+            if not all(2 <= len(row) <= 3 and all(np.isfinite(row)) for row in box):
+                raise ValueError(f"{path}: frame {frames + 1} (step {step}): bad box bounds (not finite numbers)")
+            columns = read("ITEM: ATOMS").split()[2:]
+            if not columns:
+                raise ValueError(f"{path}: frame {frames + 1} (step {step}): no columns after ITEM: ATOMS")
+            block = [handle.readline() for _ in range(n_atoms)]
+            present = sum(1 for text in block if text)
+            cut = bool(block) and bool(block[-1]) and not block[-1].endswith("\n")  # the file ends mid-line
+            if present < n_atoms or (cut and len(block[-1].split()) != len(columns)):
+                short = " (the last one cut short)" if cut else ""
+                raise ValueError(f"{path}: frame {frames + 1} (step {step}) is truncated: {present} of {n_atoms} atom "
+                                 f"lines{short} (a killed or failed writer?)")
+            try:
+                values = np.array(" ".join(block).split(), dtype=np.float64)
+            except ValueError:
+                raise ValueError(f"{path}: frame {frames + 1} (step {step}): a value is not a number (corrupt dump)") \
+                    from None
+            if values.size != n_atoms * len(columns):
+                raise ValueError(f"{path}: frame {frames + 1} (step {step}): {values.size} values where {n_atoms} atoms "
+                                 f"x {len(columns)} columns are expected (truncated or corrupt)")
+            table = values.reshape(n_atoms, len(columns))
+            bad = ~np.isfinite(table)
+            if bad.any():
+                row, col = np.argwhere(bad)[0]
+                raise ValueError(f"{path}: frame {frames + 1} (step {step}): {table[row, col]} in column "
+                                 f"'{columns[col]}' of atom line {row + 1} (NaN or infinite values: the run blew up?)")
+            line_no += n_atoms
+            frames += 1
+    if frames == 0:
+        raise ValueError(f"{path}: empty (no frame)")
+    return frames
 
 
 def load_params(run_dir: str | os.PathLike) -> dict:

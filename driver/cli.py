@@ -1,29 +1,31 @@
 """Command line: `python -m driver SCENARIO [options]`, `python -m driver analyze DIR`.
 
-Parameters are parsed and validated before MPI or LAMMPS starts: a bad value gives a one-line
-error naming the parameter and the allowed values, exit code 2, and nothing is written.
+Parameters and the run folder are checked before MPI or LAMMPS starts: bad input gives a
+one-line error naming the parameter and the allowed values, exit code 2, and nothing is written.
+Exit codes (console.py): 0 done, 1 the run or its analysis failed, 2 bad input / refused,
+130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import textwrap
 from pathlib import Path
 
-from .config import ConfigError, build, load_file, parse_assignments
+from .config import ConfigError, load_file, parse_assignments, range_text
+from .console import EXIT_OK, EXIT_USAGE, Interrupted, error, is_rank_zero
 from .scenarios import SCENARIOS, Scenario
 
-EXIT_USAGE = 2
+EXIT_USAGE = EXIT_USAGE  # re-exported (older imports)
 
 
-def is_rank_zero() -> bool:
-    """Rank 0 of an MPI launch, read from the launcher's environment (MPI is not started yet)."""
-    for name in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "SLURM_PROCID"):
-        if name in os.environ:
-            return os.environ[name] == "0"
-    return True
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line `error: ...` (rank 0 only) and exit code 2."""
+
+    def error(self, message: str):
+        error(f"{message} (see {self.prog} --help)")
+        raise SystemExit(EXIT_USAGE)
 
 
 def parameter_table(scenario: Scenario) -> str:
@@ -31,17 +33,23 @@ def parameter_table(scenario: Scenario) -> str:
     for name, info in scenario.schema.model_fields.items():
         unit = (info.json_schema_extra or {}).get("unit", "-")
         default = f"{info.default:.6g}" if isinstance(info.default, float) else info.default
-        rows.append(f"  {name:<18} {str(default):<12} [{unit}]  {info.description}")
+        interval = range_text(info)
+        rows.append(f"  {name:<18} {str(default):<12} [{unit}]  {info.description}"
+                    + (f"; range {interval}" if interval else ""))
     presets = []
     for name, values in scenario.presets.items():
         mark = " (default)" if name == scenario.default_preset else ""
         settings = ", ".join(f"{k}={v}" for k, v in values.items())
         presets.append(textwrap.fill(f"{name}{mark}: {settings}", width=100, initial_indent="  ", subsequent_indent="      "))
     return (
-        "parameters (name, default, unit; set with --set name=value or in a --config file):\n"
+        "parameters (name, default, unit, meaning and allowed range; set with --set name=value or in a --config "
+        "file; every number must be finite and in its range):\n"
         + "\n".join(rows)
         + "\n\npresets (applied over the defaults, before --config and --set):\n"
         + "\n".join(presets)
+        + "\n\nrun folders (--out): a new or empty folder, or this driver's own unfinished run of the same scenario "
+          "(redone: only its own files are removed); a finished run, foreign files or a folder in use are refused "
+          "(docs/run_folders.md)"
     )
 
 
@@ -49,12 +57,14 @@ def make_parser() -> argparse.ArgumentParser:
     scenario_lines = "\n".join(
         f"  {s.name:<10} {s.summary}\n  {'':<10} presets: {', '.join(s.presets)}" for s in SCENARIOS.values()
     )
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python -m driver",
         description="tribodem: DEM of (tribo)charged granular flows with LAMMPS. "
         "Run under MPI as `mpirun -np N python -m driver SCENARIO ...`.",
         epilog=f"scenarios:\n{scenario_lines}\n  analyze    re-run the analysis of a run folder"
-               "\n  study      parameter studies from one file: plan, run, submit, collect, plot",
+               "\n  study      parameter studies from one file: plan, run, submit, collect, plot"
+               "\n\nexit codes: 0 done, 1 run or analysis failed, 2 bad input (nothing done), 130 interrupted, "
+               "143 terminated",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", metavar="SCENARIO")
@@ -66,7 +76,8 @@ def make_parser() -> argparse.ArgumentParser:
         p.add_argument("--config", type=Path, help="YAML or TOML file of parameter = value")
         p.add_argument("--set", dest="assignments", action="append", default=[], metavar="KEY=VALUE",
                        help="set one parameter (repeatable); null clears n_grains, radius or fill")
-        p.add_argument("--out", type=Path, help="run folder (default: runs/<scenario>-<preset>-<time>)")
+        p.add_argument("--out", help="run folder: new, empty, or this driver's own unfinished run "
+                                     "(default: runs/<scenario>-<preset>-<time>)")
         p.add_argument("--quiet", action="store_true", help="no progress bar (batch jobs)")
         p.add_argument("--no-analysis", action="store_true", help="stop after the simulation")
         p.add_argument("--render-only", action="store_true",
@@ -79,22 +90,33 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def resolve_parameters(scenario: Scenario, args: argparse.Namespace):
-    preset_name = None if args.preset == "none" else (args.preset or scenario.default_preset)
+def resolve_parameters(scenario: Scenario, args: argparse.Namespace, *, analysis: bool = True):
+    if args.preset == "none":
+        preset_name = None
+    else:
+        preset_name = scenario.default_preset if args.preset is None else args.preset
+        scenario.preset(preset_name)  # an unknown (or empty) name is refused here
     layers = [scenario.preset(preset_name) if preset_name else {}]
     if args.config:
         layers.append(load_file(args.config))
     layers.append(parse_assignments(args.assignments))
-    return build(scenario.schema, *layers).resolved(), preset_name
+    return scenario.resolve(*layers, analysis=analysis), preset_name
 
 
 def fail(message: str) -> int:
-    if is_rank_zero():
-        print(f"error: {message}", file=sys.stderr)
-    return EXIT_USAGE
+    """One line `error: MESSAGE` on stderr (rank 0), exit code 2 (kept for the study module)."""
+    return error(message, EXIT_USAGE)
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except (KeyboardInterrupt, Interrupted) as exc:
+        code = exc.code if isinstance(exc, Interrupted) else 130
+        return error("interrupted; nothing was finished", code, prefix="")
+
+
+def _main(argv: list[str] | None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
     if args.command is None:
@@ -105,29 +127,35 @@ def main(argv: list[str] | None = None) -> int:
 
         return study.main(args)
     if args.command == "analyze":
-        from .session import analyze_folder, is_complete
+        if not is_rank_zero():
+            return EXIT_OK
+        from .session import analyze_command
 
-        if not (args.folder / "params.json").is_file():
-            return fail(f"{args.folder}: not a run folder (no params.json)")
-        analyze_folder(args.folder)
-        return 0
+        return analyze_command(args.folder)
     scenario = SCENARIOS[args.command]
+    from .folders import check_out
+    from .session import default_out_folder
+
     try:
-        params, preset = resolve_parameters(scenario, args)
-        from .session import check_out_folder
-
-        check_out_folder(args.out)
+        params, preset = resolve_parameters(scenario, args, analysis=not (args.no_analysis or args.render_only))
+        if args.out is None:
+            out = default_out_folder(scenario.name, preset) if not args.render_only else \
+                Path("runs") / f"{scenario.name}-{preset or 'custom'}-deck"
+        else:
+            out = args.out
+        plan = check_out(out, scenario.name)  # read-only, every rank, before MPI starts
     except ConfigError as exc:
-        return fail(str(exc))
-    from .session import prepare_folder, run_scenario
-
+        return error(exc)
     if args.render_only:
-        folder = args.out or Path("runs") / f"{scenario.name}-{preset or 'custom'}-deck"
-        if is_rank_zero():
-            prepare_folder(scenario, params, folder, ranks=1)
-            print(folder / scenario.module.DECK_NAME)
-        return 0
-    folder = run_scenario(scenario, params, args.out, preset=preset, quiet=args.quiet, analyze=not args.no_analysis)
-    if is_rank_zero() and not args.quiet:
-        print(f"run folder: {folder}")
-    return 0
+        if not is_rank_zero():
+            return EXIT_OK
+        from .session import render_folder
+
+        return render_folder(scenario, params, plan)
+    from .session import run_scenario
+
+    return run_scenario(scenario, params, plan, quiet=args.quiet, analyze=not args.no_analysis)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -14,36 +14,95 @@ import math
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from . import geometry
+from . import geometry, limits
+from .console import ConfigError
 from .contact import ContactModel
 
-
-class ConfigError(ValueError):
-    """A parameter problem a user can fix; the CLI prints it on one line and exits with code 2."""
+__all__ = ["ConfigError", "DrumParameters", "RecoaterParameters", "TubeParameters", "build", "load_file",
+           "parse_assignments", "check_values", "value_range"]
 
 
 def field(default: Any, unit: str, description: str, **constraints: Any) -> Any:
     return Field(default, description=description, json_schema_extra={"unit": unit}, **constraints)
 
 
-class GrainParameters(BaseModel):
+# ----------------------------------------------------------------------------------------------
+# the one range check of every number: finite, not a boolean, within the field's declared range
+# ----------------------------------------------------------------------------------------------
+
+def _numeric(annotation: Any) -> bool:
+    """int or float (optionally `| None`), not bool."""
+    kinds = getattr(annotation, "__args__", None) or (annotation,)
+    return any(k in (int, float) for k in kinds) and bool not in kinds
+
+
+def value_range(info) -> tuple[tuple[float, bool] | None, tuple[float, bool] | None]:
+    """((lower, inclusive) | None, (upper, inclusive) | None) of a field, from its ge/gt/le/lt."""
+    lower = upper = None
+    for item in info.metadata:
+        for name, inclusive, is_lower in (("ge", True, True), ("gt", False, True), ("le", True, False),
+                                          ("lt", False, False)):
+            bound = getattr(item, name, None)
+            if bound is not None:
+                if is_lower:
+                    lower = (bound, inclusive)
+                else:
+                    upper = (bound, inclusive)
+    return lower, upper
+
+
+def range_text(info) -> str:
+    """A field's range as an interval, e.g. `(0, 1]` or `[1, 500000]` ("" if not numeric)."""
+    if not _numeric(info.annotation):
+        return ""
+    lower, upper = value_range(info)
+    lo = f"{'[' if lower[1] else '('}{lower[0]:g}" if lower else "(-inf"
+    hi = f"{upper[0]:g}{']' if upper[1] else ')'}" if upper else "inf)"
+    return f"{lo}, {hi}"
+
+
+class Bounded(BaseModel):
+    """Base of every parameter schema: every number is finite (inf / nan refused), a boolean is
+    never taken for a number (true is not 1 grain), and every numeric field must declare a lower
+    and an upper bound (checked when a schema class is defined), shown in `--help`."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False, allow_inf_nan=False)
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        super().__pydantic_init_subclass__(**kwargs)
+        for name, info in cls.model_fields.items():
+            if _numeric(info.annotation):
+                lower, upper = value_range(info)
+                if lower is None or upper is None:
+                    raise TypeError(f"{cls.__name__}.{name}: a numeric parameter needs a lower and an upper "
+                                    "bound (ge/gt and le/lt), see driver/config.py")
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_booleans_for_numbers(cls, value: Any, info) -> Any:
+        field_info = cls.model_fields.get(info.field_name)
+        if isinstance(value, bool) and field_info is not None and _numeric(field_info.annotation):
+            raise ValueError(f"a number in {range_text(field_info)}, not {str(value).lower()}")
+        return value
+
+
+class GrainParameters(Bounded):
     """Grain material and contact mechanics shared by every scenario (physics.md sections 1-2)."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
-
     seed: int = field(12345, "-", "random seed for insertion and patches", ge=1, le=2**31 - 1)
-    density: float = field(2500.0, "kg/m^3", "grain density (glass)", gt=0)
-    k_n: float = field(200.0, "N/m", "normal contact stiffness (linear spring, `hooke`)", gt=0)
+    density: float = field(2500.0, "kg/m^3", "grain density (glass)", ge=1, le=1e5)
+    k_n: float = field(200.0, "N/m", "normal contact stiffness (linear spring, `hooke`)", ge=1e-3, le=1e9)
     restitution: float = field(0.7, "-", "normal coefficient of restitution e", gt=0, le=1)
     kt_ratio: float = field(2 / 7, "-", "k_t / k_n, also the tangential / normal damping ratio", gt=0, le=1)
-    mu: float = field(0.6, "-", "sliding friction coefficient (LAMMPS has one: the dynamic 0.6)", ge=0)
-    mu_roll: float = field(0.005, "-", "rolling friction coefficient (`rolling sds`)", ge=0)
-    mu_spin: float = field(0.005, "-", "spinning friction coefficient (`twisting sds`, times R)", ge=0)
-    bond: float = field(0.0, "-", "Bond number Bo = F_0/(m g) of the cohesion (0 = none)", ge=0)
-    gravity: float = field(9.81, "m/s^2", "gravitational acceleration", gt=0)
-    steps_per_contact: float = field(20.0, "-", "time steps per contact duration t_c", ge=5)
+    mu: float = field(0.6, "-", "sliding friction coefficient (LAMMPS has one: the dynamic 0.6)", ge=0, le=10)
+    mu_roll: float = field(0.005, "-", "rolling friction coefficient (`rolling sds`)", ge=0, le=1)
+    mu_spin: float = field(0.005, "-", "spinning friction coefficient (`twisting sds`, times R)", ge=0, le=1)
+    bond: float = field(0.0, "-", "Bond number Bo = F_0/(m g) of the cohesion (0 = none)", ge=0, le=1000)
+    gravity: float = field(9.81, "m/s^2", "gravitational acceleration", gt=0, le=1000)
+    steps_per_contact: float = field(20.0, "-", "time steps per contact duration t_c", ge=5, le=1000)
 
     def contact(self) -> ContactModel:
         return ContactModel(
@@ -52,36 +111,41 @@ class GrainParameters(BaseModel):
         )
 
 
-class TriboParameters(BaseModel):
+class TriboParameters(Bounded):
     """Patch tribocharging (physics.md section 3) and patch Coulomb forces; off unless `tribo`."""
 
     tribo: bool = field(False, "-", "patch tribocharging of the grains (fix tribo/patch + pair coul/patch)")
     p: float = field(0.5, "-", "donor density: probability that a grain patch is a donor", ge=0, le=1)
-    n_patches: int = field(8, "-", "patches per (small) grain; larger grains get n (R/R_S)^2 (constant area)", ge=1)
-    dq: float = field(4e-11, "C", "charge quantum moved by one transfer", gt=0)
-    q_max: float = field(4e-10, "C", "saturation charge of a patch (a multiple of dq)", gt=0)
+    n_patches: int = field(8, "-", "patches per (small) grain; larger grains get n (R/R_S)^2 (constant area)",
+                           ge=1, le=1000)
+    dq: float = field(4e-11, "C", "charge quantum moved by one transfer", gt=0, le=1e-6)
+    q_max: float = field(4e-10, "C", "saturation charge of a patch (a multiple of dq)", gt=0, le=1e-6)
     transfer_rule: Literal["onset", "every-step"] = field(
         "onset", "-", "onset: at contact onset and when a touching patch changes; every-step: every step")
     coulomb: bool = field(True, "-", "Coulomb forces between charged patches (pair coul/patch)")
-    coulomb_cutoff: float = field(1.0, "d", "patch-patch cut-off distance in grain diameters", gt=0)
+    coulomb_cutoff: float = field(1.0, "d", "patch-patch cut-off distance in grain diameters", gt=0, le=10)
     screening: Literal["hard", "shifted", "yukawa"] = field(
         "hard", "-", "hard cut-off, shifted-force cut-off, or Debye/Yukawa screening with the cut-off")
-    debye_length: float = field(1.0, "d", "Yukawa screening length in grain diameters (screening = yukawa)", gt=0)
+    debye_length: float = field(1.0, "d", "Yukawa screening length in grain diameters (screening = yukawa)",
+                                gt=0, le=100)
     patch_softening: float = field(
-        0.5, "R", "Plummer softening length of the patch charges, in grain radii (0 = point charges)", ge=0)
+        0.5, "R", "Plummer softening length of the patch charges, in grain radii (0 = point charges)", ge=0, le=10)
     coulomb_every: int = field(
         1, "steps", "multi-rate: patch forces recomputed every K steps and held in between (1 = exact; "
-        "its error is in summary.json, docs/pair_coul_patch.md)", ge=1)
+        "its error is in summary.json, docs/pair_coul_patch.md)", ge=1, le=1000)
 
     @model_validator(mode="after")
     def _quantum(self) -> "TriboParameters":
         ratio = self.q_max / self.dq
+        if ratio > limits.MAX_QUANTA:
+            raise ValueError(f"q_max = {self.q_max}: q_max / dq = {ratio:.3g} charge quanta per patch, more than the "
+                             f"limit of {limits.MAX_QUANTA:,} (driver/limits.py); use a larger dq = {self.dq} C")
         if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
             raise ValueError(f"q_max = {self.q_max}: must be a whole multiple (>= 1) of dq = {self.dq} C")
         return self
 
 
-class WallParameters(BaseModel):
+class WallParameters(Bounded):
     """A charged container wall (physics.md section 4; fix tribo/wall, docs/fix_tribo_wall.md):
     wall patches with donor density p_D, insulating or grounded; needs `tribo`."""
 
@@ -90,10 +154,10 @@ class WallParameters(BaseModel):
         "none", "-", "container wall patches: none, insulating (they keep their charge) or grounded metal "
         "(never charged; image charges)")
     wall_patch_area: float | None = field(
-        None, "m^2", "area of a wall patch (null = the grain patch area 4 pi R^2 / n_patches)", gt=0)
+        None, "m^2", "area of a wall patch (null = the grain patch area 4 pi R^2 / n_patches)", gt=0, le=1)
     wall_softening: float = field(
         0.5, "R", "Plummer softening of the wall-patch and image forces, in grain radii (0 = point charges, "
-        "whose image diverges at the wall)", ge=0)
+        "whose image diverges at the wall)", ge=0, le=10)
 
 
 class DrumParameters(WallParameters, TriboParameters, GrainParameters):
@@ -102,22 +166,25 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
     scenario: ClassVar[str] = "drum"
 
     dimension: Literal[2, 3] = field(2, "-", "2 = monolayer of spheres in a plane, 3 = 3D drum")
-    drum_radius: float = field(0.05, "m", "inner radius R_d of the drum", gt=0)
-    width: float = field(0.01, "m", "axial width W of a 3D drum (ignored in 2D)", gt=0)
+    drum_radius: float = field(0.05, "m", "inner radius R_d of the drum", gt=0, le=10)
+    width: float = field(0.01, "m", "axial width W of a 3D drum (ignored in 2D)", gt=0, le=10)
     ends: Literal["periodic", "frictional", "frictionless"] = field(
         "periodic", "-", "3D drum ends: periodic axis, or end walls with / without friction")
-    n_grains: int | None = field(1000, "-", "number of grains (null = from fill and radius)", ge=1)
-    radius: float | None = field(0.001, "m", "mean (small) grain radius R (null = from fill and n_grains)", gt=0)
+    n_grains: int | None = field(1000, "-", "number of grains (null = from fill and radius)", ge=1,
+                                 le=limits.MAX_GRAINS)
+    radius: float | None = field(0.001, "m", "mean (small) grain radius R (null = from fill and n_grains)",
+                                 ge=1e-6, le=1)
     fill: float | None = field(None, "-", "filled fraction of the drum (null = from n_grains and radius)", gt=0, lt=1)
     polydispersity: float = field(0.05, "-", "radii uniform in R (1 +- this)", ge=0, lt=0.5)
     bidisperse: bool = field(False, "-", "equal numbers of small (R) and large (size_ratio R) grains")
-    size_ratio: float = field(2.0, "-", "R_L / R_S of a bidisperse drum", ge=1)
-    omega_rpm: float = field(30.0, "rpm", "drum rotation rate (counter-clockwise about the axis)", ge=0)
-    settle_time: float = field(0.4, "s", "settling under gravity before the drum turns", gt=0)
-    run_time: float = field(4.0, "s", "duration of the rotation phase", gt=0)
-    transient_time: float = field(1.0, "s", "start of rotation not used by the analysis", ge=0)
-    dump_interval: float = field(0.02, "s", "time between saved frames", gt=0)
-    thermo_interval: float = field(0.05, "s", "time between thermo lines in the log", gt=0)
+    size_ratio: float = field(2.0, "-", "R_L / R_S of a bidisperse drum", ge=1, le=10)
+    omega_rpm: float = field(30.0, "rpm", "drum rotation rate (counter-clockwise about the axis)", ge=0, le=1e4)
+    settle_time: float = field(0.4, "s", "settling under gravity before the drum turns", gt=0, le=1e4)
+    run_time: float = field(4.0, "s", "duration of the rotation phase", gt=0, le=1e5)
+    transient_time: float = field(1.0, "s", "start of rotation not used by the analysis", ge=0, le=1e5)
+    dump_interval: float = field(0.02, "s", "time between saved frames (<= run_time - transient_time)",
+                                 gt=0, le=1e5)
+    thermo_interval: float = field(0.05, "s", "time between thermo lines in the log", gt=0, le=1e5)
     load_balance: Literal["atoms", "time"] = field(
         "atoms", "-", "how the ranks' domains are rebalanced every 200 steps of rotation: atoms = equal atom "
         "counts (runs repeat exactly), time = by the measured time per rank (faster on several ranks, "
@@ -162,7 +229,16 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
             object.__setattr__(out, "n_grains", geometry.drum_count(fill=self.fill, radius=self.radius, **kwargs))
         else:
             object.__setattr__(out, "radius", geometry.drum_radius_from_count(fill=self.fill, n_grains=self.n_grains, **kwargs))
+        limits.check("n_grains", out.n_grains if self.n_grains is not None else f"(from fill = {self.fill})",
+                     out.n_grains, limits.MAX_GRAINS, "gives grains:")
         big = out.max_radius
+        # sizes before anything is allocated: the insertion lattice and LAMMPS' bins scale with these cells
+        cells = geometry.box_cells(dimension=self.dimension, drum_radius=self.drum_radius, width=self.width,
+                                   max_radius=big)
+        limits.check("drum_radius", f"{self.drum_radius} m" + (f" (width {self.width} m)" if self.dimension == 3 else "")
+                     + f" with grains of radius {out.radius:.4g} m", cells, limits.MAX_SITES,
+                     "holds grain-sized cells (insertion sites, neighbour bins):",
+                     "a smaller drum or larger grains")
         if 4 * big > self.drum_radius:
             raise ConfigError(
                 f"radius = {out.radius:.4g} m: grains too large for drum_radius = {self.drum_radius} m "
@@ -195,11 +271,11 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
 
 def parse_value(text: str) -> Any:
     """A --set value: YAML scalars (numbers, true/false, null); anything else stays a string."""
-    import yaml
+    from .safe_yaml import YamlError, load
 
     try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError:
+        value = load(text)
+    except YamlError:
         return text
     return value if isinstance(value, (int, float, bool, str)) or value is None else text
 
@@ -214,30 +290,61 @@ def parse_assignments(items: list[str]) -> dict[str, Any]:
     return out
 
 
-def load_file(path: Path) -> dict[str, Any]:
-    """Parameters from a YAML (.yaml/.yml) or TOML (.toml) file: a flat table of key = value."""
+def read_input_file(path: Path, what: str) -> str:
+    """The text of a small input file (--config, a study file): a regular file of at most
+    limits.MAX_INPUT_BYTES, UTF-8; ConfigError naming `what` otherwise."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"--config {path}: no such file")
-    text = path.read_text()
     try:
-        if path.suffix == ".toml":
-            import tomllib
+        info = path.stat()
+    except OSError:
+        raise ConfigError(f"{what} {path}: no such file") from None
+    import stat
 
+    if not stat.S_ISREG(info.st_mode):
+        raise ConfigError(f"{what} {path}: not a regular file")
+    if info.st_size > limits.MAX_INPUT_BYTES:
+        raise ConfigError(f"{what} {path}: {info.st_size:,} bytes, more than the limit of "
+                          f"{limits.MAX_INPUT_BYTES:,} for a parameter file (driver/limits.py)")
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{what} {path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{what} {path}: cannot read it: {exc.strerror or exc}") from None
+
+
+def load_file(path: Path) -> dict[str, Any]:
+    """Parameters from a YAML (.yaml/.yml) or TOML (.toml) file: a flat table of key = value.
+    YAML is read by safe_yaml (duplicate keys and alias bombs refused), as study files are."""
+    path = Path(path)
+    if path.suffix not in (".yaml", ".yml", ".toml"):
+        raise ConfigError(f"--config {path}: must end in .yaml, .yml or .toml")
+    text = read_input_file(path, "--config")
+    if path.suffix == ".toml":
+        import tomllib
+
+        try:
             data = tomllib.loads(text)
-        elif path.suffix in (".yaml", ".yml"):
-            import yaml
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"--config {path}: cannot parse TOML: {exc}".splitlines()[0]) from None
+    else:
+        from .safe_yaml import YamlError, load
 
-            data = yaml.safe_load(text) or {}
-        else:
-            raise ConfigError(f"--config {path}: must end in .yaml, .yml or .toml")
-    except ConfigError:
-        raise
-    except Exception as exc:  # parse errors of either library
-        raise ConfigError(f"--config {path}: cannot parse: {exc}".splitlines()[0]) from exc
+        try:
+            data = load(text) or {}
+        except YamlError as exc:
+            raise ConfigError(f"--config {path}:{exc.line}: {exc}") from None
     if not isinstance(data, dict) or any(isinstance(v, (dict, list)) for v in data.values()):
         raise ConfigError(f"--config {path}: must be a flat table of parameter = value")
+    bad_keys = [k for k in data if not isinstance(k, str)]
+    if bad_keys:
+        raise ConfigError(f"--config {path}: parameter names are words, got {bad_keys[0]!r}")
     return data
+
+
+def _shown(value: Any, width: int = 40) -> str:
+    text = str(value).lower() if isinstance(value, bool) else repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def describe_error(exc: ValidationError, schema: type[BaseModel]) -> str:
@@ -248,7 +355,7 @@ def describe_error(exc: ValidationError, schema: type[BaseModel]) -> str:
         value = err.get("input")
         if err["type"] == "extra_forbidden":
             names = ", ".join(sorted(schema.model_fields))
-            lines.append(f"unknown parameter '{loc}' for {schema.scenario}; allowed: {names}")
+            lines.append(f"unknown parameter '{_shown(loc)}' for {schema.scenario}; allowed: {names}")
             continue
         if not loc:  # model-level validator
             lines.append(err["msg"].removeprefix("Value error, "))
@@ -256,7 +363,11 @@ def describe_error(exc: ValidationError, schema: type[BaseModel]) -> str:
         info = schema.model_fields.get(loc)
         unit = (info.json_schema_extra or {}).get("unit", "") if info else ""
         allowed = err["msg"].removeprefix("Input should be ").removeprefix("Value error, ")
-        lines.append(f"{loc} = {value!r}: must be {allowed}" + (f" [{unit}]" if unit not in ("", "-") else ""))
+        interval = range_text(info) if info is not None else ""
+        if interval and err["type"] in ("finite_number", "float_type", "float_parsing", "int_type", "int_parsing",
+                                        "int_from_float"):
+            allowed += f", in {interval}"
+        lines.append(f"{loc} = {_shown(value)}: must be {allowed}" + (f" [{unit}]" if unit not in ("", "-") else ""))
     return "; ".join(lines)
 
 
@@ -271,6 +382,29 @@ def build(schema: type[GrainParameters], *layers: dict[str, Any]) -> GrainParame
         raise ConfigError(describe_error(exc, schema)) from None
 
 
+def check_values(schema: type[BaseModel], values: dict[str, Any], where: str) -> None:
+    """Each value of `values` that is a field of `schema` passes that field's validation (range,
+    finiteness, type), and every other number is finite; ConfigError `where: name = value: ...`.
+    For files the driver wrote (params.json), where the fields are resolved and not re-built."""
+    from pydantic import TypeAdapter
+    from typing import Annotated
+
+    for name, value in values.items():
+        info = schema.model_fields.get(name)
+        if info is not None:
+            adapter = TypeAdapter(Annotated[info.annotation, info], config=ConfigDict(allow_inf_nan=False))
+            if isinstance(value, bool) and _numeric(info.annotation):
+                raise ConfigError(f"{where}: {name} = {value!r}: must be a number in {range_text(info)}")
+            try:
+                adapter.validate_python(value)
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                allowed = err["msg"].removeprefix("Input should be ")
+                raise ConfigError(f"{where}: {name} = {_shown(value)}: must be {allowed}") from None
+        elif isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f"{where}: {name} = {value!r}: must be a finite number")
+
+
 class RecoaterParameters(TriboParameters, GrainParameters):
     """Powder spreading by a hopper recoater, 2D (disks in x-y, gravity -y), scenarios.md "recoater".
 
@@ -281,21 +415,29 @@ class RecoaterParameters(TriboParameters, GrainParameters):
 
     scenario: ClassVar[str] = "recoater"
 
-    radius: float = field(0.0015, "m", "mean grain radius R (d = 2R: 3 mm glass beads, a scaled powder)", gt=0)
+    radius: float = field(0.0015, "m", "mean grain radius R (d = 2R: 3 mm glass beads, a scaled powder)",
+                           ge=1e-6, le=1)
     polydispersity: float = field(0.1, "-", "radii uniform in R (1 +- this)", ge=0, lt=0.5)
-    length: float = field(300.0, "d", "container length L in grain diameters", gt=0)
-    depth: float = field(15.0, "d", "container depth h in grain diameters (room for the lowered floor)", gt=0)
-    gap: float | None = field(None, "d", "distance between the two recoater walls (null = L/10)")
-    layer_thickness: float = field(3.0, "d", "floor lowering per pass, the nominal layer thickness")
-    speed: float | None = field(None, "m/s", "recoater sweep speed, both ways (null = L/4 per second)")
-    n_layers: int = field(2, "-", "number of passes (forward and back), one layer each", ge=1)
-    heap_grains: int | None = field(None, "-", "grains in the recoater after each top-up (null = heap_factor layers)")
-    heap_factor: float = field(1.2, "-", "heap size in nominal layers' worth of grains (when heap_grains is null)", ge=1)
-    fill_time: float = field(0.3, "s", "parked phase before each pass: top-up falls in, the floor goes down", gt=0)
-    lower_time: float = field(0.1, "s", "duration of the floor lowering, within fill_time", gt=0)
-    rest_time: float = field(0.1, "s", "parked rest after each pass before the layer is measured", gt=0)
-    dump_interval: float = field(0.2, "s", "time between saved frames of the movie dump", gt=0)
-    thermo_interval: float = field(0.1, "s", "time between thermo lines in the log", gt=0)
+    length: float = field(300.0, "d", "container length L in grain diameters", gt=0, le=1e5)
+    depth: float = field(15.0, "d", "container depth h in grain diameters (room for the lowered floor)",
+                         gt=0, le=1e4)
+    gap: float | None = field(None, "d", "distance between the two recoater walls (null = L/10)", gt=0,
+                              le=1e5)
+    layer_thickness: float = field(3.0, "d", "floor lowering per pass, the nominal layer thickness", gt=0,
+                                   le=1e4)
+    speed: float | None = field(None, "m/s", "recoater sweep speed, both ways (null = L/4 per second)",
+                                gt=0, le=100)
+    n_layers: int = field(2, "-", "number of passes (forward and back), one layer each", ge=1, le=1000)
+    heap_grains: int | None = field(None, "-", "grains in the recoater after each top-up (null = heap_factor layers)",
+                                    ge=1, le=limits.MAX_GRAINS)
+    heap_factor: float = field(1.2, "-", "heap size in nominal layers' worth of grains (when heap_grains is null)",
+                              ge=1, le=100)
+    fill_time: float = field(0.3, "s", "parked phase before each pass: top-up falls in, the floor goes down",
+                             gt=0, le=1e4)
+    lower_time: float = field(0.1, "s", "duration of the floor lowering, within fill_time", gt=0, le=1e4)
+    rest_time: float = field(0.1, "s", "parked rest after each pass before the layer is measured", gt=0, le=1e4)
+    dump_interval: float = field(0.2, "s", "time between saved frames of the movie dump", gt=0, le=1e5)
+    thermo_interval: float = field(0.1, "s", "time between thermo lines in the log", gt=0, le=1e5)
 
     @model_validator(mode="after")
     def _machine(self) -> "RecoaterParameters":
@@ -352,8 +494,18 @@ class RecoaterParameters(TriboParameters, GrainParameters):
             object.__setattr__(out, "gap", self.length / 10)
         if self.speed is None:
             object.__setattr__(out, "speed", self.length * self.diameter / 4)
+        heap = self.heap_grains if self.heap_grains is not None else self.heap_factor * self.layer_grains()
+        # sizes before anything is allocated: all grains ever inserted (a heap per pass), the box in cells of d^2
+        name, value = ("heap_grains", self.heap_grains) if self.heap_grains is not None else ("length", f"{self.length:g} d")
+        limits.check(name, value, heap * (self.n_layers + 1), limits.MAX_GRAINS,
+                     f"gives grains (a heap of {heap:,.0f} per pass, {self.n_layers} passes):")
+        largest = 1 + self.polydispersity
+        blade_top = heap * math.pi / 4 * (1 + self.polydispersity**2 / 3) / (0.35 * (out.gap - largest)) + 2
+        cells = (self.length + 4 * out.gap + 40) * (self.depth + blade_top + 10)
+        limits.check("length", f"{self.length:g} d (depth {self.depth:g} d, gap {out.gap:g} d)", cells,
+                     limits.MAX_SITES, "gives a box of grain-sized cells:")
         if self.heap_grains is None:
-            object.__setattr__(out, "heap_grains", math.ceil(self.heap_factor * self.layer_grains()))
+            object.__setattr__(out, "heap_grains", math.ceil(heap))
         return out
 
 
@@ -370,16 +522,20 @@ class TubeParameters(WallParameters, TriboParameters, GrainParameters):
     wall: Literal["grounded", "insulating"] = field(
         "grounded", "-", "grounded metal tube (image charges) or insulating tube (wall patches keep charge)")
     angle: float = field(30.0, "deg", "tilt of the tube axis from the horizontal", ge=0, le=90)
-    tube_radius: float = field(0.005, "m", "inner radius R_d of the tube", gt=0)
-    length_factor: float = field(1.0, "-", "tube length L / L_0, L_0 = 10 R_d", gt=0)
-    n_grains: int = field(150, "-", "number of grains dropped at the upper end", ge=1)
-    radius: float = field(0.001, "m", "grain radius R (mono-disperse)", gt=0)
-    cup_length: float = field(8.0, "R", "the 'Faraday cup': grains within this distance of the lower end cap", gt=0)
-    time_limit: float = field(2.0, "s", "longest simulated time (the run stops earlier once all grains rest)", gt=0)
-    rest_speed: float = field(0.005, "m/s", "grains rest when their RMS speed stays below this", gt=0)
-    rest_window: float = field(0.05, "s", "the RMS speed is averaged over this time", gt=0)
-    dump_interval: float = field(0.02, "s", "time between saved frames", gt=0)
-    thermo_interval: float = field(0.01, "s", "time between thermo lines and charge records", gt=0)
+    tube_radius: float = field(0.005, "m", "inner radius R_d of the tube", gt=0, le=1)
+    length_factor: float = field(1.0, "-", "tube length L / L_0, L_0 = 10 R_d", gt=0, le=1e4)
+    n_grains: int = field(150, "-", "number of grains dropped at the upper end", ge=1,
+                          le=limits.MAX_GRAINS)
+    radius: float = field(0.001, "m", "grain radius R (mono-disperse)", ge=1e-6, le=1)
+    cup_length: float = field(8.0, "R", "the 'Faraday cup': grains within this distance of the lower end cap",
+                               gt=0, le=1e4)
+    time_limit: float = field(2.0, "s", "longest simulated time (the run stops earlier once all grains rest)",
+                               gt=0, le=1e5)
+    rest_speed: float = field(0.005, "m/s", "grains rest when their RMS speed stays below this", gt=0, le=100)
+    rest_window: float = field(0.05, "s", "the RMS speed is averaged over this time", gt=0, le=1e4)
+    dump_interval: float = field(0.02, "s", "time between saved frames (<= time_limit)", gt=0, le=1e5)
+    thermo_interval: float = field(0.01, "s", "time between thermo lines and charge records (<= time_limit)",
+                                   gt=0, le=1e5)
 
     @property
     def length(self) -> float:
@@ -405,6 +561,14 @@ class TubeParameters(WallParameters, TriboParameters, GrainParameters):
         if self.tube_radius < 2.5 * self.radius:
             raise ConfigError(f"tube_radius = {self.tube_radius} m: must be >= 2.5 grain radii "
                               f"({2.5 * self.radius:.3g} m)")
+        # sizes before anything is allocated: the cross-section and the whole box in grain-sized cells
+        d = 2 * self.radius
+        section = (2.04 * self.tube_radius / d) ** 2
+        limits.check("tube_radius", f"{self.tube_radius} m with grains of radius {self.radius} m", 8 * section,
+                     limits.MAX_SITES, "gives grain-sized cells in 8 layers of the cross-section:",
+                     "a thinner tube or larger grains")
+        limits.check("length_factor", f"{self.length_factor} (L = {self.length:.4g} m)", section * (self.length / d + 4),
+                     limits.MAX_SITES, "gives a box of grain-sized cells:", "a shorter tube or larger grains")
         zone = self.drop_zone()
         room = self.length - self.cup_length * self.radius
         if zone > room:

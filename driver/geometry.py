@@ -70,6 +70,15 @@ def _triangular(reach: float, a: float) -> np.ndarray:
     return np.column_stack([u[keep], v[keep]])
 
 
+def box_cells(*, dimension: int, drum_radius: float, width: float, max_radius: float) -> float:
+    """Grain-sized cells (edge 2 R_max) of a drum's simulation box, arithmetically: an upper bound of
+    the insertion lattice sites and the scale of LAMMPS' neighbour bins (checked against
+    limits.MAX_SITES before anything is allocated)."""
+    d = 2 * max_radius
+    section = (2.04 * drum_radius / d + 2) ** 2
+    return section * (1.0 if dimension == 2 else width / d + 2)
+
+
 def lattice_sites(*, dimension: int, drum_radius: float, width: float, max_radius: float) -> tuple[np.ndarray, float]:
     """Sites (rows of x, y, z) inside the drum at least one grain clear of the wall, and spacing.
 
@@ -78,6 +87,11 @@ def lattice_sites(*, dimension: int, drum_radius: float, width: float, max_radiu
     shifted, layer spacing >= a sqrt(2/3)), an even number of them so that periodic images
     keep the spacing.
     """
+    from .limits import MAX_SITES, check, lattice_site_estimate
+
+    estimate = lattice_site_estimate(dimension=dimension, drum_radius=drum_radius, width=width, max_radius=max_radius)
+    check("lattice", f"of radius {drum_radius:.4g} m for grains of radius {max_radius:.4g} m", estimate, MAX_SITES,
+          "has sites:")  # the callers check the box first and name the parameter; this is the last guard
     a = SITE_GAP * 2 * max_radius
     reach = drum_radius - 1.05 * max_radius
     if dimension == 2:

@@ -13,8 +13,14 @@ import time
 from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 RUN_COMMAND = re.compile(r"^\s*run\s+(\S+)(\s+upto)?\s*$")
+
+
+class RunStopped(Exception):
+    """`should_stop()` asked the run to end (an interrupt): raised between commands / chunks, at the
+    same point on every rank (should_stop is collective)."""
 
 
 def deck_commands(text: str) -> list[str]:
@@ -84,15 +90,20 @@ def _steps_of(lmp, argument: str) -> int | None:
         return None
 
 
-def execute_deck(lmp, text: str, progress: RunProgress | None = None, chunk: int | None = None) -> float:
+def execute_deck(lmp, text: str, progress: RunProgress | None = None, chunk: int | None = None,
+                 should_stop: Callable[[], bool] | None = None) -> float:
     """Execute a deck on an existing instance (collective: every rank calls it). Returns loop seconds.
 
     `run N` and `run N upto` are chunked; a run that `fix halt` ends early (its chunk stops short
     of its last step) ends the whole run command, as it would under `lmp -in`, and the deck goes on.
+    `should_stop` (collective, e.g. an allreduce of an interrupt flag) is asked before every run
+    command and after every chunk; when it says so, RunStopped is raised.
     """
     loop_seconds = 0.0
     for command in deck_commands(text):
         match = RUN_COMMAND.match(command)
+        if match and should_stop is not None and should_stop():
+            raise RunStopped()
         steps = _steps_of(lmp, match.group(1)) if match else None
         if steps is None:
             lmp.command(command)
@@ -113,11 +124,14 @@ def execute_deck(lmp, text: str, progress: RunProgress | None = None, chunk: int
             if reached < done + n:  # halted (fix halt) inside this chunk
                 break
             done = reached
+            if should_stop is not None and should_stop():
+                raise RunStopped()
         loop_seconds += time.perf_counter() - t0
     return loop_seconds
 
 
-def run_lammps(deck: Path, *, total_steps: int, dt: float, quiet: bool, comm, log_name: str = "log.lammps") -> float:
+def run_lammps(deck: Path, *, total_steps: int, dt: float, quiet: bool, comm, log_name: str = "log.lammps",
+               should_stop: Callable[[], bool] | None = None) -> float:
     """Run `deck` in its folder on all ranks of `comm`; returns the wall time of the run loops."""
     import os
 
@@ -131,7 +145,7 @@ def run_lammps(deck: Path, *, total_steps: int, dt: float, quiet: bool, comm, lo
         try:
             show = comm.Get_rank() == 0 and not quiet
             with (RunProgress(total_steps, dt, quiet=not show) if show else nullcontext()) as progress:
-                return execute_deck(lmp, deck.read_text(), progress)
+                return execute_deck(lmp, deck.read_text(), progress, should_stop=should_stop)
         finally:
             lmp.close()
     finally:

@@ -28,14 +28,26 @@ class Scenario:
         return getattr(importlib.import_module(module), function)(Path(folder))
 
     def preset(self, name: str | None) -> dict[str, Any]:
+        """The preset's values; None means the default preset (an empty name is refused, not defaulted)."""
         from .config import ConfigError
 
-        name = name or self.default_preset
+        name = self.default_preset if name is None else name
         if name is None:
             return {}
         if name not in self.presets:
-            raise ConfigError(f"--preset {name!r}: unknown for {self.name}; allowed: {', '.join(self.presets)}")
+            raise ConfigError(f"--preset {name!r}: unknown for {self.name}; allowed: {', '.join(self.presets)}"
+                              " (or 'none' for the plain defaults)")
         return dict(self.presets[name])
+
+    def resolve(self, *layers: dict[str, Any], analysis: bool = True) -> GrainParameters:
+        """Validated, resolved parameters of one run from its layers (later wins), checked against the
+        size limits of driver/limits.py and (when the run is to be analysed) for settings that cannot
+        give a result; ConfigError else. The one validation path of the command line and of studies."""
+        from .config import build
+
+        params = build(self.schema, *layers).resolved()
+        check_run(self, params, analysis=analysis)
+        return params
 
     def deck_path(self, folder: Path) -> Path:
         return Path(folder) / self.module.DECK_NAME
@@ -115,3 +127,38 @@ SCENARIOS: dict[str, Scenario] = {
         analysis="analysis.tube:analyze_run",
     ),
 }
+
+
+def check_run(scenario: Scenario, params: GrainParameters, analysis: bool = True) -> None:
+    """Arithmetic checks of a resolved run before anything is written: step, frame and grain counts
+    within driver/limits.py, at least one thermo record, and (drum) at least one dump frame in the
+    part of the run the analysis uses."""
+    from .config import ConfigError
+    from .limits import check_run_size
+
+    d = scenario.module.derived(params)
+    total = d.get("settle_steps", 0) + d["run_steps"]
+    grains = d.get("n_grains", getattr(params, "n_grains", 0)) or 0
+    if scenario.name == "recoater":
+        grains *= params.n_layers + 1  # every pass tops the heap up again
+    patches = 0.0
+    if getattr(params, "tribo", False):
+        patches = params.n_patches * (params.size_ratio**2 if getattr(params, "bidisperse", False) else 1.0)
+    duration = "time_limit" if scenario.name == "tube" else "run_time" if scenario.name == "drum" else "n_layers"
+    grains_name = "heap_grains" if scenario.name == "recoater" else "n_grains"
+    check_run_size(params, grains=grains, grains_name=grains_name, steps=total, duration_name=duration,
+                   frames=total / d["dump_every"] + 1, thermo_lines=total / d["thermo_every"] + 1,
+                   patches_per_grain=patches)
+    if not analysis:
+        return
+    if d["thermo_every"] > total:
+        raise ConfigError(f"thermo_interval = {params.thermo_interval}: longer than the whole run "
+                          f"({total * d['dt']:.4g} s), so it records nothing; must be shorter")
+    if "analysis_start_step" in d:  # frames at multiples of dump_every; the analysis reads [start, end]
+        start, end, every = d["analysis_start_step"], total, d["dump_every"]
+        frames = end // every - -(-start // every) + 1
+        if frames < 1:
+            window = (end - start) * d["dt"]
+            raise ConfigError(f"dump_interval = {params.dump_interval}: gives no dump frame in the analysed part of "
+                              f"the run (transient_time = {params.transient_time} s to run_time = {params.run_time} s); "
+                              f"must be <= {window:.4g} s")

@@ -1,0 +1,329 @@
+"""Run folders: which folder the driver may write, and who owns it while a run is in progress.
+
+The rules (docs/run_folders.md):
+- The driver only writes into a folder that is new, empty, or one of its own run folders of the
+  same scenario that is unfinished (no summary.json). Its own folders carry the marker file
+  `.tribodem-run` (written when the folder is claimed); "its own files" are the marker, the lock
+  and the names matching OWN_PATTERNS. Anything else in the folder - a subfolder, a file of
+  another name, a finished run, a run of another scenario, a folder without the marker - makes
+  it foreign: the run is refused (exit 2) and nothing is touched.
+- Redoing an unfinished run removes only its own files, never the folder, never anything else.
+- While a run (or `analyze`) works in a folder, it holds an exclusive `flock` on `.tribodem-lock`
+  in it. The kernel drops the lock when the process ends, however it ends (SIGKILL included), so
+  a killed run never leaves a folder locked; a second process into the same folder is refused.
+- `check_out()` is read-only and runs on every rank before MPI starts; `claim()` takes the lock
+  and prepares the folder (rank 0), then re-checks under the lock.
+- Every file the driver writes goes through `write_text_atomic` (a temporary file beside the
+  destination, renamed over it when complete, removed on any error, e.g. a full disk).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import errno
+import fcntl
+import fnmatch
+import json
+import os
+import socket
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .console import ConfigError
+
+MARKER = ".tribodem-run"
+LOCK = ".tribodem-lock"
+SUMMARY = "summary.json"
+STATUS = "status.json"
+PARAMS = "params.json"
+# what a run (deck, data, LAMMPS outputs, analysis) writes into its folder; add new output kinds here
+OWN_PATTERNS = ("in.*.lmp", "*.data", "log.lammps", "*.lammpstrj", "*.dat", "*.csv", "*.png", "*.parquet",
+                PARAMS, STATUS, SUMMARY, "wall_final.json", ".*.tmp", ".*.tmp.*", MARKER, LOCK)
+LOCK_WAIT = 3.0  # seconds a claim retries a held lock (a run that was just killed may still be exiting)
+
+
+def own_name(name: str) -> bool:
+    return any(fnmatch.fnmatchcase(name, pattern) for pattern in OWN_PATTERNS)
+
+
+# ----------------------------------------------------------------------------------------------
+# atomic writes
+# ----------------------------------------------------------------------------------------------
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write `text` to `path` through a temporary file beside it; on any failure (ENOSPC, EFBIG,
+    a signal) the temporary file is removed and `path` keeps its previous content."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8") as handle:
+            handle.write(text)
+            handle.flush()
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+
+
+def _jsonable(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {value!r}")
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    write_text_atomic(path, json.dumps(data, indent=2, sort_keys=False, default=_jsonable) + "\n")
+
+
+def read_json(path: Path) -> dict:
+    """A JSON object from `path`, {} if absent or unreadable."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+# ----------------------------------------------------------------------------------------------
+# checking a folder (read-only)
+# ----------------------------------------------------------------------------------------------
+
+@dataclass
+class OutPlan:
+    """A checked --out: where, and what claiming it will do ("new", "empty" or "redo")."""
+
+    path: Path
+    shown: str        # as the user typed it, for messages
+    state: str
+    scenario: str
+    foreign: list[str] = field(default_factory=list)
+
+
+def _refuse(shown: str, reason: str) -> ConfigError:
+    return ConfigError(f"--out {shown}: {reason}")
+
+
+def _lock_holder(folder: Path) -> dict | None:
+    """The lock file's record if another process holds the lock, else None (read-only test)."""
+    try:
+        fd = os.open(folder / LOCK, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                return json.loads(os.pread(fd, 4096, 0).decode() or "{}")
+            except ValueError:
+                return {}
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
+def _holder_text(holder: dict) -> str:
+    who = f"pid {holder.get('pid', '?')} on {holder.get('host', '?')}"
+    since = holder.get("since")
+    return who + (f", since {since}" if since else "")
+
+
+def _writable(place: Path, shown: str) -> None:
+    try:
+        read_only = bool(os.statvfs(place).f_flag & os.ST_RDONLY)
+    except OSError:
+        read_only = False
+    if read_only:
+        raise _refuse(shown, f"'{place}' is on a read-only file system")
+    if not os.access(place, os.W_OK | os.X_OK):
+        raise _refuse(shown, f"'{place}' is not writable (permission denied)")
+
+
+def folder_state(folder: Path, scenario: str | None) -> tuple[str, list[str], str]:
+    """(state, foreign names, reason) of an existing folder: state is "empty", "redo" (the
+    driver's own unfinished run of `scenario`), "finished", "foreign", "other-scenario" or "busy"."""
+    names = sorted(n for n in os.listdir(folder) if n != LOCK)  # a lock file alone is no content
+    if not names:
+        return "empty", [], ""
+    marker = read_json(folder / MARKER)
+    if (folder / SUMMARY).exists():
+        return "finished", [], f"holds a finished run ({SUMMARY}); it is never overwritten: choose another folder"
+    if not marker or marker.get("tool") != "tribodem":
+        shown = ", ".join(repr(n + ("/" if (folder / n).is_dir() else "")) for n in names[:3])
+        more = f" and {len(names) - 3} more" if len(names) > 3 else ""
+        what = ("a run folder without the driver's marker (an older version's or a copy)" if (folder / PARAMS).exists()
+                else "files the driver did not write")
+        return "foreign", names, (f"holds {what}: {shown}{more}; nothing was touched: "
+                                  "choose a new or empty folder")
+    if scenario is not None and marker.get("scenario") != scenario:
+        return "other-scenario", [], (f"holds an unfinished {marker.get('scenario')!r} run, not a {scenario!r} one; "
+                                      "nothing was touched: choose another folder")
+    foreign = [n for n in names if not own_name(n) or not (folder / n).is_file() or (folder / n).is_symlink()]
+    if foreign:
+        shown = ", ".join(repr(n + ("/" if (folder / n).is_dir() else "")) for n in foreign[:3])
+        more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
+        return "foreign", foreign, (f"holds an unfinished run and also files the driver did not write: {shown}{more}; "
+                                    "nothing was touched: move them away or choose another folder")
+    holder = _lock_holder(folder)
+    if holder is not None:
+        return "busy", [], f"in use by another run ({_holder_text(holder)}); wait for it or choose another folder"
+    return "redo", [], ""
+
+
+def _nearest_existing(path: Path) -> Path:
+    for candidate in (path, *path.parents):
+        if os.path.lexists(candidate):
+            return candidate
+    return Path("/")
+
+
+def check_out(text: str | os.PathLike, scenario: str) -> OutPlan:
+    """Check a run folder before any work (read-only, on every rank, before MPI starts).
+
+    ConfigError (one line, `--out X: reason`) for: an empty name, control characters, the current
+    folder or one above it, a name longer than the file system allows, an existing non-folder, a
+    parent that is a file, a place that is not writable or read-only, a foreign, finished, busy or
+    other-scenario folder."""
+    text = os.fspath(text)
+    shown = repr(text) if (not text or not text.isprintable() or " " in text) else text
+    if not text:
+        raise _refuse(shown, "empty; give the name of a new folder")
+    if any(not c.isprintable() for c in text):
+        raise _refuse(shown, "contains a newline or another control character; give a plain folder name")
+    path = Path(text).expanduser()
+    try:
+        absolute = Path(os.path.abspath(path))
+        resolved = absolute.resolve()
+    except (OSError, RuntimeError) as exc:
+        raise _refuse(shown, f"cannot be resolved ({exc})") from None
+    cwd = Path.cwd().resolve()
+    if resolved == cwd or resolved in cwd.parents:
+        raise _refuse(shown, "is the current folder or one above it; give the name of a new folder for the run")
+    existing = _nearest_existing(absolute)
+    probe = existing if existing.is_dir() else existing.parent
+    try:
+        name_max = os.pathconf(probe, "PC_NAME_MAX")
+        path_max = os.pathconf(probe, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    for part in absolute.parts:
+        if len(os.fsencode(part)) > name_max:
+            raise _refuse(shown, f"the name '{part[:20]}...' is {len(os.fsencode(part))} bytes, longer than the "
+                                 f"file system's limit of {name_max}")
+    if len(os.fsencode(str(absolute))) + 64 > path_max:
+        raise _refuse(shown, f"the path is {len(os.fsencode(str(absolute)))} bytes, too long for the file system "
+                             f"(limit {path_max}, with room for the run's file names)")
+    if os.path.lexists(absolute):
+        if not absolute.is_dir():
+            raise _refuse(shown, "exists and is not a folder")
+        try:
+            state, foreign, reason = folder_state(absolute, scenario)
+        except OSError as exc:
+            raise _refuse(shown, f"cannot be read ({exc.strerror or exc})") from None
+        if state not in ("empty", "redo"):
+            raise _refuse(shown, reason)
+        _writable(absolute, shown)
+        return OutPlan(absolute, shown, state, scenario)
+    if not existing.is_dir():
+        raise _refuse(shown, f"'{existing}' is a file, not a folder")
+    _writable(existing, shown)
+    return OutPlan(absolute, shown, "new", scenario)
+
+
+# ----------------------------------------------------------------------------------------------
+# owning a folder: the lock
+# ----------------------------------------------------------------------------------------------
+
+class FolderLock:
+    """An exclusive flock on FOLDER/.tribodem-lock, held until `release()` or the process ends."""
+
+    def __init__(self, folder: Path, shown: str | None = None, wait: float = LOCK_WAIT):
+        self.folder = Path(folder)
+        self.fd: int | None = None
+        shown = shown or str(folder)
+        path = self.folder / LOCK
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        deadline = time.monotonic() + wait
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError as exc:
+                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    os.close(fd)
+                    raise
+                if time.monotonic() >= deadline:
+                    try:
+                        holder = json.loads(os.pread(fd, 4096, 0).decode() or "{}")
+                    except ValueError:
+                        holder = {}
+                    os.close(fd)
+                    raise _refuse(shown, f"in use by another run ({_holder_text(holder)}); "
+                                         "wait for it or choose another folder") from None
+                time.sleep(0.1)
+        record = json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
+                             "since": _dt.datetime.now().isoformat(timespec="seconds")}).encode()
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, record, 0)
+        self.fd = fd
+
+    def release(self) -> None:
+        if self.fd is not None:
+            try:
+                os.ftruncate(self.fd, 0)
+                fcntl.flock(self.fd, fcntl.LOCK_UN)
+            finally:
+                os.close(self.fd)
+                self.fd = None
+
+    def __enter__(self) -> "FolderLock":
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        self.release()
+        return False
+
+
+def claim(plan: OutPlan) -> FolderLock:
+    """Create / lock the folder of a checked plan, check it again under the lock, remove the own
+    files of an unfinished run, and write the marker. Rank 0 only. ConfigError if refused."""
+    folder = plan.path
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _refuse(plan.shown, f"cannot create it: {exc.strerror or exc}") from None
+    try:
+        lock = FolderLock(folder, plan.shown)
+    except OSError as exc:
+        raise _refuse(plan.shown, f"cannot lock it: {exc.strerror or exc}") from None
+    try:
+        state, _, reason = folder_state(folder, plan.scenario)
+        if state == "busy":  # our own lock: folder_state's test cannot tell it from another's
+            state = "redo"
+        if state not in ("empty", "redo"):
+            raise _refuse(plan.shown, reason)
+        if state == "redo":
+            for name in os.listdir(folder):
+                if name not in (LOCK, MARKER) and own_name(name) and (folder / name).is_file():
+                    (folder / name).unlink()
+        write_json_atomic(folder / MARKER, {"tool": "tribodem", "scenario": plan.scenario, "pid": os.getpid(),
+                                            "host": socket.gethostname(),
+                                            "claimed": _dt.datetime.now().isoformat(timespec="seconds")})
+    except BaseException:
+        lock.release()  # the lock file stays: removing it could split the lock between two processes
+        raise
+    return lock
+
+
+def lock_run_folder(folder: Path) -> FolderLock:
+    """The lock of an existing run folder (for `analyze`); ConfigError if another process holds it."""
+    try:
+        return FolderLock(folder, str(folder))
+    except OSError as exc:
+        raise ConfigError(f"{folder}: cannot lock it: {exc.strerror or exc}") from None

@@ -1,0 +1,86 @@
+"""The size limits of the driver: no input can make it allocate, run or write without bound.
+
+Every quantity that an input scales is computed arithmetically (never by allocating it first)
+and checked here before any expensive work; beyond a limit the input is refused with one line
+giving the number and the limit (a ConfigError, exit code 2). The limits are far beyond every
+preset and study of this project (the largest preset has 2000 grains, 3300 lattice sites and
+5e5 steps) and are documented in docs/run_folders.md; raise them here if a real study needs it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .console import ConfigError
+
+# ---- one run ----
+MAX_GRAINS = 500_000               # grains of one run (LAMMPS atoms; recoater: all top-ups included)
+MAX_SITES = 4_000_000              # grain-sized cells of the simulation box: insertion lattice sites
+                                   # (~80 bytes each while built) and LAMMPS' neighbour bins
+MAX_STEPS = 100_000_000            # time steps of one run (settling + run)
+MAX_ATOM_STEPS = 1e12              # grains x steps: ~2 days on 2 cores at 5e6 atom-steps/s
+MAX_FRAMES = 100_000               # dump frames of one run
+MAX_THERMO_LINES = 1_000_000       # thermo / charge records of one run
+MAX_DUMP_BYTES = 20e9              # estimated size of the dump file (~120 bytes per grain and frame)
+MAX_MEMORY_BYTES = 4 * 2**30       # estimated memory of the grains' per-atom arrays (patches included)
+MAX_QUANTA = 1_000_000             # q_max / dq: charge quanta of a saturated patch (an integer in the deck)
+DUMP_BYTES_PER_GRAIN = 120.0
+MEMORY_BYTES_PER_GRAIN = 2048.0    # LAMMPS atom, neighbour and contact-history arrays, roughly
+MEMORY_BYTES_PER_PATCH = 16.0      # fix tribo/patch's per-atom patch columns (value + ghost copy)
+
+# ---- studies ----
+MAX_STUDY_RUNS = 10_000            # points x repeats of one study file (each is validated at `plan`)
+
+# ---- input files ----
+MAX_INPUT_BYTES = 1_000_000        # a --config or study file
+MAX_YAML_NODES = 100_000           # values of a YAML document with its aliases expanded
+
+
+def _fmt(value: float) -> str:
+    return f"{value:,.0f}" if value < 1e15 else f"{value:.3g}"
+
+
+def check(name: str, value, count: float, limit: float, what: str, hint: str = "") -> None:
+    """ConfigError `name = value: <what> ~count, more than the limit of limit` unless count <= limit."""
+    if not math.isfinite(count) or count > limit:
+        shown = "more than can be counted" if not math.isfinite(count) else _fmt(count)
+        raise ConfigError(f"{name} = {value}: {what} {shown}, more than the limit of {_fmt(limit)} "
+                          f"(driver/limits.py)" + (f"; {hint}" if hint else ""))
+
+
+def lattice_site_estimate(*, dimension: int, drum_radius: float, width: float, max_radius: float) -> float:
+    """Upper estimate of the insertion lattice sites of a drum (geometry.lattice_sites), arithmetically.
+
+    Triangular lattice of spacing a = 1.05 (2 R_max) in a disk of radius R_d: area / (a^2 sqrt(3)/2)
+    sites, plus a rim of a few rows; in 3D that many per layer, layers a sqrt(2/3) apart along W.
+    """
+    a = 1.05 * 2 * max_radius
+    reach = max(drum_radius, 0.0) + 2 * a
+    per_layer = math.pi * reach**2 / (a * a * math.sqrt(3) / 2) + 4 * reach / a + 4
+    if dimension == 2:
+        return per_layer
+    return per_layer * (max(1.0, width / (a * math.sqrt(2 / 3))) + 1)
+
+
+def check_run_size(params, *, grains: float, grains_name: str, steps: float, duration_name: str, frames: float,
+                   thermo_lines: float, patches_per_grain: float = 0.0) -> None:
+    """Refuse a run whose grains, steps, atom-steps, frames, dump size or memory exceed the limits.
+
+    Each message names the parameter to change: `grains_name` for the grain count, `duration_name`
+    for the step count, dump_interval and thermo_interval for the outputs."""
+    value = lambda name: getattr(params, name, None)  # noqa: E731
+    check(grains_name, value(grains_name), grains, MAX_GRAINS, "gives grains:")
+    check(duration_name, value(duration_name), steps, MAX_STEPS, "gives time steps:",
+          f"a shorter {duration_name}, a smaller steps_per_contact, or larger / softer grains")
+    check(duration_name, value(duration_name), grains * steps, MAX_ATOM_STEPS,
+          f"with {_fmt(grains)} grains gives atom-steps (grains x steps):", "fewer grains or a shorter run")
+    check("dump_interval", value("dump_interval"), frames, MAX_FRAMES, "gives dump frames:",
+          "a longer dump_interval")
+    check("dump_interval", value("dump_interval"), frames * grains * DUMP_BYTES_PER_GRAIN, MAX_DUMP_BYTES,
+          f"with {_fmt(grains)} grains gives an estimated dump size in bytes of", "a longer dump_interval or fewer grains")
+    check("thermo_interval", value("thermo_interval"), thermo_lines, MAX_THERMO_LINES, "gives thermo records:",
+          "a longer thermo_interval")
+    memory = grains * (MEMORY_BYTES_PER_GRAIN + MEMORY_BYTES_PER_PATCH * patches_per_grain)
+    check(grains_name, value(grains_name), memory, MAX_MEMORY_BYTES,
+          f"with {patches_per_grain:g} patches per grain needs an estimated memory in bytes of",
+          "fewer grains or fewer patches")
