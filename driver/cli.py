@@ -104,8 +104,11 @@ def resolve_parameters(scenario: Scenario, args: argparse.Namespace, *, analysis
 
 
 def fail(message: str) -> int:
-    """One line `error: MESSAGE` on stderr (rank 0), exit code 2 (kept for the study module)."""
-    return error(message, EXIT_USAGE)
+    """`error: MESSAGE` on stderr (rank 0), exit code 2: for study files, whose message may list
+    several problems, one `FILE:LINE: reason` per line (everything else uses console.error)."""
+    if is_rank_zero():
+        print(f"error: {message}", file=sys.stderr, flush=True)
+    return EXIT_USAGE
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -173,7 +173,7 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
     n_grains: int | None = field(1000, "-", "number of grains (null = from fill and radius)", ge=1,
                                  le=limits.MAX_GRAINS)
     radius: float | None = field(0.001, "m", "mean (small) grain radius R (null = from fill and n_grains)",
-                                 ge=1e-6, le=1)
+                                 gt=0, le=1)
     fill: float | None = field(None, "-", "filled fraction of the drum (null = from n_grains and radius)", gt=0, lt=1)
     polydispersity: float = field(0.05, "-", "radii uniform in R (1 +- this)", ge=0, lt=0.5)
     bidisperse: bool = field(False, "-", "equal numbers of small (R) and large (size_ratio R) grains")
@@ -355,7 +355,8 @@ def describe_error(exc: ValidationError, schema: type[BaseModel]) -> str:
         value = err.get("input")
         if err["type"] == "extra_forbidden":
             names = ", ".join(sorted(schema.model_fields))
-            lines.append(f"unknown parameter '{_shown(loc)}' for {schema.scenario}; allowed: {names}")
+            shown = loc if len(loc) <= 40 else loc[:37] + "..."
+            lines.append(f"unknown parameter {shown!r} for {schema.scenario}; allowed: {names}")
             continue
         if not loc:  # model-level validator
             lines.append(err["msg"].removeprefix("Value error, "))
@@ -416,7 +417,7 @@ class RecoaterParameters(TriboParameters, GrainParameters):
     scenario: ClassVar[str] = "recoater"
 
     radius: float = field(0.0015, "m", "mean grain radius R (d = 2R: 3 mm glass beads, a scaled powder)",
-                           ge=1e-6, le=1)
+                           gt=0, le=1)
     polydispersity: float = field(0.1, "-", "radii uniform in R (1 +- this)", ge=0, lt=0.5)
     length: float = field(300.0, "d", "container length L in grain diameters", gt=0, le=1e5)
     depth: float = field(15.0, "d", "container depth h in grain diameters (room for the lowered floor)",
@@ -526,7 +527,7 @@ class TubeParameters(WallParameters, TriboParameters, GrainParameters):
     length_factor: float = field(1.0, "-", "tube length L / L_0, L_0 = 10 R_d", gt=0, le=1e4)
     n_grains: int = field(150, "-", "number of grains dropped at the upper end", ge=1,
                           le=limits.MAX_GRAINS)
-    radius: float = field(0.001, "m", "grain radius R (mono-disperse)", ge=1e-6, le=1)
+    radius: float = field(0.001, "m", "grain radius R (mono-disperse)", gt=0, le=1)
     cup_length: float = field(8.0, "R", "the 'Faraday cup': grains within this distance of the lower end cap",
                                gt=0, le=1e4)
     time_limit: float = field(2.0, "s", "longest simulated time (the run stops earlier once all grains rest)",

@@ -24,7 +24,7 @@ def write_sphere_data(path: Path, *, box, types: np.ndarray, radii: np.ndarray, 
             lines.append(f"{ids[i]} {types[i]} {x:.12g} {y:.12g} {z:.12g} {2 * radii[i]:.12g} {density:.12g} 0")
         else:
             lines.append(f"{ids[i]} {types[i]} {2 * radii[i]:.12g} {density:.12g} {x:.12g} {y:.12g} {z:.12g}")
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(path)
+    from .folders import write_text_atomic
+
+    write_text_atomic(path, "\n".join(lines) + "\n")  # no temporary file is left if writing fails
     return path

@@ -327,3 +327,54 @@ def lock_run_folder(folder: Path) -> FolderLock:
         return FolderLock(folder, str(folder))
     except OSError as exc:
         raise ConfigError(f"{folder}: cannot lock it: {exc.strerror or exc}") from None
+
+
+# ----------------------------------------------------------------------------------------------
+# a study's results folder
+# ----------------------------------------------------------------------------------------------
+
+STUDY_MARKER = ".tribodem-study"
+
+
+def check_results(path: Path, study: str, *, create: bool) -> Path:
+    """A study's results folder, checked (read-only): new, empty, or this study's own (its marker,
+    or an index.json of this study from an older version). ConfigError (one line) otherwise.
+    `create` False (collect, plot): it must exist already."""
+    shown = str(path)
+    if any(not c.isprintable() for c in shown):
+        raise ConfigError(f"results folder {shown!r}: contains a newline or another control character")
+    path = Path(os.path.abspath(Path(path).expanduser()))
+    cwd = Path.cwd().resolve()
+    if path.resolve() == cwd or path.resolve() in cwd.parents:
+        raise ConfigError(f"results folder {shown}: is the current folder or one above it; give a folder of its own")
+    if os.path.lexists(path):
+        if not path.is_dir():
+            raise ConfigError(f"results folder {shown}: exists and is not a folder")
+        names = [n for n in os.listdir(path)]
+        marker = read_json(path / STUDY_MARKER)
+        index = read_json(path / "index.json")
+        if names and marker.get("study") != study and index.get("study") != study:
+            other = marker.get("study") or index.get("study")
+            what = f"the results of study {other!r}" if other else f"files this study did not write ({names[0]!r}...)"
+            raise ConfigError(f"results folder {shown}: holds {what}; nothing was touched: choose another folder")
+        if create:
+            _writable(path, f"(results) {shown}")
+        return path.resolve()
+    if not create:
+        raise ConfigError(f"results folder {shown}: does not exist (run or submit the study first)")
+    existing = _nearest_existing(path)
+    if not existing.is_dir():
+        raise ConfigError(f"results folder {shown}: '{existing}' is a file, not a folder")
+    _writable(existing, f"(results) {shown}")
+    return path.resolve()
+
+
+def claim_results(path: Path, study: str) -> None:
+    """Create the checked results folder and mark it as this study's."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"results folder {path}: cannot create it: {exc.strerror or exc}") from None
+    if read_json(path / STUDY_MARKER).get("study") != study:
+        write_json_atomic(path / STUDY_MARKER, {"tool": "tribodem", "study": study,
+                                                "created": _dt.datetime.now().isoformat(timespec="seconds")})

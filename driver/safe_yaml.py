@@ -91,6 +91,8 @@ def compose(text: str):
     loader = yaml.SafeLoader(text)
     try:
         node = loader.get_single_node()
+    except RecursionError:
+        raise YamlError("the document is nested too deeply") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         raise YamlError(f"cannot parse YAML: {getattr(exc, 'problem', None) or exc}",
@@ -114,6 +116,8 @@ def construct(node) -> Any:
     loader = yaml.SafeLoader("")
     try:
         return loader.construct_document(node)
+    except RecursionError:
+        raise YamlError("the document is nested too deeply") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         raise YamlError(f"cannot read YAML: {getattr(exc, 'problem', None) or exc}",

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .folders import write_text_atomic
 from .session import SUMMARY, is_complete, write_json_atomic
 from .study_spec import Run, Study, StudyError, format_wall, load_study, wall_seconds
 
@@ -87,11 +88,22 @@ def main(args: argparse.Namespace) -> int:
         study = load_study(args.file, quick=args.quick)
     except StudyError as exc:
         return fail(str(exc) + "\nnothing was run or submitted")
-    results = study.results_dir(args.results).resolve()
+    from .config import ConfigError
+    from .folders import check_results, claim_results
+
     action = {"plan": plan, "run": run_local, "submit": submit, "collect": collect, "plot": plot}[args.action]
     try:
+        results = study.results_dir(args.results)
+        if args.action in ("run", "submit"):
+            results = check_results(results, study.settings.study, create=True)
+        elif args.action in ("collect", "plot"):
+            results = check_results(results, study.settings.study, create=False)
+        else:
+            results = Path(os.path.abspath(results)).resolve()
+        if args.action == "run":  # submit claims it once its scripts are known to be safe
+            claim_results(results, study.settings.study)
         return action(study, results, args)
-    except StudyError as exc:
+    except ConfigError as exc:  # StudyError included
         return fail(str(exc))
 
 
@@ -207,9 +219,7 @@ def prepare_run(study: Study, run: Run, results: Path) -> Path:
     text = header + yaml.safe_dump(run.request, sort_keys=False)
     request = folder / REQUEST
     if not request.exists() or request.read_text() != text:
-        tmp = folder / f".{REQUEST}.tmp"
-        tmp.write_text(text)
-        os.replace(tmp, request)
+        write_text_atomic(request, text)
     write_json_atomic(folder / POINT, {
         "study": study.settings.study, "scenario": study.scenario.name, "run_id": run.run_id,
         "point_id": run.point_id, "point_index": run.point_index, "repeat": run.repeat, "seed": run.seed,
@@ -421,14 +431,20 @@ SCHEDULERS = {"slurm": ("slurm.sh.j2", ["sbatch", "--parsable"]), "pbs": ("pbs.s
 
 
 def batch_environment():
+    """Jinja environment of the batch templates: every value through driver/shell.py's filters."""
     import jinja2
 
+    from . import shell
     from .render import template_dir
 
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(template_dir())), undefined=jinja2.StrictUndefined,
-                             trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True, autoescape=False)
-    env.filters["sh"] = lambda value: shlex.quote(str(value))
-    return env
+    return shell.environment(jinja2.FileSystemLoader(str(template_dir())))
+
+
+# the settings behind the context values, for the messages of shell.check_context
+BATCH_LABELS = {"study_file": "the study file name", "results": "the results folder", "tasks_file": "the results folder",
+                "log_dir": "the results folder", "slurm_output": "the results folder", "pbs_output": "the results folder",
+                "venv": "cluster.venv", "setup": "cluster.setup", "modules": "cluster.modules",
+                "python": "the Python interpreter path", "mpirun": "the mpirun path", "job_name": "study"}
 
 
 def wall_time_of(study: Study, runs: list[Run]) -> str:
@@ -443,33 +459,64 @@ def batch_context(study: Study, results: Path, tasks_file: Path, n_tasks: int, p
     c = study.settings.cluster
     own_env = c.venv is None and not c.modules  # no environment given: the one `submit` runs in
     mpirun = (local_mpirun(1)[0] if own_env else "mpirun") if c.launcher == "mpirun" else "srun"
-    return {
+    seconds = wall_seconds(wall)
+    log_dir = str(results / "batch" / "logs")
+    mem = ""
+    if c.memory:
+        mem = f":mem={c.memory}{'b' if c.memory[-1] in 'KMGT' else 'mb'}"
+    context = {
         "job_name": f"{study.settings.study}-{part}" if part else study.settings.study,
         "study_file": str(Path(study.source.path).resolve()), "results": str(results),
         "n_tasks": n_tasks, "max_concurrent": c.max_concurrent, "partition": c.partition, "account": c.account,
-        "wall_time": wall, "wall_seconds": wall_seconds(wall), "memory": c.memory, "ranks": study.settings.ranks,
+        "array": f"0-{n_tasks - 1}" + (f"%{c.max_concurrent}" if c.max_concurrent else ""),
+        "wall_time": wall, "wall_seconds": seconds,
+        "pbs_walltime": f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}",
+        "memory": c.memory, "ranks": study.settings.ranks,
+        "pbs_select": f"select=1:ncpus={study.settings.ranks}:mpiprocs={study.settings.ranks}{mem}",
         "modules": c.modules, "venv": c.venv, "setup": c.setup, "tasks_file": str(tasks_file),
-        "log_dir": str(results / "batch" / "logs"), "launcher": c.launcher, "mpirun": mpirun,
+        "log_dir": log_dir, "slurm_output": f"{log_dir}/%A_%a.out", "pbs_output": f"{log_dir}/",
+        "launcher": c.launcher, "mpirun": mpirun,
         "python": sys.executable if own_env else "python3", "scenario": study.scenario.name,
         "request": REQUEST, "run_subdir": RUN_SUBDIR,
     }
+    from .shell import check_context
+
+    check_context(context, BATCH_LABELS)  # a newline in any value: refused, naming the setting
+    return context
+
+
+def batch_scripts(study: Study, results: Path, todo: list[Run], scheduler: str) -> list[tuple[Path, str, Path, str]]:
+    """(script path, script text, task list path, task list text) of each array job, rendered in
+    memory: StudyError (naming the setting) if a value cannot go into a script safely."""
+    from .shell import UnsafeValue
+
+    template_name, _ = SCHEDULERS[scheduler]
+    batch = results / "batch"
+    size = study.settings.cluster.max_array_size
+    wall = wall_time_of(study, todo)
+    template = batch_environment().get_template(template_name)
+    out = []
+    for part, start in enumerate(range(0, len(todo), size)):
+        chunk = todo[start:start + size]
+        tasks = batch / f"tasks_{part}.txt"
+        try:
+            text = template.render(**batch_context(study, results, tasks, len(chunk), part, wall))
+        except UnsafeValue as exc:
+            raise StudyError(f"submit: {exc}") from None
+        out.append((batch / f"{scheduler}_{part}.sh", text, tasks, "".join(f"{results / r.run_id}\n" for r in chunk)))
+    return out
 
 
 def render_batch(study: Study, results: Path, todo: list[Run], scheduler: str) -> list[Path]:
     """Write RESULTS/batch/<scheduler>_<part>.sh and its task list; returns the scripts."""
-    template_name, _ = SCHEDULERS[scheduler]
-    batch = results / "batch"
-    (batch / "logs").mkdir(parents=True, exist_ok=True)
-    size = study.settings.cluster.max_array_size
-    wall = wall_time_of(study, todo)
-    template = batch_environment().get_template(template_name)
+    from .folders import write_text_atomic
+
+    rendered = batch_scripts(study, results, todo, scheduler)
+    (results / "batch" / "logs").mkdir(parents=True, exist_ok=True)
     scripts = []
-    for part, start in enumerate(range(0, len(todo), size)):
-        chunk = todo[start:start + size]
-        tasks = batch / f"tasks_{part}.txt"
-        tasks.write_text("".join(f"{results / r.run_id}\n" for r in chunk))
-        script = batch / f"{scheduler}_{part}.sh"
-        script.write_text(template.render(**batch_context(study, results, tasks, len(chunk), part, wall)))
+    for script, text, tasks, task_lines in rendered:
+        write_text_atomic(tasks, task_lines)
+        write_text_atomic(script, text)
         script.chmod(0o755)
         scripts.append(script)
     return scripts
@@ -493,12 +540,15 @@ def submit(study: Study, results: Path, args) -> int:
     import shutil
 
     scheduler = args.scheduler or study.settings.cluster.scheduler
-    results.mkdir(parents=True, exist_ok=True)
     states = {r.run_id: run_state(results / r.run_id) for r in study.runs}
     todo = [r for r in study.runs if states[r.run_id]["state"] != "complete"]
     if not todo:
         print(f"study {study.settings.study}: all {len(study.runs)} runs complete, nothing to submit")
         return 0
+    batch_scripts(study, results, todo, scheduler)  # refuses unsafe values before anything is written
+    from .folders import claim_results
+
+    claim_results(results, study.settings.study)
     for run in todo:
         prepare_run(study, run, results)
     write_index(study, results, states)

@@ -40,6 +40,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from .config import ConfigError
+from .limits import MAX_STUDY_RUNS
 from .scenarios import SCENARIOS, Scenario
 
 Path_ = tuple  # a location in the file: keys and list indices, e.g. ("sweep", "bond", 2)
@@ -97,18 +98,26 @@ def _walk_yaml(node, loc: Path_, lines: dict, errors: list[str], path: Path) -> 
 
 
 def _read_yaml(path: Path, text: str) -> Source:
-    import yaml
+    """Parsed by safe_yaml (alias bombs and recursive aliases refused before anything is built),
+    then walked for the line of every entry and the duplicate keys (all of them reported)."""
+    from .safe_yaml import YamlError, compose, construct
 
-    loader = yaml.SafeLoader(text)
     try:
-        node = loader.get_single_node()
-        data = loader.construct_document(node) if node is not None else {}
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else 1
-        raise StudyError(f"{path}:{line}: cannot parse YAML: {getattr(exc, 'problem', exc)}") from None
-    finally:
-        loader.dispose()
+        node = compose(text)
+    except YamlError as exc:
+        if not str(exc).startswith("duplicate key"):
+            raise StudyError(f"{path}:{exc.line}: {exc}") from None
+        import yaml  # duplicates: reported below, all of them, with their lines
+
+        loader = yaml.SafeLoader(text)
+        try:
+            node = loader.get_single_node()
+        finally:
+            loader.dispose()
+    try:
+        data = construct(node) if node is not None else {}
+    except YamlError as exc:
+        raise StudyError(f"{path}:{exc.line}: {exc}") from None
     lines: dict[Path_, int] = {}
     errors: list[str] = []
     if node is not None:
@@ -149,10 +158,15 @@ def _toml_lines(text: str, data: dict) -> dict[Path_, int]:
 
 
 def read_study_file(path: Path) -> Source:
+    from .config import read_input_file
+
     path = Path(path)
     if not path.is_file():
         raise StudyError(f"{path}: no such study file")
-    text = path.read_text()
+    try:
+        text = read_input_file(path, "study file")
+    except ConfigError as exc:
+        raise StudyError(str(exc)) from None
     if path.suffix in (".yaml", ".yml"):
         source = _read_yaml(path, text)
     elif path.suffix == ".toml":
@@ -373,21 +387,34 @@ def _axis_values(src: Source, loc: Path_, spec: Any, errors: list[str]) -> list[
                           f"got keys {sorted(keys)}")
             return None
         try:
+            if any(isinstance(v, bool) for v in spec.values()):
+                raise ValueError("start, stop, num and step are numbers, not true/false")
             start, stop = float(spec["start"]), float(spec["stop"])
+            if not (math.isfinite(start) and math.isfinite(stop)):
+                raise ValueError("start and stop must be finite numbers")
             if "num" in spec:
-                num = int(spec["num"])
-                if num < 1 or num != spec["num"]:
+                num = float(spec["num"])
+                if not math.isfinite(num) or num < 1 or num != math.floor(num):
                     raise ValueError("num must be a whole number >= 1")
-                values = [start] if num == 1 else [start + (stop - start) * i / (num - 1) for i in range(num)]
+                count = num
             else:
                 step = float(spec["step"])
-                if step <= 0 or stop < start:
-                    raise ValueError("step must be > 0 and stop >= start")
-                count = int(math.floor((stop - start) / step * (1 + 1e-12))) + 1
-                values = [start + i * step for i in range(count)]
-        except (TypeError, ValueError) as exc:
+                if not math.isfinite(step) or step <= 0 or stop < start:
+                    raise ValueError("step must be a finite number > 0 and stop >= start")
+                count = math.floor((stop - start) / step * (1 + 1e-12)) + 1
+        except (TypeError, ValueError, OverflowError) as exc:
             errors.append(f"{src.where(loc)}: {name}: bad range {spec}: {exc}")
             return None
+        if not math.isfinite(count) or count > MAX_STUDY_RUNS:  # counted before a single value is made
+            shown = f"{count:,.0f}" if math.isfinite(count) else "too many"
+            errors.append(f"{src.where(loc)}: {name}: the range {spec} has {shown} values, more than the limit of "
+                          f"{MAX_STUDY_RUNS:,} runs per study (driver/limits.py)")
+            return None
+        count = int(count)
+        if "num" in spec:
+            values = [start] if count == 1 else [start + (stop - start) * i / (count - 1) for i in range(count)]
+        else:
+            values = [start + i * step for i in range(count)]
         return [(_clean(v), src.line(loc)) for v in values]
     errors.append(f"{src.where(loc)}: {name} = {spec!r}: give a list of values or a range "
                   "{start, stop, num} (a single value belongs in base)")
@@ -565,7 +592,7 @@ def _validate_point(study_src: Source, scenario: Scenario, layers: list[dict], p
     label = ", ".join(f"{k}={v}" for k, v in point.items())
     try:
         params = build(scenario.schema, *layers, point, {"seed": seed})
-        resolved = params.resolved()
+        resolved = scenario.resolve(*layers, point, {"seed": seed})  # + the size limits, as the CLI does
     except ConfigError as exc:
         reason = str(exc)
         return None, f"{study_src.path}:{_point_line(study_src, lines, reason)}: {reason} (point {label})"
@@ -582,6 +609,14 @@ def expand(source: Source, settings: StudySettings, quick: bool = False) -> Stud
     errors += _check_names(source, scenario.schema, settings.base, factors)
     if errors:
         raise StudyError("\n".join(errors[:MAX_ERRORS]))
+    # the size of the study, counted before a single point is made (each point is validated)
+    n_points = math.prod(len(f.rows) for f in factors)
+    n_runs = n_points * settings.repeats
+    if n_runs > MAX_STUDY_RUNS:
+        sizes = " x ".join(str(len(f.rows)) for f in factors)
+        raise StudyError(f"{source.where(('sweep',))}: sweep: {sizes} = {n_points:,} points x {settings.repeats} "
+                         f"repeat(s) = {n_runs:,} runs, more than the limit of {MAX_STUDY_RUNS:,} runs per study "
+                         "(driver/limits.py); split the study or sweep fewer values")
     runs: list[Run] = []
     seen: dict[str, int] = {}
     for p_index, combo in enumerate(itertools.product(*(range(len(f.rows)) for f in factors))):
