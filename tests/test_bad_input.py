@@ -1,0 +1,233 @@
+"""Bad input through the real command line: one line naming the parameter, exit code 2, nothing
+written (issue 13). One case per class of bad input: non-finite and huge numbers, booleans for
+numbers, sizes beyond driver/limits.py, settings that cannot give a result, bad --out, bad files,
+and the bounded `study plan`. No simulation runs here."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from driver import limits
+
+ALIAS_BOMB = "".join(f"{c}: &{c} [{', '.join([f'*{p}'] * 9) if p else ', '.join(['1'] * 9)}]\n"
+                     for p, c in zip([None, "a", "b", "c", "d", "e", "f"], "abcdefg"))
+
+
+def snapshot(folder: Path) -> dict[str, str]:
+    """Every file and folder below `folder` with a hash of its content."""
+    out = {}
+    for root, dirs, files in os.walk(folder):
+        for name in dirs:
+            out[os.path.relpath(Path(root) / name, folder) + "/"] = ""
+        for name in files:
+            path = Path(root) / name
+            out[os.path.relpath(path, folder)] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
+
+
+def prepare(folder: Path) -> None:
+    """Things bad input must not touch: a file, a finished-looking run, input files."""
+    (folder / "notes.txt").write_text("mine\n")
+    (folder / "done").mkdir()
+    (folder / "done" / "summary.json").write_text("{}\n")
+    (folder / "dup.yaml").write_text("omega_rpm: 20\nbond: 1\nomega_rpm: 30\n")
+    (folder / "bomb.yaml").write_text(ALIAS_BOMB)
+    (folder / "recursive.yaml").write_text("a: &a [1, *a]\n")
+    (folder / "big.yaml").write_text("omega_rpm: 20\n" + "#" * (limits.MAX_INPUT_BYTES + 10) + "\n")
+
+
+CASES = [
+    # (scenario and arguments, the parameter the one line must name, the class tested through a subprocess)
+    # non-finite numbers: refused by the finite check of every field (config.Bounded)
+    (["drum", "--set", "q_max=inf"], "q_max", "non-finite"),
+    (["drum", "--set", "mu=inf"], "mu", ""),
+    (["drum", "--set", "gravity=.inf"], "gravity", ""),
+    (["drum", "--set", "run_time=inf"], "run_time", ""),
+    (["drum", "--set", "steps_per_contact=inf"], "steps_per_contact", ""),
+    (["drum", "--set", "drum_radius=inf"], "drum_radius", ""),
+    (["drum", "--set", "coulomb_cutoff=inf"], "coulomb_cutoff", ""),
+    (["drum", "--set", "patch_softening=inf"], "patch_softening", ""),
+    (["drum", "--set", "dq=inf", "--set", "q_max=inf"], "dq", ""),
+    (["recoater", "--set", "gap=nan"], "gap", ""),
+    (["recoater", "--set", "layer_thickness=nan"], "layer_thickness", ""),
+    (["recoater", "--set", "speed=inf"], "speed", ""),
+    (["tube", "--set", "time_limit=inf"], "time_limit", ""),
+    # huge numbers: beyond the physical range of the field
+    (["drum", "--set", "q_max=1e300"], "q_max", "huge"),
+    (["drum", "--set", "run_time=1e308"], "run_time", ""),
+    (["drum", "--set", "density=1e308"], "density", ""),
+    (["drum", "--set", "n_grains=1000000000000"], "n_grains", ""),
+    (["drum", "--set", "q_max=1e-6", "--set", "dq=1e-15"], "q_max", ""),       # 1e9 quanta per patch
+    # booleans are not numbers; an empty preset is not the default
+    (["drum", "--set", "n_grains=true"], "n_grains", "boolean"),
+    (["tube", "--set", "seed=false"], "seed", ""),
+    (["drum", "--preset", ""], "--preset", "empty preset"),
+    # sizes computed before anything is allocated (driver/limits.py)
+    (["drum", "--preset", "cohesion2d", "--set", "drum_radius=10"], "drum_radius", "lattice cells"),
+    (["drum", "--preset", "granular3d", "--set", "radius=0.0001", "--set", "n_grains=null"], "n_grains", "grain count"),
+    (["tube", "--set", "tube_radius=0.9"], "tube_radius", ""),
+    (["recoater", "--set", "length=100000"], "length", ""),
+    (["drum", "--preset", "cohesion2d", "--set", "k_n=1e9", "--set", "steps_per_contact=1000"], "run_time", "steps"),
+    # settings that cannot give a result, refused before the run
+    (["drum", "--set", "dump_interval=10"], "dump_interval", "no result"),
+    (["tube", "--set", "thermo_interval=5"], "thermo_interval", ""),
+    # input files: duplicate keys, alias bombs, recursion, size
+    (["drum", "--config", "dup.yaml"], "--config", "duplicate key"),
+    (["drum", "--config", "bomb.yaml"], "--config", "alias bomb"),
+    (["drum", "--config", "recursive.yaml"], "--config", ""),
+    (["drum", "--config", "big.yaml"], "--config", ""),
+    # bad --out, checked before MPI or LAMMPS start
+    (["drum", "--out", ""], "--out", ""),
+    (["drum", "--out", "."], "--out", "out dot"),
+    (["drum", "--out", ".."], "--out", ""),
+    (["drum", "--out", "notes.txt"], "--out", ""),
+    (["drum", "--out", "notes.txt/run"], "--out", "out parent file"),
+    (["drum", "--out", "x" * 300], "--out", ""),
+    (["drum", "--out", "new\nline"], "--out", ""),
+    (["drum", "--out", "done"], "--out", "out finished"),
+    # the command line itself
+    (["drum", "--bogus", "mu=1"], "unrecognized arguments", "argument"),
+]
+
+
+def run_main(capsys, monkeypatch, folder: Path, args: list[str]) -> tuple[int, str]:
+    """The driver's command line in this process, in `folder` (the same code path, without the
+    interpreter start-up of a subprocess); returns (exit code, stderr)."""
+    from driver.cli import main
+
+    monkeypatch.chdir(folder)
+    try:
+        code = main(args)
+    except SystemExit as exc:  # argparse (--help, usage errors)
+        code = exc.code
+    captured = capsys.readouterr()
+    print(captured.out, end="")  # stdout stays readable by the caller
+    return code, captured.err
+
+
+def with_out(args: list[str]) -> list[str]:
+    return args if "--out" in args else [*args, "--out", "run"]
+
+
+# one case of each class through the real command line (a subprocess `python -m driver ...`)
+CLASSES = [(args, name, label) for args, name, label in CASES if label]
+
+
+@pytest.mark.parametrize("args, name, label", CLASSES, ids=[label for _, _, label in CLASSES])
+def test_bad_input_through_the_cli_gives_one_line_exit_2_and_writes_nothing(driver_cli, tmp_path, args, name, label):
+    prepare(tmp_path)
+    before = snapshot(tmp_path)
+    proc = driver_cli(*with_out(args), timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert proc.stderr.startswith("error: ") and proc.stderr.count("\n") == 1, proc.stderr
+    assert name in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert snapshot(tmp_path) == before  # nothing written, nothing touched (no run folder, no runs/)
+
+
+@pytest.mark.parametrize("args, name, label", CASES, ids=[" ".join(a)[:60] for a, _, _ in CASES])
+def test_every_bad_input_gives_one_line_naming_it_and_writes_nothing(capsys, monkeypatch, tmp_path, args, name,
+                                                                     label):
+    prepare(tmp_path)
+    before = snapshot(tmp_path)
+    code, err = run_main(capsys, monkeypatch, tmp_path, with_out(args))
+    assert code == 2, err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert name in err, err
+    assert snapshot(tmp_path) == before
+
+
+def test_the_error_names_the_range_and_the_limit(capsys, monkeypatch, tmp_path):
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["drum", "--set", "q_max=inf", "--out", "run"])
+    assert err.strip() == "error: q_max = 'inf': must be a finite number, in (0, 1e-06] [C]"
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["drum", "--preset", "cohesion2d", "--set", "drum_radius=10"])
+    assert code == 2 and f"{limits.MAX_SITES:,}" in err and "driver/limits.py" in err
+
+
+def test_help_shows_every_numeric_range(capsys, monkeypatch, tmp_path):
+    from driver.config import range_text
+    from driver.scenarios import SCENARIOS
+
+    for scenario in SCENARIOS.values():
+        code, _ = run_main(capsys, monkeypatch, tmp_path, [scenario.name, "--help"])
+        assert code == 0
+    text = capsys.readouterr().out  # run_main keeps stdout: all three help texts
+    for scenario in SCENARIOS.values():
+        section = text.split(f"usage: python -m driver {scenario.name} ")[1]
+        for name, info in scenario.schema.model_fields.items():
+            interval = range_text(info)
+            if interval:
+                line = next(row for row in section.splitlines() if row.startswith(f"  {name} "))
+                assert f"range {interval}" in line, (name, line)
+
+
+def test_every_numeric_parameter_has_a_range():
+    """The schemas refuse a numeric field without both bounds when the class is defined."""
+    from driver.config import Bounded, field, value_range
+    from driver.scenarios import SCENARIOS
+
+    for scenario in SCENARIOS.values():
+        for name, info in scenario.schema.model_fields.items():
+            if info.annotation in (int, float, int | None, float | None):
+                lower, upper = value_range(info)
+                assert lower is not None and upper is not None, name
+    with pytest.raises(TypeError, match="needs a lower and an upper bound"):
+        class Unbounded(Bounded):  # noqa: F841
+            x: float = field(1.0, "m", "no upper bound", gt=0)
+
+
+# ----------------------------------------------------------------------------- bounded `study plan`
+
+STUDY = """\
+study: huge
+scenario: drum
+preset: granular2d
+base: {n_grains: 100, drum_radius: 0.02, settle_time: 0.1, run_time: 0.3, transient_time: 0.1}
+repeats: 1
+"""
+
+
+@pytest.mark.parametrize("tail, words", [
+    # a 10^9-point grid of three axes of 1000 values: counted (1000 x 1000 x 1000) before expansion
+    ("sweep:\n  omega_rpm: {start: 1, stop: 60, num: 1000}\n  mu: {start: 0.1, stop: 0.9, num: 1000}\n"
+     "  bond: {start: 0, stop: 2, num: 1000}\n", ["1,000,000,000 runs", f"limit of {limits.MAX_STUDY_RUNS:,}"]),
+    ("sweep:\n  omega_rpm: {start: 1, stop: 60, num: 1.0e+9}\n", ["1,000,000,000 values", f"{limits.MAX_STUDY_RUNS:,}"]),
+    ("sweep:\n  omega_rpm: {start: 1, stop: 60, step: 1.0e-12}\n", ["values, more than the limit"]),
+    ("sweep:\n  omega_rpm: [20, 40]\n" + ALIAS_BOMB, ["expands to more than", f"{limits.MAX_YAML_NODES:,}"]),
+], ids=["grid-1e9", "num-1e9", "step-1e-12", "alias-bomb"])
+def test_study_plan_is_bounded(capsys, monkeypatch, tmp_path, tail, words):
+    path = tmp_path / "huge.yaml"
+    path.write_text(STUDY + tail)
+    t0 = time.perf_counter()
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["study", str(path), "plan"])
+    assert time.perf_counter() - t0 < 5  # refused at once, not after expanding
+    assert code == 2, err
+    assert err.startswith(f"error: {path}:") and "Traceback" not in err
+    for word in words:
+        assert word in err, err
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_1e9_point_study_is_refused_quickly_through_the_cli(driver_cli, tmp_path):
+    path = tmp_path / "huge.yaml"
+    path.write_text(STUDY + "sweep:\n" + "".join(f"  {name}: {{start: 0.1, stop: 0.9, num: 1000}}\n"
+                                                  for name in ("mu", "restitution", "kt_ratio")))
+    t0 = time.perf_counter()
+    proc = driver_cli("study", str(path), "plan", timeout=60)
+    assert time.perf_counter() - t0 < 30  # start-up included, on a loaded machine
+    assert proc.returncode == 2 and "1,000,000,000 runs" in proc.stderr and f"{limits.MAX_STUDY_RUNS:,}" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "runs").exists()
+
+
+def test_study_file_duplicate_keys_and_recursive_aliases_are_refused(capsys, monkeypatch, tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(STUDY + "sweep:\n  omega_rpm: [20, 40]\n  omega_rpm: [30]\n")
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["study", str(path), "plan"])
+    assert code == 2 and "duplicate key 'omega_rpm'" in err
+    path.write_text(STUDY + "sweep:\n  omega_rpm: &a [20, *a]\n")
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["study", str(path), "plan"])
+    assert code == 2 and "recursive YAML alias" in err and "Traceback" not in err
