@@ -41,7 +41,7 @@ PARAMS = "params.json"
 # what a run (deck, data, LAMMPS outputs, analysis) writes into its folder; add new output kinds here
 OWN_PATTERNS = ("in.*.lmp", "*.data", "log.lammps", "*.lammpstrj", "*.dat", "*.csv", "*.png", "*.parquet",
                 PARAMS, STATUS, SUMMARY, "wall_final.json", ".*.tmp", ".*.tmp.*", MARKER, LOCK)
-LOCK_WAIT = 3.0  # seconds a claim retries a held lock (a run that was just killed may still be exiting)
+LOCK_WAIT = 1.0  # seconds a claim retries a held lock (a process that was just killed may still be exiting)
 
 
 def own_name(name: str) -> bool:
