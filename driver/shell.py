@@ -86,10 +86,17 @@ def finalize(value: Any) -> Any:
                       "filter (templates must quote every value)")
 
 
-def check_context(context: dict[str, Any], labels: dict[str, str] | None = None) -> None:
+def check_context(context: dict[str, Any], labels: dict[str, str] | None = None,
+                  directives: tuple[str, ...] = ()) -> None:
     """Refuse (UnsafeValue naming the setting) any string in the context, or in its lists, that
-    holds a newline or another control character."""
+    holds a newline or another control character, and a `"` or `\\` in the values of `directives`
+    (those rendered into #SBATCH / #PBS lines)."""
     labels = labels or {}
+    for key in directives:
+        value = context.get(key)
+        if isinstance(value, str) and ('"' in value or "\\" in value):
+            raise UnsafeValue(f"{labels.get(key, key)} = {value!r}: a scheduler directive (#SBATCH, #PBS) cannot "
+                              "hold \" or \\; rename it")
     for key, value in context.items():
         items = value if isinstance(value, (list, tuple)) else [value]
         for i, item in enumerate(items):

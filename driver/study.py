@@ -481,7 +481,9 @@ def batch_context(study: Study, results: Path, tasks_file: Path, n_tasks: int, p
     }
     from .shell import check_context
 
-    check_context(context, BATCH_LABELS)  # a newline in any value: refused, naming the setting
+    # a newline in any value, a quote in a directive: refused, naming the setting
+    check_context(context, BATCH_LABELS, directives=("job_name", "partition", "account", "memory", "wall_time",
+                                                      "slurm_output", "pbs_output"))
     return context
 
 
