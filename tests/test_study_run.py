@@ -122,18 +122,23 @@ def test_plot_draws_each_result_against_each_swept_parameter(resumed):
 
 
 def test_a_failing_run_is_recorded_and_the_others_go_on(tmp_path):
-    # dump_interval 5 s: no frame after the transient, so that run's analysis fails
+    # a settings combination that cannot give a result (e.g. dump_interval 5 s) is now refused at `plan`
+    # (issue 13), so this run fails otherwise: its run folder holds a file of the user's, which the
+    # driver refuses to touch
     path = tmp_path / "fail.yaml"
-    path.write_text(TINY.replace("study: tiny-run", "study: fail").replace("repeats: 2", "repeats: 1")
-                    .replace("  dump_interval: 0.04\n", "")
-                    .replace("  omega_rpm: [20, 40]\n", "  dump_interval: [0.04, 5.0]\n"))
+    path.write_text(TINY.replace("study: tiny-run", "study: fail").replace("repeats: 2", "repeats: 1"))
+    runs = {r.swept["omega_rpm"]: r for r in load_study(path).runs}
+    blocked = tmp_path / "res" / runs[40].run_id / "run"
+    blocked.mkdir(parents=True)
+    (blocked / "notes.txt").write_text("mine\n")
     out = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert out.returncode == 1 and "1 failed" in out.stdout, out.stdout + out.stderr
     index = json.loads((tmp_path / "res" / "index.json").read_text())
-    states = {r["swept"]["dump_interval"]: r for r in index["runs"]}
-    assert states[0.04]["state"] == "complete"
-    assert states[5.0]["state"] == "failed" and "frame" in states[5.0]["error"]
-    good = states[0.04]["run_id"]
+    states = {r["swept"]["omega_rpm"]: r for r in index["runs"]}
+    assert states[20]["state"] == "complete"
+    assert states[40]["state"] == "failed" and "did not write" in states[40]["error"]
+    assert (blocked / "notes.txt").read_text() == "mine\n"
+    good = states[20]["run_id"]
     stamp = (tmp_path / "res" / good / "run" / "summary.json").stat().st_mtime_ns
     again = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True,
                            timeout=300)
@@ -142,7 +147,7 @@ def test_a_failing_run_is_recorded_and_the_others_go_on(tmp_path):
     subprocess.run(study_cmd(path, "collect"), cwd=tmp_path, capture_output=True, timeout=120)
     table = pd.read_csv(tmp_path / "res" / "results.csv")
     failed = table[table["state"] == "failed"]
-    assert len(failed) == 1 and "frame" in failed["error"].iloc[0]
+    assert len(failed) == 1 and "did not write" in failed["error"].iloc[0]
 
 
 def has_cohesion_style() -> bool:
