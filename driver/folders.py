@@ -11,8 +11,9 @@ The rules (docs/run_folders.md):
 - While a run (or `analyze`) works in a folder, it holds an exclusive `flock` on `.tribodem-lock`
   in it. The kernel drops the lock when the process ends, however it ends (SIGKILL included), so
   a killed run never leaves a folder locked; a second process into the same folder is refused.
-- `check_out()` is read-only and runs on every rank before MPI starts; `claim()` takes the lock
-  and prepares the folder (rank 0), then re-checks under the lock.
+- `check_out()` is read-only and runs on every rank before MPI starts (the same answer on every
+  rank: it does not depend on locks); `claim()` takes the lock (rank 0, after MPI started; a
+  folder in use is refused then, on every rank), re-checks the folder under the lock and prepares it.
 - Every file the driver writes goes through `write_text_atomic` (a temporary file beside the
   destination, renamed over it when complete, removed on any error, e.g. a full disk).
 """
@@ -226,6 +227,10 @@ def check_out(text: str | os.PathLike, scenario: str) -> OutPlan:
             state, foreign, reason = folder_state(absolute, scenario)
         except OSError as exc:
             raise _refuse(shown, f"cannot be read ({exc.strerror or exc})") from None
+        if state == "busy":
+            # a lock is a matter of time: claim() decides it (rank 0, after MPI started, waiting a
+            # moment for a process that is just ending), so that every rank decides here alike
+            state = "redo"
         if state not in ("empty", "redo"):
             raise _refuse(shown, reason)
         _writable(absolute, shown)

@@ -128,7 +128,8 @@ def test_a_failing_run_is_recorded_and_the_others_go_on(tmp_path):
     path = tmp_path / "fail.yaml"
     path.write_text(TINY.replace("study: tiny-run", "study: fail").replace("repeats: 2", "repeats: 1"))
     runs = {r.swept["omega_rpm"]: r for r in load_study(path).runs}
-    blocked = tmp_path / "res" / runs[40].run_id / "run"
+    subprocess.run(study_cmd(path, "submit", "--dry-run"), cwd=tmp_path, capture_output=True, check=True, timeout=120)
+    blocked = tmp_path / "res" / runs[40].run_id / "run"  # the study's results folder exists now: a file in it
     blocked.mkdir(parents=True)
     (blocked / "notes.txt").write_text("mine\n")
     out = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True, timeout=300)
