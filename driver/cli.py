@@ -116,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         return _main(argv)
     except (KeyboardInterrupt, Interrupted) as exc:
         code = exc.code if isinstance(exc, Interrupted) else 130
-        return error("interrupted; nothing was finished", code, prefix="")
+        name = str(exc) if isinstance(exc, Interrupted) else "SIGINT"
+        return error(f"interrupted ({name})", code, prefix="")
 
 
 def _main(argv: list[str] | None) -> int:

@@ -325,8 +325,8 @@ def load_file(path: Path) -> dict[str, Any]:
 
         try:
             data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"--config {path}: cannot parse TOML: {exc}".splitlines()[0]) from None
+        except (ValueError, RecursionError) as exc:  # TOMLDecodeError, huge integers, deep nesting
+            raise ConfigError(f"--config {path}: cannot parse TOML: {str(exc)[:200]}".splitlines()[0]) from None
     else:
         from .safe_yaml import YamlError, load
 

@@ -193,6 +193,8 @@ def check_out(text: str | os.PathLike, scenario: str) -> OutPlan:
     other-scenario folder."""
     text = os.fspath(text)
     shown = repr(text) if (not text or not text.isprintable() or " " in text) else text
+    if len(shown) > 100:
+        shown = shown[:60] + "..." + shown[-30:]
     if not text:
         raise _refuse(shown, "empty; give the name of a new folder")
     if any(not c.isprintable() for c in text):

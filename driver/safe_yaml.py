@@ -122,6 +122,8 @@ def construct(node) -> Any:
         mark = getattr(exc, "problem_mark", None)
         raise YamlError(f"cannot read YAML: {getattr(exc, 'problem', None) or exc}",
                         mark.line + 1 if mark is not None else 1) from None
+    except (ValueError, OverflowError) as exc:  # e.g. an integer of more than 4300 digits
+        raise YamlError(f"cannot read YAML: {str(exc)[:120]}", _line(node)) from None
     finally:
         loader.dispose()
 

@@ -242,6 +242,8 @@ def read_run_params(folder: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: not a text file") from None
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except (ValueError, RecursionError) as exc:  # e.g. an integer of more than 4300 digits
+        raise ConfigError(f"{path}: not valid JSON ({str(exc)[:120]})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read it ({exc.strerror or exc})") from None
     if not isinstance(params, dict):
@@ -314,7 +316,7 @@ def analyze_command(folder: Path) -> int:
     """`python -m driver analyze DIR`: lock, check, analyse; the exit code (one line on failure)."""
     folder = Path(folder)
     if not folder.is_dir():
-        return error(f"{folder}: no such folder")
+        return error(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")
     if not (folder / PARAMS).is_file():
         return error(f"{folder}: not a run folder (no {PARAMS})")
     if not (folder / STATUS).is_file():

@@ -174,7 +174,7 @@ def read_study_file(path: Path) -> Source:
 
         try:
             data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
+        except (ValueError, RecursionError) as exc:  # TOMLDecodeError, huge integers, deep nesting
             line = re.search(r"line (\d+)", str(exc))
             raise StudyError(f"{path}:{line.group(1) if line else 1}: cannot parse TOML: {exc}") from None
         source = Source(path, data, _toml_lines(text, data))
@@ -209,8 +209,10 @@ class ClusterSettings(_Strict):
     venv: str | None = Field(None, description="virtual environment to activate (its folder)")
     setup: list[str] = Field(default_factory=list, description="extra shell lines run before each run")
     launcher: Literal["mpirun", "srun"] = Field("mpirun", description="MPI launcher of each run")
-    max_concurrent: int | None = Field(None, ge=1, description="array throttle: at most this many runs at once")
-    max_array_size: int = Field(1000, ge=1, description="runs per job array (the cluster's MaxArraySize - 1)")
+    max_concurrent: int | None = Field(None, ge=1, le=100_000, strict=True,
+                                       description="array throttle: at most this many runs at once")
+    max_array_size: int = Field(1000, ge=1, le=1_000_000, strict=True,
+                                description="runs per job array (the cluster's MaxArraySize - 1)")
 
     @field_validator("modules")
     @classmethod
@@ -263,9 +265,9 @@ class StudySettings(_Strict):
     preset: str | None = None
     base: dict[str, Any] = Field(default_factory=dict)
     sweep: dict[str, Any]
-    repeats: int = Field(1, ge=1, le=1000)
-    base_seed: int = Field(1, ge=1, le=SEED_MAX)
-    ranks: int = Field(1, ge=1)
+    repeats: int = Field(1, ge=1, le=1000, strict=True)
+    base_seed: int = Field(1, ge=1, le=SEED_MAX, strict=True)
+    ranks: int = Field(1, ge=1, le=4096, strict=True)
     results: str | None = None
     cluster: ClusterSettings = Field(default_factory=ClusterSettings)
     plots: PlotSettings = Field(default_factory=PlotSettings)
