@@ -58,8 +58,9 @@ def range_text(info) -> str:
     if not _numeric(info.annotation):
         return ""
     lower, upper = value_range(info)
-    lo = f"{'[' if lower[1] else '('}{lower[0]:g}" if lower else "(-inf"
-    hi = f"{upper[0]:g}{']' if upper[1] else ')'}" if upper else "inf)"
+    shown = lambda v: str(v) if isinstance(v, int) else f"{v:g}"  # noqa: E731
+    lo = f"{'[' if lower[1] else '('}{shown(lower[0])}" if lower else "(-inf"
+    hi = f"{shown(upper[0])}{']' if upper[1] else ')'}" if upper else "inf)"
     return f"{lo}, {hi}"
 
 
