@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-# a short plain 2D drum: dumps appear after ~1 s, the run lasts several seconds more
+# a small plain 2D drum: dumps appear after ~1 s, the run would last many seconds more (it is interrupted)
 SHORT = ["drum", "--preset", "granular2d", "--set", "n_grains=100", "--set", "drum_radius=0.02",
-         "--set", "settle_time=0.1", "--set", "run_time=0.8", "--set", "transient_time=0.1", "--quiet"]
+         "--set", "settle_time=0.1", "--set", "run_time=5", "--set", "transient_time=0.1", "--quiet"]
 
 
 def status(folder: Path) -> dict:

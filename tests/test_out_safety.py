@@ -158,12 +158,11 @@ def test_a_folder_in_use_is_refused_and_a_killed_holder_leaves_no_stale_lock(tmp
 
 @pytest.mark.mpi
 def test_two_runs_into_one_folder_one_is_refused(tmp_path):
-    """Two real `python -m driver` runs started into the same --out: the second is refused with
-    exit 2 while the first runs, and the folder holds the first run's files only."""
-    # the simulation only (no analysis) of a small plain drum, long enough (~7 s here) to be running while
-    # the second starts (~3 s: interpreter start-up, then folders.LOCK_WAIT)
+    """Two real `python -m driver` runs into the same --out: the second is refused with exit 2 while
+    the first runs, and the folder holds the first run's files only (the first is then stopped by
+    Ctrl-C, which releases the folder)."""
     long = ["drum", "--preset", "granular2d", "--set", "n_grains=100", "--set", "drum_radius=0.02",
-            "--set", "settle_time=0.1", "--set", "run_time=0.8", "--set", "transient_time=0.1", "--quiet",
+            "--set", "settle_time=0.1", "--set", "run_time=5", "--set", "transient_time=0.1", "--quiet",
             "--no-analysis"]
     first = subprocess.Popen([sys.executable, "-P", "-m", "driver", *long, "--set", "seed=11", "--out", "shared"],
                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -175,19 +174,22 @@ def test_two_runs_into_one_folder_one_is_refused(tmp_path):
             time.sleep(0.1)
         second = subprocess.run([sys.executable, "-P", "-m", "driver", *long, "--set", "seed=22", "--out", "shared"],
                                 cwd=tmp_path, capture_output=True, text=True, timeout=120)
+        assert first.poll() is None  # refused because the first holds the folder, not because it ended
         assert second.returncode == 2, second.stderr
         assert "in use by another run" in second.stderr and second.stderr.count("\n") == 1, second.stderr
-        out, err = first.communicate(timeout=600)
+        first.send_signal(signal.SIGINT)
+        out, err = first.communicate(timeout=120)
     finally:
         if first.poll() is None:
             first.kill()
-    assert first.returncode == 0, err
+    assert first.returncode == 130, err
     shared = tmp_path / "shared"
     assert json.loads((shared / "params.json").read_text())["seed"] == 11  # params, data and deck: the first run's
     assert (shared / "initial.data").read_text().startswith("tribodem drum: 100 grains, seed 11\n")
     assert "#   seed               11\n" in (shared / "in.drum.lmp").read_text()
-    assert first.poll() == 0 and second.returncode == 2
-    assert json.loads((shared / "status.json").read_text())["state"] == "simulated"
+    assert json.loads((shared / "status.json").read_text())["state"] == "interrupted"
+    code, err = render(tmp_path, "shared")  # released: the unfinished run can be redone
+    assert code == 0, err
 
 
 # ----------------------------------------------------------------------------- full disk
