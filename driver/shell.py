@@ -107,7 +107,7 @@ def check_context(context: dict[str, Any], labels: dict[str, str] | None = None,
                                   "batch script safely; rename it")
 
 
-def environment(loader) -> "jinja2.Environment":  # noqa: F821
+def environment(loader) -> Any:
     import jinja2
 
     env = jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined, trim_blocks=True,
