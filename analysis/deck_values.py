@@ -20,7 +20,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-DECK_VALUES_FILE = "deck_values.json"
+DECK_VALUES_FILE = "deck_values.json"  # driver/files.py DECK_VALUES (analysis does not import the driver)
 # the deck's values are LAMMPS' evaluations of the rendered numbers (12 significant digits) and of
 # formulas of them (dt, step counts), so an unedited deck agrees with params.json to ~1e-12
 RELATIVE_TOLERANCE = 1e-9

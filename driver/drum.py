@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import geometry
+from . import files, geometry
 from .config import DrumParameters
 from .datafile import write_sphere_data
 from .tribo import tribo_context
@@ -19,7 +19,7 @@ DECK_NAME = "in.drum.lmp"
 DATA_FILE = "initial.data"
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz"
-DECK_VALUES_FILE = "deck_values.json"  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
+DECK_VALUES_FILE = files.DECK_VALUES  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
 
 
 def derived(params: DrumParameters) -> dict:

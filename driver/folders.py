@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from . import files
 from .console import ConfigError
 
 MARKER = ".tribodem-run"
@@ -41,7 +42,7 @@ STATUS = "status.json"
 PARAMS = "params.json"
 # what a run (deck, data, LAMMPS outputs, analysis) writes into its folder; add new output kinds here
 OWN_PATTERNS = ("in.*.lmp", "*.data", "log.lammps", "*.lammpstrj", "*.dat", "*.csv", "*.png", "*.parquet",
-                PARAMS, STATUS, SUMMARY, "wall_final.json", ".*.tmp", ".*.tmp.*", MARKER, LOCK)
+                PARAMS, STATUS, SUMMARY, "wall_final.json", files.DECK_VALUES, files.DECK_FINISHED, ".*.tmp", ".*.tmp.*", MARKER, LOCK)
 LOCK_WAIT = 1.0  # seconds a claim retries a held lock (a process that was just killed may still be exiting)
 
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import geometry
+from . import files, geometry
 from .config import RecoaterParameters
 from .datafile import write_sphere_data
 from .render import lammps_number
@@ -44,7 +44,7 @@ DATA_FILE = "initial.data"
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz"
 LAYER_DUMP = "layer_{:03d}.lammpstrj"
-DECK_VALUES_FILE = "deck_values.json"  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
+DECK_VALUES_FILE = files.DECK_VALUES  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
 
 BLADE_THICKNESS = 2.0   # recoater wall thickness, in d
 MARGIN = 1.0            # clearance between the parked recoater and the container edge, in d

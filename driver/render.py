@@ -14,6 +14,8 @@ from typing import Any, Mapping
 
 import jinja2
 
+from . import files
+
 
 def template_dir() -> Path:
     installed = Path(__file__).resolve().parent / "templates"
@@ -48,6 +50,7 @@ def environment() -> jinja2.Environment:
         autoescape=False,
     )
     env.filters["num"] = lammps_number
+    env.globals["deck_finished_file"] = files.DECK_FINISHED
     return env
 
 

@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from . import files
 from .config import GrainParameters
 from .console import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ConfigError, Interrupted, Interrupts, RunFailed, error, \
     one_line
@@ -44,6 +45,18 @@ def simulation_finished(status: dict) -> bool:
     """The LAMMPS run of this status.json ended normally (older folders: state simulated/complete)."""
     return status.get("simulation") == "finished" or (
         "simulation" not in status and status.get("state") in ("simulated", "complete"))
+
+
+def ran_to_end_by_hand(folder: Path) -> bool:
+    """The deck in the folder was run to its end outside the driver (`lmp -in ...`): its last
+    command wrote DECK_FINISHED after the deck and after the driver's last status was written."""
+    folder = Path(folder)
+    marker = folder / files.DECK_FINISHED
+    decks = list(folder.glob("in.*.lmp"))
+    if not marker.is_file() or not decks:
+        return False
+    after = max(p.stat().st_mtime for p in decks + [folder / STATUS] if p.is_file())
+    return marker.stat().st_mtime >= after
 
 
 def default_out_folder(scenario: str, preset: str | None) -> Path:
@@ -284,7 +297,7 @@ def analyze_folder(folder: Path) -> dict[str, Any]:
 
     folder = Path(folder)
     status = read_json(folder / STATUS)
-    if not simulation_finished(status):
+    if not simulation_finished(status) and not ran_to_end_by_hand(folder):
         state = status.get("state", "unknown (no status.json)")
         raise ConfigError(f"{folder}: its simulation did not finish (status {state}); an unfinished run is not "
                           "analysed: run it again with the same command")

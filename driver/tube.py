@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import files
 from .config import TubeParameters
 from .datafile import write_sphere_data
 from .timing import steps
@@ -31,7 +32,7 @@ DECK_NAME = "in.tube.lmp"
 DATA_FILE = "initial.data"
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz q"
-DECK_VALUES_FILE = "deck_values.json"  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
+DECK_VALUES_FILE = files.DECK_VALUES  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
 REST_SAMPLES = 50  # samples of the squared RMS speed averaged per rest check
 
 
