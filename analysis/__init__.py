@@ -1,4 +1,4 @@
-"""Analysis of tribodem runs from their dumps (analysis.md), in the MDAnalysis manner.
+"""Analysis of tribodem runs from their dumps (README.md "Analysis"), in the MDAnalysis manner.
 
 One AnalysisBase subclass per measurement; results in ``.results`` after ``.run(frames=...)``:
 - interface.InterfaceAnalysis: interface cloud, theta, theta_top, theta_bottom, sigma*(y), <sigma*>;

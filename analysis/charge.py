@@ -1,15 +1,17 @@
-"""Charge statistics of a tribocharged run (analysis.md "Charge"; physics.md sections 3 and 6).
+"""Charge statistics of a tribocharged run (README.md "The rotating drum" and "Analysis";
+docs/model.md, "Patch model" and "Saturation charge").
 
 Inputs in a run folder (written by the deck when `tribo` is on):
 - charge.dat: `fix ave/time` of the fix tribo/patch global vector, one row per thermo interval:
   step, |Q|, net Q, transfers (cumulative), contacts, net Q per type, |Q| per type;
 - dump.lammpstrj: per-frame grain net charge in the `q` column (atom_style hybrid sphere charge);
 - patches.lammpstrj: the final patch state, `id type radius x y z f_tribo[*]` = net charge,
-  quaternion (w x y z), patch count, patch charges.
+  quaternion (w x y z), patch count, patch key, patch charges.
 
 The patches themselves are not stored: `PatchState` regenerates each grain's generators and
-donor flags from (seed, atom id, patch count) with the plugin's own physics library, exactly as
-fix tribo/patch does, and turns them with the dumped quaternion.
+donor flags from (seed, patch key, patch count), the key read from the fix's per-atom key column
+(docs/model.md, "Patch keys"), with the plugin's own physics library, exactly as fix tribo/patch
+does, and turns them with the dumped quaternion.
 """
 
 from __future__ import annotations
@@ -109,7 +111,7 @@ class PatchState(AnalysisBase):
     """The patches of the final frame of patches.lammpstrj, in the world frame.
 
     results.patches: a `Patches`; results.sign_violations: patches whose charge has the wrong
-    sign for their kind (donors must be >= 0, acceptors <= 0; physics.md section 6).
+    sign for their kind (donors must be >= 0, acceptors <= 0; docs/model.md, "Invariants").
     """
 
     def __init__(self, universe: mda.Universe, params: dict, **kwargs):
@@ -167,7 +169,7 @@ def open_patches(run_dir: Path, params: dict) -> mda.Universe:
 
 
 def theory_saturation(params: dict, types: np.ndarray) -> float:
-    """|Q|_inf = q_max (total patches) 2 min(p, 1-p), physics.md section 6."""
+    """|Q|_inf = q_max (total patches) 2 min(p, 1-p), docs/model.md, "Saturation charge"."""
     counts = patch_counts(params)
     total = sum(counts[int(t)] for t in types)
     p = float(params["p"])

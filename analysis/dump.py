@@ -8,10 +8,10 @@ still pass ``convert_units=False`` so the numbers stay SI, and pass ``dt`` (s) s
 ``ts.time = step * dt`` is in seconds.
 
 The stock reader shifts every frame so that the box's lower corner is at the origin; the drum
-axis is at the origin of the simulation coordinates (analysis.md), so `DrumDumpReader` adds the
+axis is at the origin of the simulation coordinates (README.md "Analysis"), so `DrumDumpReader` adds the
 box's lower corner back and positions are the simulation's own.
 
-Cross-section (analysis.md: y horizontal, z vertical, origin on the drum axis):
+Cross-section (README.md "Analysis": y horizontal, z vertical, origin on the drum axis):
 2D runs (disks in the x-y plane, gravity -y): (y, z) = (x, y);
 3D runs (drum axis along x, gravity -z): (y, z) = (y, z), x ignored.
 """

@@ -1,4 +1,4 @@
-"""Free-surface interface of a drum run: angles of repose and fluctuation (analysis.md, Interface).
+"""Free-surface interface of a drum run: angles of repose and fluctuation (README.md "Analysis").
 
 Per analysed frame the cross-section is cut into bins along y of width one mean grain diameter
 2R (bin edges at multiples of 2R, so the grid is symmetric about the drum axis), over

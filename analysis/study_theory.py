@@ -1,11 +1,11 @@
 """Theory drawn beside study results: the cohesive Dury fit of theta(omega), the charged Bond
 number Bo_q, and the saturation charge of patch tribocharging.
 
-- analysis.md, "Theory beside the data": tan(theta_0) = mu (1 + F_c/W), F_c/W = sqrt(pi) Bo/(Bo+2),
+- README.md "Analysis": tan(theta_0) = mu (1 + F_c/W), F_c/W = sqrt(pi) Bo/(Bo+2),
   and (z')^3 - (z')^2 tan(theta_0) + z' + c omega (z^2 + y^2 - R_d^2) = tan(theta_0) at y = z = 0
   (the cubic itself is solved by analysis.theory.dury_theta); c is fitted here.
-- physics.md section 5: Bo_q = k_e q_max^2 / (r_c^2 m g) f(p), f(p) = p (p < 1/2), 1 - p (p >= 1/2).
-- physics.md section 6: |Q|_inf = q_max (total number of patches) 2 min(p, 1 - p).
+- docs/model.md, "Bond numbers": Bo_q = k_e q_max^2 / (r_c^2 m g) f(p), f(p) = p (p < 1/2), 1 - p (p >= 1/2).
+- docs/model.md, "Saturation charge": |Q|_inf = q_max (total number of patches) 2 min(p, 1 - p).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 
 from .theory import aggregate_repose_tangent, dury_theta
 
-K_E = 8.9875517923e9  # N m^2 C^-2 (physics.md)
+K_E = 8.9875517923e9  # N m^2 C^-2 (docs/model.md, "Units and symbols")
 
 
 # ---------------------------------------------------------------------------- cohesive Dury model
@@ -87,14 +87,14 @@ def dury_curve(omega, drum_radius: float, friction: float, bond_number: float, c
 # ---------------------------------------------------------------------------- charges
 
 def donor_factor(p: float) -> float:
-    """f(p) of physics.md section 5: p below one half, 1 - p from one half on."""
+    """f(p) of docs/model.md, "Bond numbers": p below one half, 1 - p from one half on."""
     if not 0 <= p <= 1:
         raise ValueError(f"p must be in [0, 1], got {p}")
     return p if p < 0.5 else 1 - p
 
 
 def charged_bond_number(params: dict) -> float:
-    """Bo_q = k_e q_max^2 / (r_c^2 m g) f(p) of the reference (small) grain; physics.md section 5.
+    """Bo_q = k_e q_max^2 / (r_c^2 m g) f(p) of the reference (small) grain; docs/model.md, "Bond numbers".
 
     r_c, the patch cut-off distance, is coulomb_cutoff grain diameters (2 R each) as in the deck.
     """
@@ -115,6 +115,6 @@ def total_patches(params: dict) -> int:
 
 
 def saturation_charge(p, q_max: float, patches: int):
-    """|Q|_inf = q_max N_patches 2 min(p, 1 - p) (C), physics.md section 6; p scalar or array."""
+    """|Q|_inf = q_max N_patches 2 min(p, 1 - p) (C), docs/model.md, "Saturation charge"; p scalar or array."""
     p = np.asarray(p, float)
     return q_max * patches * 2 * np.minimum(p, 1 - p)

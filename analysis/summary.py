@@ -100,7 +100,7 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
         "velocity_profile.png": plots.velocity_plot(profile),
     }
     results = summarize(params, interface, profile)
-    if params.get("tribo"):  # charge statistics of a tribocharged run (analysis.md "Charge")
+    if params.get("tribo"):  # charge statistics of a tribocharged run (README.md "Analysis")
         from .charge import analyze_charge
 
         charge_results, charge_figures = analyze_charge(run_dir, params)

@@ -1,6 +1,6 @@
 """The tidy table of a set of runs: one row per analysed run, its parameters and its results.
 
-(analysis.md, Outputs of every analysis.) A run counts once its summary.json exists, which
+(studies/README.md, "The results folder".) A run counts once its summary.json exists, which
 summary.analyze_run writes last; folders without one (not run, still running, or whose analysis
 failed) are left out. Where a parameter and a result share a name, the result wins.
 """

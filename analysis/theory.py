@@ -1,4 +1,4 @@
-"""Dimensionless numbers and models drawn beside the data (analysis.md, Theory beside the data)."""
+"""Dimensionless numbers and models drawn beside the data (README.md "Analysis"; docs/model.md, "Bond numbers")."""
 
 from __future__ import annotations
 

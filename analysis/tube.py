@@ -1,4 +1,4 @@
-"""Analysis of a tube run (scenarios.md "tube"): where the grains ended and what charge they carry.
+"""Analysis of a tube run (docs/tube.md): where the grains ended and what charge they carry.
 
 Reads DIR/params.json, DIR/final.lammpstrj (positions at the end), DIR/patches.lammpstrj (net
 charge per grain, f_tribo[1]), DIR/charge.dat (grain charge vs time, fix tribo/patch) and

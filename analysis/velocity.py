@@ -1,4 +1,4 @@
-"""Velocity profile across the flowing layer of a drum run (analysis.md, Velocity profile).
+"""Velocity profile across the flowing layer of a drum run (README.md "Analysis").
 
 Given the fitted interface line z = a y + b (InterfaceAnalysis' theta fit), the line cuts the
 drum wall in a chord; the perpendicular to the chord through its midpoint M passes through the

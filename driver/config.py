@@ -91,7 +91,8 @@ class Bounded(BaseModel):
 
 
 class GrainParameters(Bounded):
-    """Grain material and contact mechanics shared by every scenario (physics.md sections 1-2)."""
+    """Grain material and contact mechanics shared by every scenario (docs/model.md, "Contacts",
+    "Time step" and "Cohesion")."""
 
     seed: int = field(12345, "-", "random seed for insertion and patches", ge=1, le=2**31 - 1)
     density: float = field(2500.0, "kg/m^3", "grain density (glass)", ge=1, le=1e5)
@@ -113,7 +114,8 @@ class GrainParameters(Bounded):
 
 
 class TriboParameters(Bounded):
-    """Patch tribocharging (physics.md section 3) and patch Coulomb forces; off unless `tribo`."""
+    """Patch tribocharging (docs/model.md, "Patch model" and "Transfer rule") and patch Coulomb
+    forces; off unless `tribo`."""
 
     tribo: bool = field(False, "-", "patch tribocharging of the grains (fix tribo/patch + pair coul/patch)")
     p: float = field(0.5, "-", "donor density: probability that a grain patch is a donor", ge=0, le=1)
@@ -148,7 +150,7 @@ class TriboParameters(Bounded):
 
 
 class WallParameters(Bounded):
-    """A charged container wall (physics.md section 4; fix tribo/wall, docs/fix_tribo_wall.md):
+    """A charged container wall (docs/model.md, "Charged walls"; fix tribo/wall, docs/fix_tribo_wall.md):
     wall patches with donor density p_D, insulating or grounded; needs `tribo`."""
 
     p_D: float = field(0.5, "-", "donor density of the container wall patches", ge=0, le=1)
@@ -163,7 +165,7 @@ class WallParameters(Bounded):
 
 
 class DrumParameters(WallParameters, TriboParameters, GrainParameters):
-    """Rotating drum, 2D (disks in the x-y plane) or 3D (axis along x), scenarios.md "drum"."""
+    """Rotating drum, 2D (disks in the x-y plane) or 3D (axis along x), README.md "The rotating drum"."""
 
     scenario: ClassVar[str] = "drum"
 
@@ -409,7 +411,7 @@ def check_values(schema: type[BaseModel], values: dict[str, Any], where: str) ->
 
 
 class RecoaterParameters(TriboParameters, GrainParameters):
-    """Powder spreading by a hopper recoater, 2D (disks in x-y, gravity -y), scenarios.md "recoater".
+    """Powder spreading by a hopper recoater, 2D (disks in x-y, gravity -y), docs/recoater.md.
 
     Lengths of the machine are in mean grain diameters d = 2R (the spec gives them so); the
     recoater speed is in m/s. `gap`, `speed` and `heap_grains` left null take the spec's values
@@ -513,8 +515,8 @@ class RecoaterParameters(TriboParameters, GrainParameters):
 
 
 class TubeParameters(WallParameters, TriboParameters, GrainParameters):
-    """Closed inclined tube, scenarios.md "tube": grains dropped at the upper end slide and roll down,
-    charging against the tube wall (physics.md section 4, fix tribo/wall); axis along x, lower end
+    """Closed inclined tube, docs/tube.md: grains dropped at the upper end slide and roll down,
+    charging against the tube wall (docs/model.md, "Charged walls"; fix tribo/wall); axis along x, lower end
     cap at x = 0, upper cap at x = L, gravity tilted by `angle` from the horizontal."""
 
     scenario: ClassVar[str] = "tube"

@@ -1,4 +1,4 @@
-"""Contact mechanics parameters of physics.md section 1, mapped onto LAMMPS `granular` models.
+"""Contact mechanics parameters of docs/model.md, "Contacts", mapped onto LAMMPS `granular` models.
 
 The forces themselves are LAMMPS' (`pair_style granular`, `fix wall/gran/region`); this module
 only derives what the deck needs: damping, rolling/twisting coefficients and the time step.
@@ -24,7 +24,7 @@ class ContactModel:
         return 4.0 / 3.0 * math.pi * radius**3 * self.density
 
     def damping(self, m_eff: float) -> float:
-        """eta_n = -2 ln(e) sqrt(m* k_n / (ln(e)^2 + pi^2)) (physics.md section 1)."""
+        """eta_n = -2 ln(e) sqrt(m* k_n / (ln(e)^2 + pi^2)) (docs/model.md, "Contacts")."""
         if self.restitution >= 1.0:
             return 0.0
         ln_e = math.log(self.restitution)

@@ -1,4 +1,4 @@
-"""The rotating drum scenario: parameters -> deck context and initial grains (scenarios.md "drum")."""
+"""The rotating drum scenario: parameters -> deck context and initial grains (README.md "The rotating drum")."""
 
 from __future__ import annotations
 

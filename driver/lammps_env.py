@@ -1,11 +1,11 @@
 """Creating LAMMPS instances with the tribodem plugin loaded, without the import traps.
 
-toolchain.md: `import lammps` alone fails with "libmpi.so.12: cannot open shared object file"
-because the wheel's liblammps links the PyPI MPICH library, which is not on the loader path.
-Importing `mpi4py.MPI` first loads libmpi. The wheel's `lmp` puts our plugin folder on
-LAMMPS_PLUGIN_PATH through the `lammps.plugins` entry point, but `import lammps` does not, so
-it is done here before any instance is created. Everything that needs LAMMPS goes through
-`new_lammps()`.
+README.md "Running the decks by hand, and on clusters": `import lammps` alone fails with
+"libmpi.so.12: cannot open shared object file" because the wheel's liblammps links the PyPI
+MPICH library, which is not on the loader path. Importing `mpi4py.MPI` first loads libmpi. The
+wheel's `lmp` puts our plugin folder on LAMMPS_PLUGIN_PATH through the `lammps.plugins` entry
+point, but `import lammps` does not, so it is done here before any instance is created.
+Everything that needs LAMMPS goes through `new_lammps()`.
 """
 
 from __future__ import annotations

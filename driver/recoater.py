@@ -1,4 +1,4 @@
-"""The recoater scenario: powder spreading in a 2D powder bed (scenarios.md "recoater").
+"""The recoater scenario: powder spreading in a 2D powder bed (docs/recoater.md).
 
 Geometry (x along the container, y up, gravity -y, disks in the x-y plane; all in m):
 - the container is 0 <= x <= L below the rim y = 0; its side walls are the faces of two fixed

@@ -54,13 +54,13 @@ class Scenario:
 
 
 DRUM_PRESETS: dict[str, dict[str, Any]] = {
-    # scenarios.md "drum", 2D cohesion studies: R_d = 50 R, 1000 grains (radius +-5 %), half-filled, 30 rpm
+    # README.md "The rotating drum", 2D cohesion studies: R_d = 50 R, 1000 grains (radius +-5 %), half-filled, 30 rpm
     "cohesion2d": dict(dimension=2, drum_radius=0.05, radius=0.001, n_grains=1000, fill=None, polydispersity=0.05,
                        omega_rpm=30.0, mu=0.6, bond=2.0),
     # the same drum without cohesion, the reference of the cohesion2d runs
     "granular2d": dict(dimension=2, drum_radius=0.05, radius=0.001, n_grains=1000, fill=None, polydispersity=0.05,
                        omega_rpm=30.0, mu=0.6, bond=0.0),
-    # scenarios.md "drum", 3D tribocharging: 100 identical grains (d = 4 mm), 8 patches,
+    # README.md "The rotating drum", 3D tribocharging: 100 identical grains (d = 4 mm), 8 patches,
     # R_d = 5 d, W = 10/3 d, omega = 2 pi rad/s, dq = 4e-11 C, q_max = 4e-10 C, p = 0.5
     "tribo-mono": dict(dimension=3, drum_radius=0.02, width=0.04 / 3, n_grains=100, radius=0.002, fill=None,
                        polydispersity=0.0, omega_rpm=60.0, bond=0.0, ends="periodic", tribo=True, p=0.5,
@@ -81,19 +81,20 @@ DRUM_PRESETS: dict[str, dict[str, Any]] = {
                        polydispersity=0.05, omega_rpm=30.0, bond=0.0, ends="periodic"),
 }
 
-# tribo-mono's drum with a charged wall (physics.md section 4): grains p = 0.3, wall patches p_D = 0.7,
+# tribo-mono's drum with a charged wall (docs/model.md, "Charged walls"): grains p = 0.3, wall patches p_D = 0.7,
 # insulating (--set wall=grounded for a metal drum): the grains end negative, the wall positive
 DRUM_PRESETS["tribo-wall"] = dict(DRUM_PRESETS["tribo-mono"], p=0.3, p_D=0.7, wall="insulating")
 
 RECOATER_PRESETS: dict[str, dict[str, Any]] = {
-    # scenarios.md "recoater": L = 300 d, h = 15 d, gap L/10, L/4 per second, layers of 3 d; a mildly cohesive powder
+    # docs/recoater.md, "Geometry": L = 300 d, h = 15 d, gap L/10, L/4 per second, layers of 3 d;
+    # a mildly cohesive powder
     "cohesive": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=1.0),
     # the same machine with a free-flowing powder (no cohesion)
     "free": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=0.0),
 }
 
 TUBE_PRESETS: dict[str, dict[str, Any]] = {
-    # scenarios.md "tube" defaults: p = 0, p_D = 1 (all transfers grain-tube), grounded metal tube
+    # docs/tube.md defaults: p = 0, p_D = 1 (all transfers grain-tube), grounded metal tube
     "grounded": dict(p=0.0, p_D=1.0, wall="grounded"),
     # the same tube made of an insulator: its patches keep their charge
     "insulating": dict(p=0.0, p_D=1.0, wall="insulating"),

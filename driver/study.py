@@ -47,11 +47,14 @@ RUN_SUBDIR = "run"
 INDEX = "index.json"
 TAIL_LINES = 15
 
-# Speed used by `plan` when benchmarks/latest.json is absent: toolchain.md's measured drum rates
-# (atom-steps/s, pair granular + rotating wall, this 2-core VM), by (dimension, ranks).
+# Speed used by `plan` when benchmarks/latest.json is absent: plain-LAMMPS drum rates measured on the
+# 2-core development VM before the plugins existed (atom-steps/s, pair granular + rotating wall,
+# 1000 disks in 2D, 760 grains in 3D, 2 ranks with `balance`), by (dimension, ranks); `./dev bench`
+# writes measured ones to benchmarks/latest.json (docs/performance.md).
 DEFAULT_RATES = {(2, 1): 4.2e6, (2, 2): 6.6e6, (3, 1): 3.3e6, (3, 2): 5.0e6}
-# Patch electrostatics cost about 8x the plain granular step (toolchain.md, stand-alone kernel),
-# so a run with tribo + coulomb is taken as 9x the plain cost until benchmarks measure it.
+# Patch electrostatics cost about 8x the plain granular step (a naive stand-alone C++ kernel, measured
+# before the plugin; the plugin's measured cost is in docs/performance.md), so a run with tribo +
+# coulomb is taken as 9x the plain cost until benchmarks measure it.
 COULOMB_COST_FACTOR = 9.0
 # Start-up of one run (MPI, LAMMPS, plugin load) plus its analysis: a few seconds at small sizes.
 RUN_OVERHEAD_SECONDS = 5.0
@@ -133,9 +136,9 @@ def run_rate(run: Run, ranks: int, cases: dict) -> tuple[float, str]:
         rate, origin = measured[str(ranks)]["atom_steps_per_second"], f"benchmarks:{case}/{ranks}"
     elif "1" in measured:  # more ranks than measured: assume ideal scaling from one rank
         rate, origin = measured["1"]["atom_steps_per_second"] * ranks, f"benchmarks:{case}/1 x {ranks}"
-    else:  # toolchain.md's figures, for 1 and 2 ranks; beyond, ideal scaling from 2 ranks
+    else:  # the DEFAULT_RATES figures, for 1 and 2 ranks; beyond, ideal scaling from 2 ranks
         rate = DEFAULT_RATES[(2 if dim == 2 else 3, min(ranks, 2))] * max(1.0, ranks / 2)
-        origin = "default (toolchain.md)"
+        origin = "default (built-in rates)"
     if params.get("tribo") and params.get("coulomb"):
         rate /= COULOMB_COST_FACTOR
         origin += f" / {COULOMB_COST_FACTOR:g} (Coulomb)"

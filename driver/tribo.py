@@ -1,5 +1,5 @@
 """Template variables of patch tribocharging (fix tribo/patch + pair coul/patch), shared by the
-scenarios, and the analytic saturation charge of physics.md section 6."""
+scenarios, and the analytic saturation charge of docs/model.md, "Saturation charge"."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def lammps_round(value: float) -> int:
 
 def patch_counts(params) -> dict[int, int]:
     """Patches per atom type: n on the small grains, n (R_L/R_S)^2 on the large ones (constant
-    patch area, physics.md section 3; the deck's n_patches_2 = round(n_patches size_ratio^2))."""
+    patch area, docs/model.md, "Patch model"; the deck's n_patches_2 = round(n_patches size_ratio^2))."""
     counts = {1: params.n_patches}
     if getattr(params, "bidisperse", False):
         counts[2] = max(1, lammps_round(params.n_patches * float(f"{params.size_ratio:.12g}") ** 2))
@@ -78,7 +78,7 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
 
 
 def saturation_charge(q_max: float, p: float, n_patches_total: int | float) -> float:
-    """|Q|_inf = q_max * (total patch count) * 2 min(p, 1-p) (physics.md section 6; for a
+    """|Q|_inf = q_max * (total patch count) * 2 min(p, 1-p) (docs/model.md, "Saturation charge"; for a
     mono-disperse drum the total is N n). Grain-grain transfers only."""
     return float(q_max * n_patches_total * 2 * min(p, 1 - p))
 

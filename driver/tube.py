@@ -1,5 +1,5 @@
-"""The inclined tube scenario (scenarios.md "tube"): grains dropped at the upper end of a closed,
-tilted tube slide and roll down, charging against the tube wall (physics.md section 4).
+"""The inclined tube scenario (docs/tube.md): grains dropped at the upper end of a closed,
+tilted tube slide and roll down, charging against the tube wall (docs/model.md, "Charged walls").
 
 Geometry (m): tube axis along x, lower end cap at x = 0, upper end cap at x = L = length_factor
 * 10 R_d, radius R_d about the x axis. The tilt is applied to GRAVITY, not to the geometry:

@@ -1,4 +1,4 @@
-"""Geometry of the inclined tube (scenarios.md "tube"): where the dropped grains start."""
+"""Geometry of the inclined tube (docs/tube.md): where the dropped grains start."""
 
 from __future__ import annotations
 

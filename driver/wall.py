@@ -1,4 +1,4 @@
-"""Template variables of a charged container wall (fix tribo/wall, physics.md section 4), shared by
+"""Template variables of a charged container wall (fix tribo/wall, docs/model.md, "Charged walls"), shared by
 the scenarios whose container carries patches (tube, drum): templates/wall.j2 renders them."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 /* -*- c++ -*- ----------------------------------------------------------
    The LAMMPS plugin ABI (docs.lammps.org, Developer_plugins). The PyPI wheel does not
-   ship lammpsplugin.h (toolchain.md), so it is declared here with the same layout.
+   ship lammpsplugin.h (its include folder lacks it), so it is declared here with the same layout.
 ------------------------------------------------------------------------- */
 #ifndef TRIBODEM_LAMMPSPLUGIN_H
 #define TRIBODEM_LAMMPSPLUGIN_H

@@ -1,4 +1,4 @@
-# Cohesion in the 2D drum (scenarios.md "drum", 2D cohesion studies; analysis.md).
+# Cohesion in the 2D drum (README.md "The rotating drum", preset cohesion2d; README.md "Analysis").
 # Bo in 0..4, omega 10..70 rpm, mu 0.1..0.9, 5 repeats with distinct seeds: 6 x 4 x 4 x 5 = 480 runs.
 #   python -m driver study studies/cohesion_drum2d.yaml plan       (count and cost, writes nothing)
 #   python -m driver study studies/cohesion_drum2d.yaml submit     (Slurm job arrays) or: run (locally)

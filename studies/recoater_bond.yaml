@@ -1,4 +1,4 @@
-# Powder spreading vs cohesion (scenarios.md "recoater"; docs/recoater.md).
+# Powder spreading vs cohesion (docs/recoater.md).
 # Bo in 0..4 on the spec's machine (L = 300 d, h = 15 d, gap L/10, L/4 per second, layers of 3 d),
 # 3 layers per run, 3 repeats with distinct seeds: 5 x 3 = 15 runs.
 #   python -m driver study studies/recoater_bond.yaml plan       (count and cost, writes nothing)

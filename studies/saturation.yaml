@@ -1,5 +1,5 @@
 # Saturation charge of patch tribocharging against the donor density p, mono- and bi-disperse
-# (physics.md section 6; scenarios.md "drum", 3D tribocharging defaults: 100 grains, 8 patches,
+# (docs/model.md, "Saturation charge"; README.md "The rotating drum", preset tribo-mono: 100 grains, 8 patches,
 # R_d = 5 d, W = 10/3 d, omega = 2 pi rad/s, dq = 4e-11 C, q_max = 4e-10 C).
 # Grain-grain transfers only, no Coulomb forces: after a long enough run the total transferred
 # charge |Q| = sum of |q| over all patches reaches |Q|_inf = q_max N_patches 2 min(p, 1 - p),

@@ -1,9 +1,9 @@
-# Tribocharged flow in the 3D drum (scenarios.md "drum", 3D tribo-flow defaults: 800 grains,
-# 8 patches each, half-filled, 30 rpm; physics.md sections 3 and 5).
+# Tribocharged flow in the 3D drum (README.md "The rotating drum", preset tribo-flow: 800 grains,
+# 8 patches each, half-filled, 30 rpm; docs/model.md, "Patch model" and "Bond numbers").
 # p in 0..1, q_max in 0.05..0.3 nC (dq = q_max / 10: the default cap of 10 transfers per patch),
 # grain radius R_0 .. 2 R_0 at constant fill 0.5 (801, 237 and 100 grains), 3 repeats: 252 runs.
 # Plots: theta_top, theta_bottom, Delta_theta and <sigma*> against p, q_max and R, and <sigma*>
-# against the charged Bond number Bo_q (physics.md section 5): the collapse plot.
+# against the charged Bond number Bo_q (docs/model.md, "Bond numbers"): the collapse plot.
 study: tribo-drum3d
 description: tribocharged flow in a 3D drum, patch charging with Coulomb forces
 scenario: drum

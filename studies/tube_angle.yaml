@@ -1,7 +1,7 @@
-# Inclined tube (scenarios.md "tube"): net charge of the grains against the tube angle.
+# Inclined tube (docs/tube.md): net charge of the grains against the tube angle.
 # Defaults of the scenario: 150 grains of 1 mm radius dropped at the upper end of a closed tube
 # (R_d = 5 mm, L = L_0 = 10 R_d), p = 0, p_D = 1 (every transfer is grain-tube), grounded tube
-# with image charges (physics.md section 4). alpha in 5..80 deg, one run per angle, 2 ranks.
+# with image charges (docs/model.md, "Charged walls"). alpha in 5..80 deg, one run per angle, 2 ranks.
 # Plots: Q_all (all grains) and Q_cup (grains within 8 R of the lower end cap) against the angle,
 # and the counts of grains that reached the cup and that stuck to the wall.
 study: tube-angle

@@ -1,7 +1,7 @@
 #!/bin/sh
 # Net charge of the tube grains vs tube angle and vs tube length (all grains and the cup),
-# scenarios.md "tube" (docs/tube.md): runs both sweeps (each run on 2 MPI ranks), draws each
-# study's plots and the two charge plots
+# docs/tube.md, "Study: net charge vs tube angle and tube length": runs both sweeps (each run on
+# 2 MPI ranks), draws each study's plots and the two charge plots
 #   runs/study-tube-angle/plots/charge_vs_angle.png, runs/study-tube-length/plots/charge_vs_length.png
 # Usage (from the repository root): sh studies/tube_charge.sh [--quick]
 set -e

@@ -1,4 +1,4 @@
-# Inclined tube (scenarios.md "tube"): net charge of the grains against the tube length
+# Inclined tube (docs/tube.md): net charge of the grains against the tube length
 # L / L_0 (L_0 = 10 R_d) at 30 deg; otherwise the scenario defaults (150 grains, p = 0, p_D = 1,
 # grounded tube). L/L_0 in 0.75..3 (150 grains need L/L_0 >= 0.6), one run per length, 2 ranks.
 study: tube-length

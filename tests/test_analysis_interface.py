@@ -1,4 +1,4 @@
-"""Interface analysis (analysis.md, Interface) on synthetic drum dumps read through MDAnalysis."""
+"""Interface analysis (README.md "Analysis") on synthetic drum dumps read through MDAnalysis."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Velocity profile (analysis.md, Velocity profile) and the whole-run analysis on synthetic dumps."""
+"""Velocity profile (README.md "Analysis") and the whole-run analysis on synthetic dumps."""
 
 from __future__ import annotations
 

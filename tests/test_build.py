@@ -34,7 +34,8 @@ def test_wheel_lmp_finds_the_plugin_without_plugin_load(tmp_path):
 
 
 def test_import_lammps_after_driver_env_needs_no_ld_library_path(tmp_path):
-    """The libmpi.so.12 trap (toolchain.md): the driver's entry point avoids it in a clean process."""
+    """The libmpi.so.12 trap (README.md "Running the decks by hand, and on clusters"): the driver's
+    entry point avoids it in a clean process."""
     code = "from driver.lammps_env import new_lammps; l = new_lammps(); print(l.version()); l.close()"
     env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
     for passthrough in ("PYTHONPATH", "TRIBODEM_PLUGIN_DIR"):  # developers' source runs

@@ -63,7 +63,7 @@ def test_cohesion2d_preset_is_the_specified_drum():
 
 
 def test_time_step_resolves_a_contact_in_twenty_steps():
-    """dt = t_c/20 with t_c of a damped linear spring (physics.md section 1)."""
+    """dt = t_c/20 with t_c of a damped linear spring (docs/model.md, "Time step")."""
     model = ContactModel(k_n=200, restitution=0.7, kt_ratio=2 / 7, mu=0.6, mu_roll=0.005, mu_spin=0.005, density=2500)
     m = model.mass(0.001)
     m_eff = m / 2

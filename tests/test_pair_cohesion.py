@@ -1,4 +1,4 @@
-"""pair_style cohesion/bond (physics.md section 2) against the force law, in LAMMPS runs.
+"""pair_style cohesion/bond (docs/model.md, "Cohesion") against the force law, in LAMMPS runs.
 
 Every expectation is computed here from the law itself (`law` below), from positions and
 radii read back from LAMMPS, never from numbers printed by an earlier run.
@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-DENSITY = 2500.0  # glass, physics.md section 1
+DENSITY = 2500.0  # glass, docs/model.md "Contacts"
 
 
 # ---------------------------------------------------------------- reference physics
 
 
 def law(delta, F0, R):
-    """Force along n (j -> i, negative = attraction) and energy, physics.md section 2."""
+    """Force along n (j -> i, negative = attraction) and energy, docs/model.md "Cohesion"."""
     delta = np.asarray(delta, dtype=float)
     inside = (delta >= 0.0) & (delta <= R)
     s2 = np.where(R > 0, delta / np.where(R > 0, R, 1.0), 0.0) ** 2

@@ -88,7 +88,7 @@ def test_tribo_study_keeps_the_fill_and_the_q_max_to_dq_ratio():
     assert radii[-1] == pytest.approx(2 * radii[0])
     assert {round(r.resolved["fill"], 12) for r in study.runs} == {0.5}
     counts = {r.resolved["radius"]: r.resolved["n_grains"] for r in study.runs}
-    assert abs(counts[radii[0]] - 800) <= 5  # 800 grains at R_0 (scenarios.md, tribo-flow defaults)
+    assert abs(counts[radii[0]] - 800) <= 5  # 800 grains at R_0 (README.md "The rotating drum", preset tribo-flow)
     assert [r.resolved["q_max"] / r.resolved["dq"] for r in study.runs] == pytest.approx([10.0] * len(study.runs))
     assert all(r.resolved["tribo"] and r.resolved["n_patches"] == 8 for r in study.runs)
     assert {r.resolved["p"] for r in study.runs} >= {0.0, 1.0}

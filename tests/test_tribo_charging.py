@@ -1,4 +1,5 @@
-"""fix tribo/patch in real LAMMPS runs (physics.md sections 3 and 6): charge conservation
+"""fix tribo/patch in real LAMMPS runs (docs/model.md, "Transfer rule", "Saturation charge",
+"Bi-disperse net charge" and "Invariants"): charge conservation
 on 1 and 2 ranks, caps and signs, p = 0 / 1, 1 vs 2 ranks, restart, replay of the transfer
 log by an independent Python implementation of the rule, fix pour, lj / si / 2D, saturation
 and bi-disperse charge signs, and the error messages."""
@@ -211,7 +212,7 @@ def test_restart_written_on_2_ranks_read_on_1(mpi_python, tmp_path, lmp):
 # ------------------------------------------------------------- transfer log replay
 
 def replay(log_lines, nsteps, donors, cap, rule, maxpatch):
-    """Independent implementation of the transfer rule (physics.md section 3) and of the
+    """Independent implementation of the transfer rule (docs/model.md, "Transfer rule") and of the
     documented conflict resolution, driven by the logged contacts (C lines)."""
     contacts = {}
     for line in log_lines:
@@ -353,7 +354,7 @@ def test_2d_disks(lmp):
     check_patch_bounds(ids, arr, 8, 6, 0.5, 1.0, dim=2)
 
 
-# ------------------------------------------------------------- saturation (physics.md 6)
+# ------------------------------------------------------------- saturation (docs/model.md, "Saturation charge")
 
 def agitated_run(lmp, chunks, steps=2000):
     for k in range(chunks):

@@ -1,6 +1,6 @@
 """pair coul/patch in real LAMMPS runs: Coulomb's law at the patch positions, torques,
 cut-offs, Newton's third law, energy consistent with force, single(), 1 vs 2 ranks,
-lj and si units (physics.md section 3, "Electrostatics")."""
+lj and si units (docs/model.md, "Electrostatics")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Unit tests of the patch-model physics (physics.md section 3) through tribodem_physics.so.
+"""Unit tests of the patch-model physics (docs/model.md, "Patch model", "Transfer rule" and
+"Electrostatics") through tribodem_physics.so.
 
 No LAMMPS run: the same C++ the plugin uses (tribo_patch_geometry, tribo_transfer,
 tribo_coulomb) is called through ctypes and checked against independent numpy code.

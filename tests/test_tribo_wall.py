@@ -1,4 +1,4 @@
-"""fix tribo/wall: charged container walls (physics.md section 4; docs/fix_tribo_wall.md).
+"""fix tribo/wall: charged container walls (docs/model.md, "Charged walls"; docs/fix_tribo_wall.md).
 
 Sign rule in a small insulating drum, exact charge bookkeeping of insulating walls, grounded
 walls hold no charge, image-charge forces on a flat cap and on the cylinder, cut-off, the same

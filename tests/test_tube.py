@@ -1,4 +1,4 @@
-"""Tube scenario (scenarios.md "tube"): parameters and bad input, the deck (tilt in gravity,
+"""Tube scenario (docs/tube.md): parameters and bad input, the deck (tilt in gravity,
 closed cylinder, charged wall, stop rule), and short real runs on 2 ranks with their summary."""
 
 from __future__ import annotations
