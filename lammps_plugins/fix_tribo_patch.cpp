@@ -2,7 +2,7 @@
    fix tribo/patch: patch-model triboelectric charging (docs/model.md, "Patch model")
 
    Every grain carries n Voronoi surface patches (generators regenerated on
-   demand from seed, atom ID and n: tribo_patch_geometry.h) and a unit
+   demand from seed, patch key and n: tribo_patch_geometry.h) and a unit
    quaternion integrated from its angular velocity. Contacts come from the
    fix's own candidate list, rebuilt whenever LAMMPS reneighbours (cells of
    the contact reach, tribo_contact_list.h; like a half list with newton off,

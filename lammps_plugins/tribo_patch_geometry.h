@@ -14,7 +14,7 @@
 namespace TriboDEM {
 
 // SplitMix64: tiny, portable, reproducible on every platform and rank count.
-// One stream per grain, seeded from (seed, atom ID), so a grain's patches do not
+// One stream per grain, seeded from (seed, patch key), so a grain's patches do not
 // depend on which rank creates it or on the order of creation.
 class SplitMix64 {
  public:
