@@ -17,7 +17,9 @@ Measurements (one AnalysisBase class each), on the frame after pass k:
   cut exactly by the band's two lines) over L t. Reported for each layer on the frame of its own
   pass (`packing_fraction`) and on the last frame (`packing_fraction_final`).
 Outputs, each atomic: DIR/layers.csv, DIR/profiles.csv, DIR/bed.png, DIR/sigma.png and, last,
-DIR/summary.json (sigma_star per layer, sigma_mean, packing per layer ...).
+DIR/summary.json (sigma_star per layer, sigma_mean, packing per layer ...). A tribocharged run
+(the frames carry each grain's charge q) adds the charge per layer, on the machine's walls and
+its bookkeeping (analysis/recoater_charge.py), DIR/charge_layers.png and DIR/charge_time.png.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ SUMMARY_FILE = "summary.json"
 REQUIRED_PARAMS = ("scenario", "radius", "diameter", "container_length", "layer_m", "n_layers", "bond",
                    "pass_end_steps", "layer_dumps", "floor_levels", "dt")
 OUTPUT_FILES = ("layers.csv", "profiles.csv", "bed.png", "sigma.png", SUMMARY_FILE)
+CHARGE_OUTPUT_FILES = ("charge_layers.png", "charge_time.png")  # tribo = true
 
 
 # ----------------------------------------------------------------------------------------------
@@ -102,7 +105,9 @@ def open_layers(run_dir: str | os.PathLike) -> tuple[mda.Universe, dict]:
 
     Atoms are all grain ids present in any frame (sorted); positions are NaN where a grain does
     not exist in a frame. `universe.atoms.radii` holds the radii, `universe.trajectory.steps` the
-    frame steps. ValueError if a frame is missing or its step is not the pass's end step.
+    frame steps, `universe.trajectory.charges` the grains' charges (n_frames, n_atoms; NaN where
+    absent; None when the frames have no q column). ValueError if a frame is missing or its step
+    is not the pass's end step.
     """
     run_dir = Path(run_dir)
     params = load_params(run_dir)
@@ -119,20 +124,26 @@ def open_layers(run_dir: str | os.PathLike) -> tuple[mda.Universe, dict]:
 
 
 def layer_universe(frames: list[DumpFrame]) -> mda.Universe:
-    """A Universe over the union of the frames' grain ids (NaN where absent), in memory."""
+    """A Universe over the union of the frames' grain ids (NaN where absent), in memory; the
+    grains' charges per frame (the q column of every frame, else None) as trajectory.charges."""
     ids = np.unique(np.concatenate([f.columns["id"] for f in frames]).astype(np.int64))
     radii = np.full(ids.size, np.nan)
     coordinates = np.full((len(frames), ids.size, 3), np.nan, dtype=np.float64)
+    charged = all("q" in f.columns for f in frames)
+    charges = np.full((len(frames), ids.size), np.nan) if charged else None
     for k, frame in enumerate(frames):
         index = np.searchsorted(ids, frame.columns["id"].astype(np.int64))
         z = frame.columns.get("z", np.zeros_like(frame.columns["x"]))
         coordinates[k, index] = np.column_stack([frame.columns["x"], frame.columns["y"], z])
         radii[index] = frame.columns["radius"]
+        if charged:
+            charges[k, index] = frame.columns["q"]
     universe = mda.Universe.empty(ids.size, trajectory=False)
     universe.add_TopologyAttr("ids", ids)
     universe.add_TopologyAttr("radii", radii)
     universe.load_new(coordinates, format=MemoryReader, order="fac")  # SI numbers kept, no unit conversion
     universe.trajectory.steps = np.array([f.step for f in frames], dtype=np.int64)
+    universe.trajectory.charges = charges
     return universe
 
 
@@ -298,18 +309,34 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     profile = SurfaceProfile(universe, params).run()
     packing = LayerPacking(universe, params).run()
     table = layers_table(params, profile, packing)
+    layer_of = deposit_layer(universe, float(params["container_length"]))
+    charge = None
+    if params.get("tribo"):  # the charge of each layer's grains (the frames' q column)
+        from . import recoater_charge
+
+        if universe.trajectory.charges is None:
+            raise ValueError(f"{run_dir}: a tribocharged run's layer frames need the grains' charge (q column)")
+        charge = recoater_charge.layer_charges(universe, universe.trajectory.charges, layer_of,
+                                               float(params["container_length"]))
+        for name, column in recoater_charge.layer_table_columns(charge).items():
+            table[name] = column
     write_csv_atomic(run_dir / "layers.csv", table)
     write_csv_atomic(run_dir / "profiles.csv", profiles_table(profile))
-    layer_of = deposit_layer(universe, float(params["container_length"]))
     save_figure_atomic(recoater_plots.bed(universe, params, profile, layer_of), run_dir / "bed.png")
     save_figure_atomic(recoater_plots.sigma_vs_layer(table), run_dir / "sigma.png")
     summary = summarize(params, table, profile)
-    if params.get("tribo"):  # grain-grain tribocharging: the charge moved while spreading
+    if params.get("tribo"):  # tribocharging: the charge moved while spreading, per layer, on the machine
         from .charge import multirate_summary, read_charge_log
 
         log = read_charge_log(run_dir, params)
         summary.update(Q_transferred=float(log["Q_abs"].iloc[-1]), Q_net=float(log["Q_net"].iloc[-1]),
                        n_transfers=int(log["transfers"].iloc[-1]))
         summary.update(multirate_summary(run_dir, params))  # coulomb_every > 1: the error of the held forces
+        summary["wall"] = params.get("wall", "none")
+        summary.update(recoater_charge.charge_summary(charge))
+        summary.update(recoater_charge.bookkeeping(recoater_charge.read_final(run_dir), params))
+        walls = recoater_charge.read_wall_log(run_dir, params)
+        save_figure_atomic(recoater_plots.charge_vs_layer(table, params), run_dir / "charge_layers.png")
+        save_figure_atomic(recoater_plots.charge_vs_time(log, walls, params), run_dir / "charge_time.png")
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
     return summary

@@ -1,4 +1,5 @@
-"""PNG plots of a recoater run: the bed after each pass coloured by layer, and sigma* per layer.
+"""PNG plots of a recoater run: the bed after each pass coloured by layer, sigma* per layer and,
+when tribocharged, the charge per layer and the charge of the grains and the machine vs time.
 
 matplotlib object API (Figure + Agg canvas, no pyplot state), lengths in mm, disks drawn to
 scale. Each function returns the Figure; `io.save_figure_atomic` writes it.
@@ -14,6 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 MM = 1e3
+NC = 1e9   # C -> nC
 UNSPREAD = "#b0b0b0"  # grains not (yet) in the container: heap, grains on the stages
 
 
@@ -111,4 +113,59 @@ def sigma_vs_layer(table) -> Figure:
     ax.set_title(f"Top-surface roughness, Bo = {float(table['bond'].iloc[0]):g}")
     ax.grid(alpha=0.3)
     ax.legend()
+    return fig
+
+
+def charge_vs_layer(table, params: dict) -> Figure:
+    """Net charge and |Q| (sum of the grains' |q|) of each deposited layer, in nC: on the final bed
+    (solid) and right after the layer was spread (dashed)."""
+    fig = _figure(6.0, 4.2)
+    ax = fig.add_subplot()
+    layer = table["layer"]
+    ax.plot(layer, table["Q_abs_C"] * NC, marker="o", color="tab:red", label="|Q|, final bed")
+    ax.plot(layer, table["Q_net_C"] * NC, marker="s", color="tab:blue", label="net Q, final bed")
+    ax.plot(layer, table["Q_abs_spread_C"] * NC, marker="o", ls="--", color="tab:red", alpha=0.5,
+            label="|Q|, after its own pass")
+    ax.plot(layer, table["Q_net_spread_C"] * NC, marker="s", ls="--", color="tab:blue", alpha=0.5,
+            label="net Q, after its own pass")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set_xlabel("layer (pass)")
+    ax.set_ylabel("charge of the layer's grains (nC)")
+    ax.set_xticks(list(layer))
+    wall = params.get("wall", "none")
+    machine = "uncharged machine" if wall == "none" else f"{wall} machine, p_D = {float(params.get('p_D', 0)):g}"
+    ax.set_title(f"Charge per layer: grains p = {float(params['p']):g}, {machine}", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def charge_vs_time(charge, walls, params: dict) -> Figure:
+    """Top: the grains' net charge and |Q| (charge.dat) and, for a charged machine, the charge on each
+    wall (blades bold) and the charge of the deleted overflow grains, in nC. Bottom: cumulative
+    grain-grain transfers and grain-wall transfers per wall."""
+    fig = _figure(8.0, 6.0)
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    top.plot(charge["time"], charge["Q_abs"] * NC, color="0.3", label="grains |Q|")
+    top.plot(charge["time"], charge["Q_net"] * NC, color="black", ls="--", label="grains, net")
+    bottom.plot(charge["time"], charge["transfers"], color="black", ls="--", label="grain-grain")
+    blades = set(params.get("blades", ()))
+    if walls is not None:
+        for name in params.get("charged_walls", []):
+            lw = 2.0 if name in blades else 1.0
+            top.plot(walls["time"], walls[f"Q_{name}"] * NC, lw=lw, label=name.replace("_", " "))
+            bottom.plot(walls["time"], walls[f"transfers_{name}"], lw=lw, label=f"grain-{name.replace('_', ' ')}")
+        top.plot(walls["time"], walls["Q_deleted"] * NC, color="0.6", ls=":", label="deleted overflow")
+    top.axhline(0.0, color="0.5", lw=0.8)
+    top.set_ylabel("charge (nC)")
+    wall = params.get("wall", "none")
+    top.set_title(f"Charge vs time ({'uncharged' if wall == 'none' else wall} machine; "
+                  f"{'walls keep their charge' if wall == 'insulating' else 'grounded walls hold none' if wall == 'grounded' else 'grain-grain only'})",
+                  fontsize=10)
+    top.legend(fontsize=7, ncol=2)
+    top.grid(alpha=0.3)
+    bottom.set_xlabel("time (s)")
+    bottom.set_ylabel("transfers (cumulative)")
+    bottom.legend(fontsize=7, ncol=2)
+    bottom.grid(alpha=0.3)
     return fig

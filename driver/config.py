@@ -83,8 +83,9 @@ class TriboParameters(BaseModel):
 
 
 class WallParameters(BaseModel):
-    """A charged container wall (physics.md section 4; fix tribo/wall, docs/fix_tribo_wall.md):
-    wall patches with donor density p_D, insulating or grounded; needs `tribo`."""
+    """Charged container walls (physics.md section 4; fix tribo/wall, docs/fix_tribo_wall.md):
+    wall patches with donor density p_D, insulating or grounded; needs `tribo`. The drum's side,
+    the tube, the recoater's blades, floor and banks (one choice for the whole machine)."""
 
     p_D: float = field(0.5, "-", "donor density of the container wall patches", ge=0, le=1)
     wall: Literal["none", "insulating", "grounded"] = field(
@@ -272,12 +273,13 @@ def build(schema: type[GrainParameters], *layers: dict[str, Any]) -> GrainParame
         raise ConfigError(describe_error(exc, schema)) from None
 
 
-class RecoaterParameters(TriboParameters, GrainParameters):
+class RecoaterParameters(WallParameters, TriboParameters, GrainParameters):
     """Powder spreading by a hopper recoater, 2D (disks in x-y, gravity -y), scenarios.md "recoater".
 
     Lengths of the machine are in mean grain diameters d = 2R (the spec gives them so); the
     recoater speed is in m/s. `gap`, `speed` and `heap_grains` left null take the spec's values
     (L/10, L/4 per second) and a heap of `heap_factor` layers' worth of grains; `resolved()` fills them in.
+    `wall` (WallParameters) charges the whole machine, blades, floor and banks, alike (needs tribo).
     """
 
     scenario: ClassVar[str] = "recoater"
@@ -322,6 +324,9 @@ class RecoaterParameters(TriboParameters, GrainParameters):
             raise ValueError(f"heap_grains = {self.heap_grains}: must be >= 1 (or null)")
         if self.lower_time >= self.fill_time:
             raise ValueError(f"lower_time = {self.lower_time:g} s: must be < fill_time = {self.fill_time:g} s")
+        if self.wall != "none" and not self.tribo:
+            raise ValueError(f"wall = {self.wall!r}: a charged recoater (blades, floor, banks) needs tribo = true "
+                             "(got tribo = false); or wall = 'none'")
         return self
 
     @property

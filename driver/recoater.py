@@ -21,6 +21,14 @@ Timeline of pass k (deck phases, unrolled in the deck):
 The deck computes its step counts from its own variables (so that L, gap, speed... can be edited
 by hand); `derived()` reproduces the same numbers from the rendered values, so that
 params.json knows the step of every layer frame.
+
+Charging (tribo = true): the grains charge against each other (fix tribo/patch); with wall =
+insulating or grounded the machine charges them too: one fix tribo/wall per region of
+CHARGED_WALLS (both blades, the floor, the two banks whose faces are the container's sides and
+whose tops are the stages), all of the same p_D and kind (templates/wall.j2 tribo_region_walls).
+The deck counts the charge of the overflow grains it deletes (q_deleted, n_deleted) and prints
+the bookkeeping of the last step to wall_final.json: grains + walls + deleted = 0 exactly for an
+insulating (or uncharged) machine.
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ from .datafile import write_sphere_data
 from .render import lammps_number
 from .timing import steps
 from .tribo import tribo_context
+from .wall import FINAL_FILE, WALL_FILE, region_walls_context
 
 TEMPLATE = "recoater.lmp.j2"
 DECK_NAME = "in.recoater.lmp"
@@ -51,6 +60,12 @@ MARGIN = 1.0            # clearance between the parked recoater and the containe
 FLOOR_THICKNESS = 2.0   # thickness of the floor block, in d
 STAGE_OVERHANG = 10.0   # the stages reach this far beyond the parked recoater, in d (overflow lands there)
 INSERT_FRACTION = 0.35  # area fraction of the recoater space filled by random top-up insertion
+# the machine's walls that charge when wall != none: (name, region of the deck). Fix wall_NAME,
+# summary.json's Q_walls[NAME]; the banks' faces are the container's sides, their tops the stages.
+# The end walls of the stages (fix wall/gran xplane, not a region) stay uncharged.
+CHARGED_WALLS = (("blade_a", "blade_a"), ("blade_b", "blade_b"), ("floor", "floor"),
+                 ("left_bank", "left_bank"), ("right_bank", "right_bank"))
+BLADES = ("blade_a", "blade_b")
 
 
 def rendered(value: float) -> float:
@@ -167,7 +182,17 @@ def derived(params: RecoaterParameters) -> dict:
         "thermo_every": steps(p.thermo_interval, dt),
         "reference_mass": reference_mass,
         "cohesion_force": p.bond * reference_mass * p.gravity,
+        # charging: the walls that carry patches (wall_NAME fixes), the deck's charge files
+        "charged_walls": [name for name, _ in CHARGED_WALLS] if charged(p) else [],
+        "blades": list(BLADES),
+        "wall_file": WALL_FILE if charged(p) else None,
+        "final_file": FINAL_FILE if p.tribo else None,
     }
+
+
+def charged(p: RecoaterParameters) -> bool:
+    """The machine's walls carry patches (tribo and wall != none; the schema refuses wall without tribo)."""
+    return bool(p.tribo) and p.wall != "none"
 
 
 def context(params: RecoaterParameters) -> dict:
@@ -178,7 +203,9 @@ def context(params: RecoaterParameters) -> dict:
     inset = m.dmax / 2
     return {
         **d,
-        **tribo_context(p, absolute_cutoff=True),  # grain-grain tribocharging (tribo = true); walls uncharged
+        **tribo_context(p, absolute_cutoff=True),  # grain-grain tribocharging (tribo = true)
+        **region_walls_context(p, list(CHARGED_WALLS)),  # charged blades, floor, banks (wall != none)
+        "final_file": FINAL_FILE,
         "scenario": "recoater",
         "title": (f"Recoater, 2D: L = {p.length:g} d, gap {p.gap:g} d, {p.n_layers} layers of {p.layer_thickness:g} d, "
                   f"{p.speed * 1e3:.4g} mm/s, Bo = {p.bond:g}"),

@@ -78,6 +78,11 @@ RECOATER_PRESETS: dict[str, dict[str, Any]] = {
     "cohesive": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=1.0),
     # the same machine with a free-flowing powder (no cohesion)
     "free": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=0.0),
+    # the free-flowing powder tribocharged by a charged machine (docs/recoater.md "Charging"): grains
+    # p = 0.3, blades, floor and banks of one insulating material p_D = 0.7 (the drum's tribo-wall
+    # pair): the grains charge negative, the walls keep the opposite charge (--set wall=grounded: metal)
+    "tribo": dict(length=300.0, depth=15.0, layer_thickness=3.0, bond=0.0, tribo=True, p=0.3, p_D=0.7,
+                  wall="insulating"),
 }
 
 TUBE_PRESETS: dict[str, dict[str, Any]] = {

@@ -1,5 +1,7 @@
-"""Template variables of a charged container wall (fix tribo/wall, physics.md section 4), shared by
-the scenarios whose container carries patches (tube, drum): templates/wall.j2 renders them."""
+"""Template variables of charged container walls (fix tribo/wall, physics.md section 4), shared by
+the scenarios whose container carries patches: one cylinder wall (tube, drum: wall_context) or
+several region walls (the recoater's blades, floor and banks: region_walls_context);
+templates/wall.j2 renders them."""
 
 from __future__ import annotations
 
@@ -17,10 +19,12 @@ def wall_patch_area(params) -> float:
     return params.wall_patch_area or 4 * math.pi * params.radius**2 / params.n_patches
 
 
-def wall_coulomb_style(params) -> str:
+def wall_coulomb_style(params, softening: str | None = None) -> str:
     """fix tribo/wall electrostatics keywords: the cut-off of pair coul/patch (same keyword names)
-    and the wall's own Plummer softening, wall_softening grain radii."""
-    return f"{coulomb_law(params)} rcut/diameter {params.coulomb_cutoff:.12g} soften/radius {params.wall_softening:.12g}"
+    and the wall's own Plummer softening, wall_softening grain radii (or `softening`, e.g. a deck
+    variable ${wall_softening})."""
+    soften = softening if softening is not None else f"{params.wall_softening:.12g}"
+    return f"{coulomb_law(params)} rcut/diameter {params.coulomb_cutoff:.12g} soften/radius {soften}"
 
 
 def wall_context(params) -> dict[str, Any]:
@@ -37,4 +41,21 @@ def wall_context(params) -> dict[str, Any]:
         "wall_coulomb_style": wall_coulomb_style(params),
         "wall_file": WALL_FILE,
         "final_file": FINAL_FILE,
+    }
+
+
+def region_walls_context(params, walls: list[tuple[str, str]]) -> dict[str, Any]:
+    """Variables of templates/wall.j2 tribo_region_walls(): wall_context() and, when the walls are
+    charged, `region_walls`, one dict per (name, region) of `walls` (fix wall_NAME on region
+    REGION, patch seed patch_seed + its 1-based index), and the fixes' Coulomb keywords with the
+    deck variable wall_softening. Not charged: region_walls is empty."""
+    out = wall_context(params)
+    if not out["wall_charged"]:
+        return {**out, "region_walls": []}
+    return {
+        **out,
+        "region_walls": [{"name": name, "region": region, "seed_offset": k}
+                          for k, (name, region) in enumerate(walls, start=1)],
+        "wall_softening": params.wall_softening,
+        "wall_region_style": wall_coulomb_style(params, softening="${wall_softening}"),
     }
