@@ -69,6 +69,7 @@ UNEDITED = [(name, preset, {}) for name, sc in SCENARIOS.items() for preset in s
     ("drum", "granular3d", {"ends": "frictional", "fill": 0.35, "polydispersity": 0.2, "restitution": 1.0}),
     ("tube", "grounded", {"angle": 90, "time_limit": 0.01, "rest_window": 0.2}),
     ("recoater", "cohesive", {"tribo": True, "length": 123, "speed": 0.137, "fill_time": 0.21}),
+    ("recoater", "tribo", {"wall": "grounded", "wall_patch_area": 3e-6, "wall_softening": 1.0}),
 ]
 
 

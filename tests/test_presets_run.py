@@ -22,7 +22,8 @@ Checks per case: the run completed (status, summary.json), no atom was lost (the
 every grain), the summary has its scenario's keys, the deck ran with the values requested
 (deck_values.json agrees with params.json: nothing in `edited_in_deck`), and for tribocharged
 runs charge conservation (net charge 0 without a charged wall, grains + wall = 0 for an
-insulating one) and no patch charge of the wrong sign.
+insulating one; the recoater's grains + walls + deleted overflow = 0) and no patch charge of the
+wrong sign.
 """
 
 from __future__ import annotations
@@ -253,8 +254,20 @@ def check_recoater(folder: Path, summary: dict, params: dict) -> None:
     for k in range(1, params["n_layers"] + 1):
         assert last_frame_atoms(folder / f"layer_{k:03d}.lammpstrj") > 0
     assert all(math.isfinite(v) for v in summary["packing_fraction"])
-    if params["tribo"]:  # overflow grains are deleted with their charge: the net charge is not 0
+    if params["tribo"]:
         assert abs(summary["Q_net"]) <= summary["Q_transferred"] and summary["n_transfers"] >= 0
+        for key in ("Q_net_by_layer", "Q_abs_by_layer", "Q_walls", "Q_blades", "Q_deleted", "charge_balance_quanta"):
+            assert key in summary, key
+        assert len(summary["Q_net_by_layer"]) == params["n_layers"]
+        assert set(summary["Q_walls"]) == set(params["charged_walls"])
+        # overflow grains are deleted with their charge, which the deck counts: grains + walls +
+        # deleted = 0 exactly (whole quanta) unless the machine is grounded
+        if params["wall"] == "grounded":
+            assert all(q == 0.0 for q in summary["Q_walls"].values())
+        else:
+            assert summary["charge_balance_quanta"] == 0, summary
+        if params["wall"] != "none":
+            assert summary["transfers_grain_wall"] > 0
 
 
 CHECKS = {"drum": check_drum, "tube": check_tube, "recoater": check_recoater}
