@@ -141,31 +141,37 @@ def charge_vs_layer(table, params: dict) -> Figure:
 
 
 def charge_vs_time(charge, walls, params: dict) -> Figure:
-    """Top: the grains' net charge and |Q| (charge.dat) and, for a charged machine, the charge on each
-    wall (blades bold) and the charge of the deleted overflow grains, in nC. Bottom: cumulative
-    grain-grain transfers and grain-wall transfers per wall."""
-    fig = _figure(8.0, 6.0)
-    top, bottom = fig.subplots(2, 1, sharex=True)
-    top.plot(charge["time"], charge["Q_abs"] * NC, color="0.3", label="grains |Q|")
-    top.plot(charge["time"], charge["Q_net"] * NC, color="black", ls="--", label="grains, net")
+    """Charge vs time, in nC: the grains' |Q| and net charge (charge.dat); for a charged machine,
+    on its own scale, the charge on each wall (blades bold) and of the deleted overflow grains;
+    last, the cumulative grain-grain transfers and grain-wall transfers per wall."""
+    fig = _figure(8.0, 7.5 if walls is not None else 5.5)
+    axes = fig.subplots(3 if walls is not None else 2, 1, sharex=True)
+    grains, bottom = axes[0], axes[-1]
+    grains.plot(charge["time"], charge["Q_abs"] * NC, color="0.3", label="grains |Q|")
+    grains.plot(charge["time"], charge["Q_net"] * NC, color="black", ls="--", label="grains, net")
+    grains.set_ylabel("grains (nC)")
     bottom.plot(charge["time"], charge["transfers"], color="black", ls="--", label="grain-grain")
     blades = set(params.get("blades", ()))
     if walls is not None:
+        machine = axes[1]
         for name in params.get("charged_walls", []):
             lw = 2.0 if name in blades else 1.0
-            top.plot(walls["time"], walls[f"Q_{name}"] * NC, lw=lw, label=name.replace("_", " "))
+            machine.plot(walls["time"], walls[f"Q_{name}"] * NC, lw=lw, label=name.replace("_", " "))
             bottom.plot(walls["time"], walls[f"transfers_{name}"], lw=lw, label=f"grain-{name.replace('_', ' ')}")
-        top.plot(walls["time"], walls["Q_deleted"] * NC, color="0.6", ls=":", label="deleted overflow")
-    top.axhline(0.0, color="0.5", lw=0.8)
-    top.set_ylabel("charge (nC)")
+        machine.plot(walls["time"], walls["Q_deleted"] * NC, color="0.5", ls=":", label="deleted overflow grains")
+        machine.axhline(0.0, color="0.5", lw=0.8)
+        machine.set_ylabel("walls (nC)")
+        machine.legend(fontsize=7, ncol=3)
+        machine.grid(alpha=0.3)
+    grains.axhline(0.0, color="0.5", lw=0.8)
     wall = params.get("wall", "none")
-    top.set_title(f"Charge vs time ({'uncharged' if wall == 'none' else wall} machine; "
-                  f"{'walls keep their charge' if wall == 'insulating' else 'grounded walls hold none' if wall == 'grounded' else 'grain-grain only'})",
-                  fontsize=10)
-    top.legend(fontsize=7, ncol=2)
-    top.grid(alpha=0.3)
+    kind = {"insulating": "insulating machine: the walls keep their charge",
+            "grounded": "grounded machine: the walls hold none"}.get(wall, "uncharged machine: grain-grain only")
+    grains.set_title(f"Charge vs time ({kind})", fontsize=10)
+    grains.legend(fontsize=7)
+    grains.grid(alpha=0.3)
     bottom.set_xlabel("time (s)")
     bottom.set_ylabel("transfers (cumulative)")
-    bottom.legend(fontsize=7, ncol=2)
+    bottom.legend(fontsize=7, ncol=3)
     bottom.grid(alpha=0.3)
     return fig
