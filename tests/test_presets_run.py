@@ -6,7 +6,8 @@ and OPTION_CASES, one run per deck-changing option (screening hard / shifted / s
 Debye length, patch cut-off, multi-rate coulomb_every, coulomb off, transfer rule, softening off,
 cohesion under tribocharging, charged drum wall insulating / grounded / given patch area,
 3D drum ends, bi-disperse grains, 2D tribocharging, load_balance=time, the tube's screened
-wall and its wall without Coulomb forces, an uncharged tube, tribocharging in the recoater). Each case is shrunk with --set to a
+wall and its wall without Coulomb forces, an uncharged tube, tribocharging in the recoater, its
+grounded machine). Each case is shrunk with --set to a
 few hundred steps (the durations are set in multiples of the case's own time step) and small
 grain counts.
 
@@ -133,6 +134,8 @@ OPTION_CASES = [
          ("coulomb=false", "transfer_rule=every-step")),
     Case("tube-uncharged", "tube", "grounded", ("tribo=false",)),
     Case("recoater-tribo-shifted", "recoater", "free", ("tribo=true", "screening=shifted")),
+    # the grounded machine: blades, floor and banks of grounded metal (image charges)
+    Case("recoater-tribo-grounded", "recoater", "tribo", ("wall=grounded",)),
 ]
 CASES = {case.id: case for case in PRESET_CASES + OPTION_CASES}
 
@@ -262,8 +265,12 @@ def check_recoater(folder: Path, summary: dict, params: dict) -> None:
         assert set(summary["Q_walls"]) == set(params["charged_walls"])
         # overflow grains are deleted with their charge, which the deck counts: grains + walls +
         # deleted = 0 exactly (whole quanta) unless the machine is grounded
-        if params["wall"] == "grounded":
-            assert all(q == 0.0 for q in summary["Q_walls"].values())
+        if params["wall"] == "grounded":  # the walls hold nothing; the ground took the balance,
+            assert all(q == 0.0 for q in summary["Q_walls"].values()) and summary["Q_machine"] == 0.0
+            # a whole number of quanta, at most one per grain-wall transfer
+            assert abs(summary["charge_balance_quanta"]) <= summary["transfers_grain_wall"]
+            ground = -(summary["Q_net_grains"] + summary["Q_deleted"])
+            assert summary["Q_ground"] == pytest.approx(ground, rel=1e-9, abs=1e-6 * params["dq"])
         else:
             assert summary["charge_balance_quanta"] == 0, summary
         if params["wall"] != "none":

@@ -4,10 +4,12 @@
 - bad input: a charged machine without tribo is refused (exit 2, one line, nothing written);
 - the deck: one fix tribo/wall per machine region, after fix tribo/patch, each with its own ID;
 - the analysis on synthetic frames of known charges (per layer, on the walls, the bookkeeping);
-- real runs through the CLI on 2 ranks, shrunk to a 12 d machine (two passes, the second tops
-  the heap up): the insulating preset `tribo` (grain-wall transfers on every wall, per-layer
-  charges, grains + walls + deleted overflow = 0 exactly, in quanta) and a grounded machine
-  (image charges; the walls hold nothing, the ground takes the balance).
+- a real run through the CLI on 2 ranks, shrunk to a 12 d machine (two passes, the second tops
+  the heap up): the insulating preset `tribo` (grain-wall transfers, the blades' among them,
+  per-layer charges, grains + walls + deleted overflow = 0 exactly, in quanta).
+The grounded machine (image charges; the walls hold nothing, the ground takes the balance) runs
+on the same tiny machine in tests/test_presets_run.py (case recoater-tribo-grounded), with the
+preset itself (one MPI launch for all the cases).
 """
 
 from __future__ import annotations
@@ -196,20 +198,3 @@ def test_the_charged_recoater_end_to_end_on_two_ranks(driver_cli, tmp_path):
     # the log's last row is the wall charges of the last thermo step (each wall's charge and transfers)
     last = [float(v) for v in (out / "wall_charge.dat").read_text().splitlines()[-1].split()]
     assert len(last) == 2 + 2 * len(params["charged_walls"])
-
-
-def test_a_grounded_recoater_on_two_ranks(driver_cli, tmp_path):
-    """wall = grounded: grounded metal blades, floor and banks (image charges): the grains charge
-    against them, the walls never hold charge, the ground takes the balance."""
-    out = tmp_path / "grounded"
-    summary, params = _run(driver_cli, out, "wall=grounded")
-    assert "type grounded" in (out / recoater.DECK_NAME).read_text()
-    assert summary["transfers_grain_wall"] > 0
-    assert all(v == 0.0 for v in summary["Q_walls"].values()) and summary["Q_machine"] == 0.0
-    # what the grains (present and deleted) hold came from the ground: a whole number of quanta,
-    # at most one per grain-wall transfer
-    ground = -(summary["Q_net_grains"] + summary["Q_deleted"])
-    assert summary["Q_ground"] == pytest.approx(ground, rel=1e-9, abs=1e-6 * params["dq"])
-    assert abs(summary["charge_balance_quanta"]) <= summary["transfers_grain_wall"]
-    assert summary["Q_ground"] != 0.0
-    _check_layers(summary, params)
