@@ -87,10 +87,11 @@ class WallParameters(BaseModel):
     wall patches with donor density p_D, insulating or grounded; needs `tribo`. The drum's side,
     the tube, the recoater's blades, floor and banks (one choice for the whole machine)."""
 
-    p_D: float = field(0.5, "-", "donor density of the container wall patches", ge=0, le=1)
+    p_D: float = field(0.5, "-", "donor density of the container wall patches (recoater: of all its walls)",
+                       ge=0, le=1)
     wall: Literal["none", "insulating", "grounded"] = field(
-        "none", "-", "container wall patches: none, insulating (they keep their charge) or grounded metal "
-        "(never charged; image charges)")
+        "none", "-", "container wall patches (recoater: blades, floor and banks): none, insulating (they keep "
+        "their charge) or grounded metal (never charged; image charges)")
     wall_patch_area: float | None = field(
         None, "m^2", "area of a wall patch (null = the grain patch area 4 pi R^2 / n_patches)", gt=0)
     wall_softening: float = field(
