@@ -14,10 +14,11 @@ import textwrap
 from pathlib import Path
 
 from .config import ConfigError, load_file, parse_assignments, range_text
-from .console import EXIT_OK, EXIT_USAGE, Interrupted, error, is_rank_zero
+from .console import EXIT_OK, EXIT_USAGE, Interrupted, error, fail, is_rank_zero
 from .scenarios import SCENARIOS, Scenario
 
 EXIT_USAGE = EXIT_USAGE  # re-exported (older imports)
+fail = fail  # re-exported: now in console.py
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -101,14 +102,6 @@ def resolve_parameters(scenario: Scenario, args: argparse.Namespace, *, analysis
         layers.append(load_file(args.config))
     layers.append(parse_assignments(args.assignments))
     return scenario.resolve(*layers, analysis=analysis), preset_name
-
-
-def fail(message: str) -> int:
-    """`error: MESSAGE` on stderr (rank 0), exit code 2: for study files, whose message may list
-    several problems, one `FILE:LINE: reason` per line (everything else uses console.error)."""
-    if is_rank_zero():
-        print(f"error: {message}", file=sys.stderr, flush=True)
-    return EXIT_USAGE
 
 
 def main(argv: list[str] | None = None) -> int:

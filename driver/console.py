@@ -114,3 +114,11 @@ class Interrupts:
             yield self
         finally:
             self._raise = False
+
+
+def fail(message: str) -> int:
+    """`error: MESSAGE` on stderr (rank 0), exit code 2: for study files, whose message may list
+    several problems, one `FILE:LINE: reason` per line (everything else uses console.error)."""
+    if is_rank_zero():
+        print(f"error: {message}", file=sys.stderr, flush=True)
+    return EXIT_USAGE

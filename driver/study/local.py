@@ -1,0 +1,167 @@
+"""`run`: the runs of a study on this machine, several at once, each its own MPI process."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import shlex
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..session import is_complete, write_json_atomic
+from .plan import local_slots
+from .spec import Run, Study
+from .workspace import (INDEX, LAUNCH, RUN_LOG, RUN_SUBDIR, _read_json, child_environment, driver_command,
+                        git_commit, local_mpirun, prepare_run, run_state, write_index)
+
+TAIL_LINES = 15
+
+
+@dataclass
+class Active:
+    run: Run
+    proc: subprocess.Popen
+    log: Any
+    started: float
+
+
+def _tail(path: Path, n: int = TAIL_LINES) -> str:
+    try:
+        lines = [line for line in path.read_text(errors="replace").splitlines() if line.strip()]
+    except OSError:
+        return ""
+    return "\n".join(lines[-n:])
+
+
+def _launch(study: Study, run: Run, results: Path, commit: str | None) -> Active:
+    folder = prepare_run(study, run, results)
+    cmd = driver_command(study, folder, python=sys.executable, mpirun=local_mpirun(study.settings.ranks))
+    write_json_atomic(folder / LAUNCH, {"via": "local", "state": "running", "host": socket.gethostname(),
+                                        "launched": _dt.datetime.now().isoformat(timespec="seconds"),
+                                        "git_commit": commit, "command": shlex.join(cmd)})
+    log = open(folder / RUN_LOG, "w")
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                            env=child_environment(), cwd=folder)
+    return Active(run, proc, log, time.perf_counter())
+
+
+def _finish(active: Active, results: Path) -> dict[str, Any]:
+    active.log.close()
+    folder = results / active.run.run_id
+    launch = _read_json(folder / LAUNCH)
+    wall = time.perf_counter() - active.started
+    code = active.proc.returncode
+    if code == 0 and is_complete(folder / RUN_SUBDIR):
+        launch.update(state="complete", returncode=0, wall_time=wall)
+        write_json_atomic(folder / LAUNCH, launch)
+        return {"state": "complete", "wall_time": wall}
+    error = _tail(folder / RUN_LOG) or f"exit code {code}"
+    launch.update(state="failed", returncode=code, wall_time=wall, error=error)
+    write_json_atomic(folder / LAUNCH, launch)
+    return {"state": "failed", "returncode": code, "error": error, "wall_time": wall}
+
+
+def run_local(study: Study, results: Path, args) -> int:
+    results.mkdir(parents=True, exist_ok=True)
+    states = {r.run_id: run_state(results / r.run_id) for r in study.runs}
+    todo = [r for r in study.runs if states[r.run_id]["state"] != "complete"]
+    for run in study.runs:
+        if states[run.run_id]["state"] == "complete":
+            _mark_complete(results / run.run_id)
+    slots = local_slots(study.settings.ranks, args.jobs)
+    skipped = len(study.runs) - len(todo)
+    print(f"study {study.settings.study}: {len(study.runs)} runs, {skipped} already complete, {len(todo)} to run, "
+          f"{slots} at once ({study.settings.ranks} rank(s) each); results: {results}", flush=True)
+    write_index(study, results, states)
+    commit = git_commit()
+    failed = 0
+    with _StudyProgress(len(todo), quiet=args.quiet) as bar:
+        pending, active = list(todo), []
+        try:
+            while pending or active:
+                while pending and len(active) < slots:
+                    run = pending.pop(0)
+                    active.append(_launch(study, run, results, commit))
+                    states[run.run_id] = {"state": "running"}
+                time.sleep(0.2)
+                for a in [a for a in active if a.proc.poll() is not None]:
+                    active.remove(a)
+                    states[a.run.run_id] = _finish(a, results)
+                    if states[a.run.run_id]["state"] == "failed":
+                        failed += 1
+                        bar.note(f"run {a.run.run_id} ({_label(a.run)}) failed: "
+                                 f"{headline(states[a.run.run_id]['error'])}")
+                    write_index(study, results, states)
+                    bar.advance(failed)
+        except BaseException:
+            for a in active:  # our own children only
+                a.proc.terminate()
+            for a in active:
+                a.proc.wait(timeout=30)
+                a.log.close()
+                states[a.run.run_id] = {"state": "incomplete"}
+            write_index(study, results, states)
+            raise
+    complete = sum(s["state"] == "complete" for s in states.values())
+    print(f"done: {complete}/{len(study.runs)} complete, {failed} failed"
+          + (f" (errors in {results / INDEX})" if failed else ""))
+    return 1 if failed else 0
+
+
+def _mark_complete(folder: Path) -> None:
+    """A run that finished after its launcher was killed: its launch record says so too."""
+    launch = _read_json(folder / LAUNCH)
+    if launch and launch.get("state") != "complete":
+        launch["state"] = "complete"
+        write_json_atomic(folder / LAUNCH, launch)
+
+
+def headline(error: str) -> str:
+    """The telling line of a run's error output: the last one that names an error."""
+    lines = [line.strip() for line in error.splitlines() if line.strip()]
+    named = [line for line in lines if "error" in line.lower() or "exception" in line.lower()]
+    return (named or lines or ["(no output)"])[-1]
+
+
+def _label(run: Run) -> str:
+    return ", ".join(f"{k}={v}" for k, v in run.swept.items()) + f", repeat {run.repeat}"
+
+
+class _StudyProgress:
+    """One progress bar for the whole study (runs finished / to do, failures), rich, on stderr."""
+
+    def __init__(self, total: int, quiet: bool):
+        self.total, self.quiet, self.done = total, quiet, 0
+
+    def __enter__(self):
+        self._bar = None
+        if not self.quiet and self.total:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
+                TimeRemainingColumn
+
+            self._bar = Progress(TextColumn("[bold]study"), BarColumn(), MofNCompleteColumn(), TextColumn("runs"),
+                                 TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(), TextColumn("ETA"),
+                                 TimeRemainingColumn())
+            self._bar.__enter__()
+            self._task = self._bar.add_task("study", total=self.total, failed=0)
+        return self
+
+    def advance(self, failed: int) -> None:
+        self.done += 1
+        if self._bar is not None:
+            self._bar.update(self._task, completed=self.done, failed=failed)
+
+    def note(self, text: str) -> None:
+        if self._bar is not None:
+            self._bar.console.print(text, markup=False)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def __exit__(self, *exc):
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+        return False
