@@ -105,3 +105,10 @@ def write_initial_grains(params: DrumParameters, folder: Path) -> Path:
     return write_sphere_data(Path(folder) / DATA_FILE, box=box, types=types, radii=radii, density=params.density,
                              positions=positions, n_types=2 if params.bidisperse else 1, charge=params.tribo,
                              title=f"tribodem drum: {params.n_grains} grains, seed {params.seed}")
+
+
+def analyze(folder: Path) -> dict:
+    """The run folder's analysis (analysis.summary.analyze_run): summary.json and plots; the summary."""
+    from analysis.summary import analyze_run
+
+    return analyze_run(folder)

@@ -241,3 +241,10 @@ def write_initial_grains(params: RecoaterParameters, folder: Path) -> Path:
     return write_sphere_data(Path(folder) / DATA_FILE, box=m.box(1.1 * p.max_radius), types=types, radii=radii,
                              density=p.density, positions=positions, n_types=2, charge=p.tribo,
                              title=f"tribodem recoater: initial heap of {p.heap_grains} grains, seed {p.seed}")
+
+
+def analyze(folder: Path) -> dict:
+    """The run folder's analysis (analysis.recoater.analyze_run): summary.json and plots; the summary."""
+    from analysis.recoater import analyze_run
+
+    return analyze_run(folder)

@@ -1,31 +1,59 @@
-"""The scenarios the driver knows: schema, presets, deck template and initial grains of each."""
+"""The scenarios the driver knows: schema, presets, deck template, initial grains and analysis of each.
+
+A scenario's code is a module (driver/drum.py, driver/recoater.py, driver/tube.py) that satisfies
+`ScenarioModule`: a reader (and a type checker) follows a parameter from the command line
+(`Scenario.resolve` -> the schema `P`) through `derived(params)` and `context(params)` to the deck
+`TEMPLATE`, and from the run folder to `analyze(folder)`.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import ModuleType
-from typing import Any
+from typing import Any, Generic, Protocol, TypeVar
 
 from . import drum, recoater, tube
 from .config import DrumParameters, GrainParameters, RecoaterParameters, TubeParameters
 
+P = TypeVar("P", bound=GrainParameters)
+P_contra = TypeVar("P_contra", bound=GrainParameters, contravariant=True)
 
-@dataclass(frozen=True)
-class Scenario:
-    name: str
-    summary: str
-    schema: type[GrainParameters]
-    module: ModuleType  # provides TEMPLATE, DECK_NAME, context(params), derived(params), write_initial_grains
-    presets: dict[str, dict[str, Any]] = field(default_factory=dict)
-    default_preset: str | None = None
-    analysis: str = "analysis.summary:analyze_run"  # "module:function(run_dir) -> summary dict"
+
+class ScenarioModule(Protocol[P_contra]):
+    """What the driver needs of a scenario's module; `P_contra` is the scenario's parameter schema."""
+
+    TEMPLATE: str   # the Jinja deck template, in templates/
+    DECK_NAME: str  # the rendered deck's file name in the run folder
+    DUMP_FILE: str  # the main dump, which the analysis needs
+
+    def derived(self, params: P_contra) -> dict[str, Any]:
+        """Quantities the deck and the analysis share (steps, time step, counts), from the parameters."""
+        ...
+
+    def context(self, params: P_contra) -> dict[str, Any]:
+        """The template's context: every value the deck uses."""
+        ...
+
+    def write_initial_grains(self, params: P_contra, folder: Path) -> Path:
+        """Write the initial grains (a LAMMPS data file) into the run folder; its path."""
+        ...
 
     def analyze(self, folder: Path) -> dict[str, Any]:
-        import importlib
+        """Analyse a finished run folder (summary + plots); the summary."""
+        ...
 
-        module, _, function = self.analysis.partition(":")
-        return getattr(importlib.import_module(module), function)(Path(folder))
+
+@dataclass(frozen=True)
+class Scenario(Generic[P]):
+    name: str
+    summary: str
+    schema: type[P]
+    module: ScenarioModule[P]
+    presets: dict[str, dict[str, Any]] = field(default_factory=dict)
+    default_preset: str | None = None
+
+    def analyze(self, folder: Path) -> dict[str, Any]:
+        return self.module.analyze(Path(folder))
 
     def preset(self, name: str | None) -> dict[str, Any]:
         """The preset's values; None means the default preset (an empty name is refused, not defaulted)."""
@@ -39,7 +67,7 @@ class Scenario:
                               " (or 'none' for the plain defaults)")
         return dict(self.presets[name])
 
-    def resolve(self, *layers: dict[str, Any], analysis: bool = True) -> GrainParameters:
+    def resolve(self, *layers: dict[str, Any], analysis: bool = True) -> P:
         """Validated, resolved parameters of one run from its layers (later wins), checked against the
         size limits of driver/limits.py and (when the run is to be analysed) for settings that cannot
         give a result; ConfigError else. The one validation path of the command line and of studies."""
@@ -100,7 +128,7 @@ TUBE_PRESETS: dict[str, dict[str, Any]] = {
     "insulating": dict(p=0.0, p_D=1.0, wall="insulating"),
 }
 
-SCENARIOS: dict[str, Scenario] = {
+SCENARIOS: dict[str, Scenario[Any]] = {
     "drum": Scenario(
         name="drum",
         summary="rotating drum, 2D or 3D: flow, angle of repose, interface fluctuations, velocity profile",
@@ -116,7 +144,6 @@ SCENARIOS: dict[str, Scenario] = {
         module=recoater,
         presets=RECOATER_PRESETS,
         default_preset="cohesive",
-        analysis="analysis.recoater:analyze_run",
     ),
     "tube": Scenario(
         name="tube",
@@ -125,12 +152,11 @@ SCENARIOS: dict[str, Scenario] = {
         module=tube,
         presets=TUBE_PRESETS,
         default_preset="grounded",
-        analysis="analysis.tube:analyze_run",
     ),
 }
 
 
-def check_run(scenario: Scenario, params: GrainParameters, analysis: bool = True) -> None:
+def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> None:
     """Arithmetic checks of a resolved run before anything is written: step, frame and grain counts
     within driver/limits.py, at least one thermo record, and (drum) at least one dump frame in the
     part of the run the analysis uses."""

@@ -122,3 +122,10 @@ def write_initial_grains(params: TubeParameters, folder: Path) -> Path:
                              radii=np.full(p.n_grains, p.radius), density=p.density, positions=positions,
                              n_types=1, charge=p.tribo,
                              title=f"tribodem tube: {p.n_grains} grains, seed {p.seed}")
+
+
+def analyze(folder: Path) -> dict:
+    """The run folder's analysis (analysis.tube.analyze_run): summary.json and plots; the summary."""
+    from analysis.tube import analyze_run
+
+    return analyze_run(folder)
