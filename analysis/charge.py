@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 from MDAnalysis.analysis.base import AnalysisBase, Results
 
+from .columns import patch_log_columns
 from .dump import DrumDumpReader
 
 CHARGE_FILE = "charge.dat"
@@ -62,9 +63,7 @@ def read_charge_log(run_dir: Path, params: dict) -> pd.DataFrame:
     if not path.is_file():
         raise FileNotFoundError(f"no {CHARGE_FILE} in {run_dir} (was the run made with tribo = true?)")
     table = pd.read_csv(path, sep=r"\s+", comment="#", header=None)
-    types = range(1, (table.shape[1] - 5) // 2 + 1)  # the fix's vector: 4 + 2 x (number of atom types)
-    table.columns = (["step", "Q_abs", "Q_net", "transfers", "contacts"] + [f"Q_net_type{t}" for t in types]
-                     + [f"Q_abs_type{t}" for t in types])
+    table.columns = patch_log_columns(table.shape[1])  # the fix's vector: 4 + 2 x (number of atom types)
     table["time"] = table["step"] * float(params["dt"])
     return table
 

@@ -25,6 +25,7 @@ import pandas as pd
 from lammps_plugins.patch_physics import output_columns
 
 from .charge import multirate_summary
+from .columns import PATCH_COLUMNS, WALL_COLUMNS
 from .deck_values import provenance
 from .dump import read_params
 from .io import save_figure_atomic, write_csv_atomic, write_json_atomic
@@ -37,8 +38,6 @@ CHARGE_FILE = "charge.dat"
 WALL_FILE = "wall_charge.dat"
 REQUIRED = ("scenario", "dt", "radius", "tube_radius", "tube_length", "cup_x", "run_steps", "n_grains", "angle")
 TOUCH = 1.02  # a grain touches the wall when its centre is within this many radii of it
-WALL_COLUMNS = ["step", "Q_wall", "Q_grains", "Q_sum", "transfers", "contacts", "n_patches", "patch_area",
-                "Fx", "Fy", "Fz", "energy"]
 
 
 def read_last_frame(path: Path) -> pd.DataFrame:
@@ -135,7 +134,7 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     if status.is_file():
         wall_time = json.loads(status.read_text()).get("wall_time")
     if tribo:
-        charge = read_table(run_dir / CHARGE_FILE, ["step", "Q_abs", "Q_net", "transfers", "contacts"], dt)
+        charge = read_table(run_dir / CHARGE_FILE, PATCH_COLUMNS, dt)
         wall = read_table(run_dir / WALL_FILE, WALL_COLUMNS, dt)
         book = read_bookkeeping(run_dir)
         if int(book["step"]) != end_step:

@@ -7,6 +7,8 @@ import json
 import os
 from pathlib import Path
 
+from .columns import WALL_FINAL_KEYS
+
 FINAL_FILE = "wall_final.json"
 
 
@@ -16,7 +18,7 @@ def read_bookkeeping(run_dir: str | os.PathLike) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"no {FINAL_FILE} in {run_dir} (was the run made with a charged wall?)")
     book = json.loads(path.read_text())
-    missing = {"step", "Q_wall", "Q_grains", "transfers_grain_wall", "transfers_grain_grain"} - set(book)
+    missing = set(WALL_FINAL_KEYS) - set(book)
     if missing:
         raise ValueError(f"{path}: missing {', '.join(sorted(missing))}")
     return book
