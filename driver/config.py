@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, Self, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -111,6 +111,10 @@ class GrainParameters(Bounded):
             k_n=self.k_n, restitution=self.restitution, kt_ratio=self.kt_ratio, mu=self.mu,
             mu_roll=self.mu_roll, mu_spin=self.mu_spin, density=self.density,
         )
+
+    def resolved(self) -> Self:
+        """A copy with every derived default filled in; each scenario's schema overrides this."""
+        return self
 
 
 class TriboParameters(Bounded):
@@ -376,7 +380,10 @@ def describe_error(exc: ValidationError, schema: type[BaseModel]) -> str:
     return "; ".join(lines)
 
 
-def build(schema: type[GrainParameters], *layers: dict[str, Any]) -> GrainParameters:
+G = TypeVar("G", bound="GrainParameters")
+
+
+def build(schema: type[G], *layers: dict[str, Any]) -> G:
     """Merge parameter layers (later wins) and validate; ConfigError with a readable message."""
     merged: dict[str, Any] = {}
     for layer in layers:

@@ -14,13 +14,14 @@ import os
 import signal
 import sys
 from contextlib import contextmanager
+from typing import Literal
 
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
 EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
-SIGNAL_EXIT = {signal.SIGINT: EXIT_SIGINT, signal.SIGTERM: EXIT_SIGTERM}
+SIGNAL_EXIT: dict[int, int] = {signal.SIGINT: EXIT_SIGINT, signal.SIGTERM: EXIT_SIGTERM}
 
 
 class ConfigError(ValueError):
@@ -92,7 +93,7 @@ class Interrupts:
                 pass
         return self
 
-    def __exit__(self, *exc) -> bool:
+    def __exit__(self, *exc) -> Literal[False]:
         for sig, handler in self._saved.items():
             signal.signal(sig, handler)
         return False

@@ -80,7 +80,8 @@ def run_local(study: Study, results: Path, args) -> int:
     commit = git_commit()
     failed = 0
     with _StudyProgress(len(todo), quiet=args.quiet) as bar:
-        pending, active = list(todo), []
+        pending: list[Run] = list(todo)
+        active: list[Active] = []
         try:
             while pending or active:
                 while pending and len(active) < slots:
