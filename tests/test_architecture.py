@@ -78,3 +78,16 @@ def test_the_typed_interfaces_type_check_and_a_mismatched_scenario_is_caught(tmp
     caught = subprocess.run([*args, str(probe)], capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
     errors = [line for line in caught.stdout.splitlines() if ": error:" in line]
     assert len(errors) == 1 and "probe.py:7:" in errors[0], caught.stdout + caught.stderr
+
+
+def test_the_charge_log_columns_come_from_one_place(tmp_path):
+    from analysis import columns, tube, wall
+    from analysis.charge import read_charge_log
+
+    (tmp_path / "charge.dat").write_text("# header\n0 1 2 3 4 5 6 7 8\n100 1 2 3 4 5 6 7 8\n")
+    log = read_charge_log(tmp_path, {"dt": 0.5})
+    assert list(log.columns) == ["step", "Q_abs", "Q_net", "transfers", "contacts", "Q_net_type1", "Q_net_type2",
+                                 "Q_abs_type1", "Q_abs_type2", "time"]
+    assert log["time"].tolist() == [0.0, 50.0]
+    assert tube.WALL_COLUMNS is columns.WALL_COLUMNS and len(columns.WALL_COLUMNS) == 1 + 11
+    assert wall.WALL_FINAL_KEYS is columns.WALL_FINAL_KEYS
