@@ -1,6 +1,6 @@
 """Structure of the Python driver (issue 14): the study package imports without the command line
 (no cli <-> study cycle), each of its modules imports alone, the old import paths still work, and
-the typed scenario interface type-checks (mypy, when installed: it is not a dependency)."""
+the typed scenario interface type-checks (mypy, installed with the test extras)."""
 
 from __future__ import annotations
 
