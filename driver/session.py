@@ -156,6 +156,10 @@ def run_scenario(scenario: Scenario, params: GrainParameters, plan: OutPlan, *, 
     with Interrupts() as interrupts:
         comm = mpi_comm()
         rank, ranks = comm.Get_rank(), comm.Get_size()
+        # every rank has finished its read-only check_out before rank 0 changes the folder (a
+        # broadcast alone does not wait for the other ranks; matters where MPI started earlier,
+        # e.g. several runs from one MPI program)
+        comm.Barrier()
         plan = comm.bcast(plan, root=0)
         folder = plan.path
         lock = resolved = problem = None
