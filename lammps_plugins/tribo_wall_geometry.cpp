@@ -195,7 +195,7 @@ long long lattice_cell_key(const double *p, double s)
 /* ---------------------------------------------------------------------- */
 
 namespace {
-void fill_contact(const WallCylinder &cyl, const double *x, int part, const WallPoint &p, WallContact &c)
+void fill_contact(const double *x, int part, const WallPoint &p, WallContact &c)
 {
   c.h = p.h;
   c.part = part;
@@ -203,7 +203,6 @@ void fill_contact(const WallCylinder &cyl, const double *x, int part, const Wall
     c.n[d] = p.n[d];
     c.at[d] = x[d] - p.h * p.n[d];
   }
-  (void) cyl;
 }
 }    // namespace
 
@@ -218,7 +217,7 @@ int CylinderSurface::touching(const double *x, double r, WallContact *c)
   for (int part = 0; part < NPART; part++) {
     WallPoint p;
     if (!wall_point(cyl, part, x, p) || p.h >= r) continue;
-    fill_contact(cyl, x, part, p, c[n++]);
+    fill_contact(x, part, p, c[n++]);
   }
   return n;
 }
@@ -228,7 +227,7 @@ bool CylinderSurface::nearest(const double *x, double reach, WallContact &c)
   WallPoint p;
   const int part = nearest_wall_point(cyl, x, p);
   if (part < 0 || p.h >= reach) return false;
-  fill_contact(cyl, x, part, p, c);
+  fill_contact(x, part, p, c);
   return true;
 }
 
