@@ -25,10 +25,17 @@ def read_bookkeeping(run_dir: str | os.PathLike) -> dict:
 
 
 def wall_summary(run_dir: str | os.PathLike) -> dict:
-    """summary.json entries of a run with a charged wall: net charge of the grains and of the wall."""
+    """summary.json entries of a run with a charged wall: net charge of the grains and of the wall
+    (all its parts)."""
     book = read_bookkeeping(run_dir)
-    return {
+    out = {
         "Q_net_grains": float(book["Q_grains"]),
         "Q_net_wall": float(book["Q_wall"]),
         "transfers_grain_wall": int(book["transfers_grain_wall"]),
     }
+    # charged end walls too (the 3D drum with end walls): Q_net_wall and transfers_grain_wall are
+    # the sums, each wall's own share as Q_net_wall_<name>, transfers_grain_wall_<name>
+    for name, wall in book.get("walls", {}).items():
+        out[f"Q_net_wall_{name}"] = float(wall["Q"])
+        out[f"transfers_grain_wall_{name}"] = int(wall["transfers"])
+    return out

@@ -12,13 +12,16 @@ from .config import DrumParameters
 from .datafile import write_sphere_data
 from .tribo import tribo_context
 from .timing import steps
-from .wall import wall_context
+from .wall import end_walls_context
 
 TEMPLATE = "drum.lmp.j2"
 DECK_NAME = "in.drum.lmp"
 DATA_FILE = "initial.data"
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz"
+# the 3D drum's end walls at x = -+W/2 as (name, region) of templates/drum.lmp.j2: charged region
+# walls when the drum's wall is charged (driver/wall.py end_walls_context)
+END_WALLS = [("end_lo", "drum_end_lo"), ("end_hi", "drum_end_hi")]
 DECK_VALUES_FILE = files.DECK_VALUES  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
 
 
@@ -52,7 +55,7 @@ def context(params: DrumParameters) -> dict:
     return {
         **d,
         **tribo,
-        **wall_context(p),
+        **end_walls_context(p, END_WALLS if axis_3d and p.ends != "periodic" else []),
         "scenario": "drum",
         "title": f"Rotating drum, {p.dimension}D, {p.n_grains} grains, {p.omega_rpm:g} rpm, Bo = {p.bond:g}"
                  + (f", tribocharging p = {p.p:g}" if p.tribo else ""),

@@ -11,6 +11,7 @@ from typing import Any
 from .tribo import coulomb_law
 
 WALL_FILE = "wall_charge.dat"
+END_WALLS_FILE = "wall_ends_charge.dat"  # the drum's charged end walls (fix wall_ends)
 FINAL_FILE = "wall_final.json"
 
 
@@ -31,9 +32,10 @@ def wall_context(params) -> dict[str, Any]:
     """Variables of templates/wall.j2 (wall_charged False: no charged wall)."""
     charged = bool(getattr(params, "tribo", False)) and params.wall != "none"
     if not charged:
-        return {"wall_charged": False}
+        return {"wall_charged": False, "end_walls_charged": False}
     return {
         "wall_charged": True,
+        "end_walls_charged": False,  # a scenario with charged end walls sets it (end_walls_context)
         "wall": params.wall,
         "p_D": params.p_D,
         "wall_patch_area_used": wall_patch_area(params),
@@ -42,6 +44,20 @@ def wall_context(params) -> dict[str, Any]:
         "wall_file": WALL_FILE,
         "final_file": FINAL_FILE,
     }
+
+
+def end_walls_context(params, end_walls: list[tuple[str, str]]) -> dict[str, Any]:
+    """wall_context() and, when the wall is charged and the container has flat end walls
+    `end_walls` ((name, region) pairs, e.g. the 3D drum's with ends = frictional / frictionless),
+    the variables of templates/wall.j2 tribo_end_walls(): each end wall is a charged region wall
+    of the same material, fix wall_NAME, patch seed patch_seed + its 1-based index."""
+    out = wall_context(params)
+    if not (out["wall_charged"] and end_walls):
+        return out
+    return {**out, "end_walls_charged": True, "end_walls_file": END_WALLS_FILE,
+            "end_walls": [{"name": name, "region": region, "seed_offset": k}
+                          for k, (name, region) in enumerate(end_walls, start=1)],
+            "wall_region_style": wall_coulomb_style(params)}
 
 
 def region_walls_context(params, walls: list[tuple[str, str]]) -> dict[str, Any]:

@@ -483,3 +483,110 @@ def test_tribo_wall_drum_run_on_two_ranks(driver_cli, tmp_path):
     assert s["transfers_grain_wall"] > 50
     assert s["Q_net_grains"] < 0 and s["Q_net_wall"] == -s["Q_net_grains"]
     assert s["Q_net"] == pytest.approx(s["Q_net_grains"], rel=1e-12)
+
+
+# ------------------------------------------------------------- the drum's charged end walls
+
+def test_charged_drum_end_walls_deck():
+    from driver import drum
+    from driver.render import render
+    from driver.run import deck_commands
+
+    commands = deck_commands(render(drum.TEMPLATE, drum.context(drum_preset(ends="frictionless"))))
+    ends = [c for c in commands if "tribo/wall" in c and "region" in c.split()]
+    # one charged region wall per end wall, the wall's material and its own patch seed
+    assert [c.split()[1] for c in ends] == ["wall_end_lo", "wall_end_hi"]
+    for c, region, k in zip(ends, ("drum_end_lo", "drum_end_hi"), (1, 2)):
+        assert f"region {region} " in c and "pD ${p_D}" in c and "type insulating" in c
+        assert f"seed $(v_patch_seed+{k})" in c
+    planes = [c for c in commands if c.startswith("region") and "plane" in c]
+    assert len(planes) == 2 and all("rotate v_theta" in c for c in planes)
+    assert any(c.startswith("fix end_walls") or c.split()[:2] == ["fix", "end_walls"] for c in commands)
+    # periodic ends (no end walls), or an uncharged drum: no end-wall fix
+    for overrides in (dict(ends="periodic"), dict(ends="frictional", wall="none")):
+        deck = render(drum.TEMPLATE, drum.context(drum_preset(**overrides)))
+        assert "wall_end_lo" not in deck and "wall_ends_charge.dat" not in deck
+
+
+@pytest.fixture(scope="module")
+def end_wall_runs(tmp_path_factory):
+    """The tribo-wall drum with frictional end walls, a short run on 1 and on 2 ranks."""
+    from conftest import run_driver
+
+    out = {}
+    for nprocs in (1, 2):
+        folder = tmp_path_factory.mktemp(f"ends{nprocs}")
+        proc = run_driver(["drum", "--preset", "tribo-wall", "--set", "ends=frictional", "--set", "settle_time=0.05",
+                           "--set", "run_time=0.2", "--set", "transient_time=0.05", "--set", "dump_interval=0.05",
+                           "--out", str(folder / "run"), "--quiet"], folder, nprocs=nprocs)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        out[nprocs] = folder / "run"
+    return out
+
+
+def test_drum_end_walls_charge_with_exact_bookkeeping(end_wall_runs):
+    for nprocs, run in end_wall_runs.items():
+        book = json.loads((run / "wall_final.json").read_text())
+        s = json.loads((run / "summary.json").read_text())
+        walls = book["walls"]
+        assert sorted(walls) == ["end_hi", "end_lo", "side"]
+        # grains touching each end wall exchanged charge with it (p = 0.3 < p_D = 0.7: the walls
+        # end positive, the grains negative)
+        assert walls["end_lo"]["transfers"] > 20 and walls["end_hi"]["transfers"] > 20
+        assert walls["end_lo"]["Q"] > 0 and walls["end_hi"]["Q"] > 0
+        # insulating walls: what the grains lost, the three walls hold, exactly (integer counts)
+        assert book["Q_wall"] == -book["Q_grains"]
+        assert sum(w["Q"] for w in walls.values()) == pytest.approx(book["Q_wall"], rel=1e-12)
+        assert book["transfers_grain_wall"] == sum(w["transfers"] for w in walls.values())
+        assert s["Q_net_wall"] == -s["Q_net_grains"] and s["Q_net_grains"] < 0
+        assert s["transfers_grain_wall_end_lo"] == walls["end_lo"]["transfers"]
+        assert s["Q_net_wall_end_hi"] == pytest.approx(walls["end_hi"]["Q"], rel=1e-15)
+        # the end walls' log: step, then (Q, transfers) per end wall, ending where the bookkeeping does
+        last = [float(v) for v in (run / "wall_ends_charge.dat").read_text().splitlines()[-1].split()]
+        assert len(last) == 5 and last[2] <= walls["end_lo"]["transfers"]
+
+
+def end_walls_deck() -> str:
+    """drum_deck with the cylinder's caps given as two charged region walls (plane regions turning
+    with the drum, one fix tribo/wall each) instead of the cylinder's own cap patches."""
+    deck = drum_deck(p=0.3, pD=0.7).replace("tribo/wall tp cylinder x 0 0 3.0 -1.5 1.5", "tribo/wall tp cylinder x 0 0 3.0 INF INF")
+    return deck.replace("fix dw all", """region end_lo plane -1.5 0 0 1 0 0 side in units box rotate v_theta 0 0 0 1 0 0
+region end_hi plane 1.5 0 0 -1 0 0 side in units box rotate v_theta 0 0 0 1 0 0
+fix te_lo all tribo/wall tp region end_lo pD 0.7 patch_area 0.4 type insulating seed 4
+fix te_hi all tribo/wall tp region end_hi pD 0.7 patch_area 0.4 type insulating seed 5
+fix dw all""")
+
+
+END_WALLS_PARALLEL = """
+import json, sys
+from mpi4py import MPI
+sys.path.insert(0, TESTS)
+from driver.lammps_env import new_lammps
+from test_tribo_wall import end_walls_deck
+from tribo_common import COL_PATCH0, gather_state
+comm = MPI.COMM_WORLD
+lmp = new_lammps(["-log", "none", "-screen", "none"], comm=comm)
+lmp.commands_string(end_walls_deck())
+lmp.command("run 2000")
+ids, arr = gather_state(lmp, comm)
+out = {f: [lmp.extract_fix(f, 0, 1, k) for k in range(4)] for f in ("tw", "te_lo", "te_hi")}
+out["charges"] = arr[:, COL_PATCH0:COL_PATCH0 + 8].tolist()
+if comm.rank == 0:
+    json.dump(out, open("result.json", "w"))
+"""
+
+
+def test_end_walls_as_region_walls_same_transfers_on_1_and_2_ranks(mpi_python, tmp_path):
+    from pathlib import Path
+    code = END_WALLS_PARALLEL.replace("TESTS", repr(str(Path(__file__).parent)))
+    res = []
+    for nprocs in (1, 2):
+        mpi_python(code, nprocs=nprocs)
+        res.append(json.loads((tmp_path / "result.json").read_text()))
+    side, lo, hi = (res[0][f] for f in ("tw", "te_lo", "te_hi"))
+    assert lo[W_NTRANSFER] > 5 and hi[W_NTRANSFER] > 5            # grains charged at both end walls
+    # grain + all three walls: exactly 0 (every fix reports the same grain charge)
+    assert side[W_QGRAIN] == lo[W_QGRAIN] == hi[W_QGRAIN] < 0
+    assert side[W_QWALL] + lo[W_QWALL] + hi[W_QWALL] == pytest.approx(-side[W_QGRAIN], abs=1e-15)
+    assert np.sum(res[0]["charges"]) * 1.0 == pytest.approx(side[W_QGRAIN], abs=1e-12)
+    assert res[0] == res[1]
