@@ -515,13 +515,15 @@ void FixTriboWall::image_forces()
   const int *mask = atom->mask;
   std::vector<double> xa, qa;
   for (int i = 0; i < atom->nlocal; i++) {
-    if (!(mask[i] & groupbit) || tribo->grain_patches(i).n == 0) continue;
+    if (!(mask[i] & groupbit)) continue;
+    const GrainPatches grain = tribo->grain_patches(i);    // one view per grain (a virtual call)
+    if (grain.n == 0) continue;
     const double rc = cutoff_of(radius[i]), eps2 = soften2_of(radius[i]);
     kernel.eps = std::sqrt(eps2);
     WallContact pc;
     // every patch is at least h_centre - R from the wall: skip grains whose images are all beyond r_cut
     if (!surface->nearest(x[i], 0.5 * rc + radius[i], pc)) continue;
-    charged_patches(i, xa, qa);
+    charged_patches(i, grain, xa, qa);
     for (size_t a = 0; a < qa.size(); a++) {
       WallContact p;
       // point charges: a patch at or beyond the wall (overlap) has no image outside the metal
@@ -540,12 +542,13 @@ void FixTriboWall::image_forces()
   }
 }
 
-// world positions (xa, 3 per patch) and charges (qa) of the charged patches of grain i
-void FixTriboWall::charged_patches(int i, std::vector<double> &xa, std::vector<double> &qa) const
+// world positions (xa, 3 per patch) and charges (qa) of the charged patches of grain i, whose
+// view is `grain`
+void FixTriboWall::charged_patches(int i, const GrainPatches &grain, std::vector<double> &xa,
+                                   std::vector<double> &qa) const
 {
   double **x = atom->x;
   const double ri = atom->radius[i];
-  const GrainPatches grain = tribo->grain_patches(i);
   const double dq = tribo->charging_rule().dq;
   xa.clear();
   qa.clear();
@@ -577,9 +580,14 @@ void FixTriboWall::wall_patch_forces()
   double **x = atom->x;
   const double *radius = atom->radius;
   const int *mask = atom->mask;
+  // the grains' patch views, taken once per grain (a virtual call each): n = 0 outside the group
+  const int nlocal = atom->nlocal;
+  std::vector<GrainPatches> grains(nlocal);
   double reach = 0.0;
-  for (int i = 0; i < atom->nlocal; i++)
-    if ((mask[i] & groupbit) && tribo->grain_patches(i).n > 0) reach = std::max(reach, cutoff_of(radius[i]) + radius[i]);
+  for (int i = 0; i < nlocal; i++) {
+    grains[i] = (mask[i] & groupbit) ? tribo->grain_patches(i) : GrainPatches{0, nullptr, nullptr, nullptr, nullptr};
+    if (grains[i].n > 0) reach = std::max(reach, cutoff_of(radius[i]) + radius[i]);
+  }
   if (reach == 0.0) return;
 
   // grid over the bounding box of the charged wall patches
@@ -614,8 +622,8 @@ void FixTriboWall::wall_patch_forces()
   }
 
   std::vector<double> xa, qa;
-  for (int i = 0; i < atom->nlocal; i++) {
-    if (!(mask[i] & groupbit) || tribo->grain_patches(i).n == 0) continue;
+  for (int i = 0; i < nlocal; i++) {
+    if (grains[i].n == 0) continue;
     const double rc = cutoff_of(radius[i]), rc2 = rc * rc, eps2 = soften2_of(radius[i]);
     kernel.eps = std::sqrt(eps2);
     const double ri = rc + radius[i];
@@ -629,7 +637,7 @@ void FixTriboWall::wall_patch_forces()
       chi[d] = std::min(chi[d], nc[d] - 1);
     }
     if (outside) continue;
-    charged_patches(i, xa, qa);
+    charged_patches(i, grains[i], xa, qa);
     if (qa.empty()) continue;
     for (int cz = clo[2]; cz <= chi[2]; cz++)
       for (int cy = clo[1]; cy <= chi[1]; cy++)

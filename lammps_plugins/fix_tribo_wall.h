@@ -101,7 +101,8 @@ class FixTriboWall : public Fix {
   double cutoff_of(double radius) const;
   double soften2_of(double radius) const;
   void add_patch_force(int i, const double *xa, const double *f);
-  void charged_patches(int i, std::vector<double> &xa, std::vector<double> &qa) const;
+  void charged_patches(int i, const TriboDEM::GrainPatches &grain, std::vector<double> &xa,
+                       std::vector<double> &qa) const;
 };
 
 }    // namespace LAMMPS_NS

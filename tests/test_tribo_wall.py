@@ -14,57 +14,9 @@ import numpy as np
 import pytest
 
 from tribo_common import COL_PATCH0, COL_QUAT, generate, quat_to_matrix
-
-GRAN = "hooke 2000 0.3 tangential linear_history 571 0.3 0.5 damping mass_velocity"
-DRUM_R = 3.0
-# global vector of fix tribo/wall (0-based)
-W_QWALL, W_QGRAIN, W_QSUM, W_NTRANSFER, W_NCONTACT, W_NPATCH, W_AREA, W_FX = range(8)
-
-
-def grain_lattice(spacing=1.07, rmax=2.45, jitter=0.04, seed=7):
-    """create_atoms single commands of a jittered lattice inside the drum: the same grains on
-    any number of ranks (create_atoms random is not decomposition independent)."""
-    rng = np.random.default_rng(seed)
-    lines = []
-    for x in (-0.56, 0.56):
-        for y in np.arange(-3, 4) * spacing:
-            for z in np.arange(-3, 4) * spacing:
-                if np.hypot(y, z) <= rmax:
-                    d = rng.uniform(-jitter, jitter, 3)
-                    lines.append(f"create_atoms 1 single {x + d[0]:.6f} {y + d[1]:.6f} {z + d[2]:.6f}")
-    return "\n".join(lines)
-
-
-def drum_deck(*, p=0.0, pD=1.0, wall="insulating", extra="", seed=5):
-    """A closed drum (lj units: radius 3, length 3, 1-diameter grains) turning at 2 rad/s
-    under gravity; fix wall/gran/region on the same cylinder keeps the mechanics."""
-    return f"""
-units lj
-atom_style sphere
-boundary f f f
-comm_modify vel yes
-region box block -2 2 -3.5 3.5 -3.5 3.5
-create_box 1 box
-{grain_lattice()}
-set type 1 diameter 1.0
-set type 1 density 1.0
-pair_style hybrid/overlay granular coul/patch tp
-pair_coeff * * granular {GRAN}
-pair_coeff * * coul/patch
-timestep 0.002
-variable theta equal 4.0*time
-region drum cylinder x 0 0 {DRUM_R} -1.5 1.5 side in units box rotate v_theta 0 0 0 1 0 0
-fix tp all tribo/patch npatch 8 p {p} seed {seed} dq 0.002
-fix tw all tribo/wall tp cylinder x 0 0 {DRUM_R} -1.5 1.5 pD {pD} patch_area 0.4 type {wall} rotate v_theta seed 3 {extra}
-fix dw all wall/gran/region granular {GRAN} region drum
-fix g all gravity 1.0 vector 0 0 -1
-fix nve all nve/sphere
-thermo_modify norm no
-"""
-
-
-def wvec(lmp, k):
-    return lmp.extract_fix("tw", 0, 1, k)
+from wall_common import (DRUM_R, GRAN, KE_SI, W_AREA, W_FX, W_NCONTACT, W_NPATCH, W_NTRANSFER, W_QGRAIN,  # noqa: F401
+                         W_QSUM, W_QWALL, check_flat_image_force, drum_deck, image_expectation, patch_below_wall,
+                         patch_state, single_grain_deck, wvec)
 
 
 # ------------------------------------------------------------- sign rule and bookkeeping
@@ -167,60 +119,11 @@ def test_wall_patches_turn_with_the_wall(lmp):
 
 # ------------------------------------------------------------- image charges
 
-KE_SI = 8.9875517923e9
-
-
-def single_grain_deck(pos, wall_args, *, seed=3, q=0.01, radius=0.5):
-    """One grain with one saturated patch (charge +-10 q) in a closed cylinder x 0 0 4 -4 4."""
-    return f"""
-units lj
-atom_style sphere
-boundary f f f
-comm_modify vel yes
-region box block -5 5 -5 5 -5 5
-create_box 1 box
-create_atoms 1 single {pos[0]} {pos[1]} {pos[2]}
-set type 1 diameter {2 * radius}
-set type 1 density 1.0
-pair_style granular
-pair_coeff * * {GRAN}
-fix tp all tribo/patch npatch 1 p 0.5 seed {seed} dq {q} qmax_count 10 presaturate yes electrostatics no
-fix tw all tribo/wall tp cylinder x 0 0 4 -4 4 pD 0.5 patch_area 0.5 type grounded {wall_args}
-"""
-
-
-def patch_state(lmp):
-    arr = lmp.numpy.extract_fix("tp", 1, 2)[:1]
-    x = lmp.numpy.extract_atom("x")[:1][0].copy()
-    qpatch = arr[0, COL_PATCH0]
-    rot = quat_to_matrix(arr[0, COL_QUAT])
-    return x, qpatch, rot
-
-
-def image_expectation(xa, q, ke, normal, h):
-    """k_e q (-q) (r - r_img)/|r - r_img|^3 with r_img = r - 2 h n: k_e q^2/(2h)^2 towards the wall."""
-    return -ke * q * q / (2 * h) ** 2 * normal
-
-
 @pytest.mark.parametrize("gap", [0.3, 0.7])
 def test_image_force_flat_cap(lmp, gap):
-    radius, seed = 0.5, 3
-    g = generate(seed, 1, 1)[1][0]
-    # the patch sits at x + R g; place it `gap` above the lo cap (x = -4), far from the side
-    pos = np.array([-4.0 + gap - radius * g[0], 0.2, -0.1])
-    lmp.commands_string(single_grain_deck(pos, "rcut 2.0"))
-    lmp.command("run 0")
-    x, q, rot = patch_state(lmp)
-    xa = x + radius * rot @ g
-    h = xa[0] + 4.0
-    assert h == pytest.approx(gap)
-    fexp = image_expectation(xa, q, 1.0, np.array([1.0, 0, 0]), h)
-    f = lmp.numpy.extract_atom("f")[0]
-    t = lmp.numpy.extract_atom("torque")[0]
-    assert abs(q) == pytest.approx(0.1)
-    assert np.allclose(f, fexp, rtol=1e-12, atol=0)
-    assert fexp[0] < 0                                   # attraction towards the cap at x = -4
-    assert np.allclose(t, np.cross(xa - x, fexp), rtol=1e-11, atol=1e-18)
+    # the patch `gap` above the lo cap (x = -4), far from the side
+    pos = patch_below_wall(0, -4.0, gap, (0.2, -0.1))
+    fexp = check_flat_image_force(lmp, single_grain_deck(pos, "rcut 2.0"), 0, -4.0, gap)
     assert np.allclose([wvec(lmp, W_FX + k) for k in range(3)], fexp, rtol=1e-12)
 
 
@@ -353,7 +256,7 @@ import numpy as np
 from driver.lammps_env import new_lammps
 import sys
 sys.path.insert(0, TESTS)
-from test_tribo_wall import drum_deck
+from wall_common import drum_deck
 from tribo_common import COL_PATCH0, gather_state
 comm = MPI.COMM_WORLD
 lmp = new_lammps(["-log", "none", "-screen", "none"], comm=comm)

@@ -15,15 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from lammps_plugins.patch_physics import contact_attempt, physics
-from test_tribo_wall import GRAN, drum_deck, image_expectation, patch_state, single_grain_deck
-from tribo_common import COL_PATCH0, generate
+from tribo_common import COL_PATCH0
+from wall_common import (GRAN, W_NPATCH, W_NTRANSFER, W_QGRAIN, W_QSUM, W_QWALL, check_flat_image_force,
+                         patch_below_wall, poured_deck, single_grain_deck, wvec)
 
 ONSET, EVERY_STEP = 0, 1
-W_QWALL, W_QGRAIN, W_QSUM, W_NTRANSFER, W_NCONTACT, W_NPATCH, W_AREA, W_FX = range(8)
-
-
-def wvec(lmp, k):
-    return lmp.extract_fix("tw", 0, 1, k)
 
 
 # ------------------------------------------------------------- the contact model, both contact types
@@ -121,59 +117,13 @@ def test_region_cylinder_images_equal_the_builtin_cylinder(lmp, pos):
 
 @pytest.mark.parametrize("gap", [0.3, 0.7])
 def test_image_force_on_a_block_face(lmp, gap):
-    radius, seed = 0.5, 3
-    g = generate(seed, 1, 1)[1][0]
-    pos = np.array([0.2, -0.1, -4.0 + gap - radius * g[2]])      # the patch `gap` above the floor z = -4
+    pos = patch_below_wall(2, -4.0, gap, (0.2, -0.1))      # the patch `gap` above the floor z = -4
     deck = single_grain_deck(pos, "rcut 2.0").replace("cylinder x 0 0 4 -4 4", "region room")
     deck = deck.replace("fix tw", "region room block -4 4 -4 4 -4 4 side in units box\nfix tw")
-    lmp.commands_string(deck)
-    lmp.command("run 0")
-    x, q, rot = patch_state(lmp)
-    xa = x + radius * rot @ g
-    h = xa[2] + 4.0
-    assert h == pytest.approx(gap)
-    fexp = image_expectation(xa, q, 1.0, np.array([0.0, 0.0, 1.0]), h)
-    assert fexp[2] < 0
-    assert np.allclose(lmp.numpy.extract_atom("f")[0], fexp, rtol=1e-12, atol=0)
-    assert np.allclose(lmp.numpy.extract_atom("torque")[0], np.cross(xa - x, fexp), rtol=1e-11, atol=1e-18)
+    check_flat_image_force(lmp, deck, 2, -4.0, gap)
 
 
 # ------------------------------------------------------------- bookkeeping on block and cone walls
-
-def poured_deck(region: str, wall: str, *, p=0.0, pD=1.0) -> str:
-    """Grains on a jittered lattice falling under gravity into a region container whose wall
-    carries patches (fix wall/gran/region on the same region)."""
-    rng = np.random.default_rng(3)
-    atoms = []
-    for x in np.arange(-1.6, 1.7, 1.1):
-        for y in np.arange(-1.6, 1.7, 1.1):
-            for z in (0.4, 1.5):
-                d = rng.uniform(-0.04, 0.04, 3)
-                atoms.append(f"create_atoms 1 single {x + d[0]:.5f} {y + d[1]:.5f} {z + d[2]:.5f}")
-    atoms = "\n".join(atoms)
-    return f"""
-units lj
-atom_style sphere
-boundary f f f
-comm_modify vel yes
-region box block -4.5 4.5 -4.5 4.5 -4.5 4.5
-create_box 1 box
-{atoms}
-set type 1 diameter 1.0
-set type 1 density 1.0
-pair_style hybrid/overlay granular coul/patch tp
-pair_coeff * * granular {GRAN}
-pair_coeff * * coul/patch
-timestep 0.002
-{region}
-fix tp all tribo/patch npatch 8 p {p} seed 5 dq 0.002
-fix tw all tribo/wall tp region wall pD {pD} patch_area 0.4 type {wall} seed 3 soften/radius 0.5
-fix dw all wall/gran/region granular {GRAN} region wall
-fix g all gravity 1.0 vector 0 0 -1
-fix nve all nve/sphere
-thermo_modify norm no
-"""
-
 
 REGIONS = {
     # a box tumbling about x (a moving region: its patches turn with it)
@@ -206,7 +156,7 @@ import json, sys
 from mpi4py import MPI
 sys.path.insert(0, TESTS)
 from driver.lammps_env import new_lammps
-from test_tribo_wall import drum_deck
+from wall_common import drum_deck
 from tribo_common import COL_PATCH0, gather_state
 comm = MPI.COMM_WORLD
 lmp = new_lammps(["-log", "none", "-screen", "none"], comm=comm)
