@@ -73,8 +73,11 @@ class Scenario(Generic[P]):
         give a result; ConfigError else. The one validation path of the command line and of studies."""
         from .config import build
 
+        from .tribo import check_coulomb
+
         params = build(self.schema, *layers).resolved()
         check_run(self, params, analysis=analysis)
+        check_coulomb(params)  # the Coulomb keywords the deck will carry, as the styles parse them
         return params
 
     def deck_path(self, folder: Path) -> Path:

@@ -37,6 +37,54 @@ def coulomb_law(params) -> str:
     return f"cutoff {params.screening}"
 
 
+def pair_coulomb_keywords(params, absolute_cutoff: bool = False) -> str:
+    """The Coulomb keywords of pair coul/patch (law, cut-off, softening; tribo_context)."""
+    cutoff = (f"rcut {params.coulomb_cutoff * 2 * params.radius:.12g}" if absolute_cutoff
+              else f"rcut/diameter {params.coulomb_cutoff:.12g}")
+    keywords = f"{coulomb_law(params)} {cutoff}"
+    if params.patch_softening > 0:
+        keywords += f" soften/radius {params.patch_softening:.12g}"
+    return keywords
+
+
+# the parameters behind each Coulomb keyword the driver renders (for the error message)
+_KEYWORD_PARAMETERS = {"cutoff": "screening, debye_length", "rcut": "coulomb_cutoff, radius",
+                       "rcut/diameter": "coulomb_cutoff"}
+
+
+def check_coulomb_keywords(style: str, keywords: str, softening: str) -> None:
+    """Parse rendered Coulomb `keywords` as the styles do (lammps_plugins.patch_physics.parse_coulomb,
+    the parser of pair coul/patch and fix tribo/wall): ConfigError, one line naming the parameters
+    (`softening`: the one behind soften/radius), when `style` would refuse them."""
+    from lammps_plugins.patch_physics import parse_coulomb
+
+    from .console import ConfigError
+
+    words = keywords.split()
+    k = 0
+    while k < len(words):
+        used, _, message = parse_coulomb(words[k:])
+        if used <= 0:
+            names = _KEYWORD_PARAMETERS.get(words[k], softening)
+            reason = message if used < 0 else f"{words[k]} is not one of its Coulomb keywords"
+            raise ConfigError(f"{names}: {style} would refuse its keywords '{keywords}': {reason}")
+        k += used
+
+
+def check_coulomb(params) -> None:
+    """Every Coulomb keyword string the driver renders for this run (pair coul/patch; fix
+    tribo/wall when the wall is charged), checked by check_coulomb_keywords before anything is
+    written."""
+    if not getattr(params, "tribo", False):
+        return
+    from .wall import wall_coulomb_style
+
+    absolute = getattr(params, "scenario", None) == "recoater"
+    check_coulomb_keywords("pair coul/patch", pair_coulomb_keywords(params, absolute), "patch_softening")
+    if getattr(params, "wall", "none") != "none":
+        check_coulomb_keywords("fix tribo/wall", wall_coulomb_style(params), "wall_softening")
+
+
 def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
     """Variables of the `tribo` parts of templates/base.lmp.j2 (tribo False for plain decks).
 
@@ -48,12 +96,7 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
     counts = patch_counts(params)
     # the counts are deck variables (n_patches, n_patches_2: base.lmp.j2)
     spec = "npatch ${n_patches}" if len(counts) == 1 else "npatch/type 1 ${n_patches} npatch/type 2 ${n_patches_2}"
-    style = coulomb_law(params)
-    cutoff = (f"rcut {params.coulomb_cutoff * 2 * params.radius:.12g}" if absolute_cutoff
-              else f"rcut/diameter {params.coulomb_cutoff:.12g}")
-    coulomb_style = f"{style} {cutoff}"
-    if params.patch_softening > 0:
-        coulomb_style += f" soften/radius {params.patch_softening:.12g}"
+    coulomb_style = pair_coulomb_keywords(params, absolute_cutoff)
     coulomb_style += " every ${coulomb_every}"  # the deck variable coulomb_every (base.lmp.j2)
     return {
         "tribo": True,

@@ -92,6 +92,13 @@ CASES = [
     (["drum", "--out", "done"], "--out", "out finished"),
     # the command line itself
     (["drum", "--bogus", "mu=1"], "unrecognized arguments", "argument"),
+    # Coulomb keywords the styles would refuse (checked by their own parser, parse_coulomb): a
+    # screening length or softening that underflows to a subnormal number in the deck
+    (["drum", "--preset", "tribo-mono", "--set", "screening=screened", "--set", "debye_length=1e-320"],
+     "debye_length", "coulomb keywords"),
+    (["drum", "--preset", "tribo-mono", "--set", "patch_softening=1e-320"], "patch_softening", ""),
+    (["drum", "--preset", "tribo-wall", "--set", "wall_softening=1e-320"], "wall_softening", ""),
+    (["recoater", "--preset", "tribo", "--set", "wall_softening=1e-320"], "wall_softening", ""),
 ]
 
 
