@@ -13,6 +13,7 @@ from .tribo import coulomb_law
 WALL_FILE = "wall_charge.dat"
 END_WALLS_FILE = "wall_ends_charge.dat"  # the drum's charged end walls (fix wall_ends)
 FINAL_FILE = "wall_final.json"
+DECK_SOFTENING = "${wall_softening}"  # the deck variable of the wall forces' softening (templates/wall.j2)
 
 
 def wall_patch_area(params) -> float:
@@ -40,7 +41,9 @@ def wall_context(params) -> dict[str, Any]:
         "p_D": params.p_D,
         "wall_patch_area_used": wall_patch_area(params),
         "wall_patch_area_given": params.wall_patch_area,  # None: the deck derives it from R and n_patches
-        "wall_coulomb_style": wall_coulomb_style(params),
+        "wall_softening": params.wall_softening,
+        # every charged wall's fix reads its softening from the deck variable wall_softening
+        "wall_coulomb_style": wall_coulomb_style(params, softening=DECK_SOFTENING),
         "wall_file": WALL_FILE,
         "final_file": FINAL_FILE,
     }
@@ -56,15 +59,13 @@ def end_walls_context(params, end_walls: list[tuple[str, str]]) -> dict[str, Any
         return out
     return {**out, "end_walls_charged": True, "end_walls_file": END_WALLS_FILE,
             "end_walls": [{"name": name, "region": region, "seed_offset": k}
-                          for k, (name, region) in enumerate(end_walls, start=1)],
-            "wall_region_style": wall_coulomb_style(params)}
+                          for k, (name, region) in enumerate(end_walls, start=1)]}
 
 
 def region_walls_context(params, walls: list[tuple[str, str]]) -> dict[str, Any]:
     """Variables of templates/wall.j2 tribo_region_walls(): wall_context() and, when the walls are
     charged, `region_walls`, one dict per (name, region) of `walls` (fix wall_NAME on region
-    REGION, patch seed patch_seed + its 1-based index), and the fixes' Coulomb keywords with the
-    deck variable wall_softening. Not charged: region_walls is empty."""
+    REGION, patch seed patch_seed + its 1-based index). Not charged: region_walls is empty."""
     out = wall_context(params)
     if not out["wall_charged"]:
         return {**out, "region_walls": []}
@@ -72,6 +73,4 @@ def region_walls_context(params, walls: list[tuple[str, str]]) -> dict[str, Any]
         **out,
         "region_walls": [{"name": name, "region": region, "seed_offset": k}
                           for k, (name, region) in enumerate(walls, start=1)],
-        "wall_softening": params.wall_softening,
-        "wall_region_style": wall_coulomb_style(params, softening="${wall_softening}"),
     }
