@@ -31,7 +31,6 @@ from .dump import DrumDumpReader
 CHARGE_FILE = "charge.dat"
 MULTIRATE_FILE = "coulomb_multirate.dat"
 PATCH_FILE = "patches.lammpstrj"
-D0_FACTOR = 0.5          # fix tribo/patch default d0 (the decks do not change it)
 SATURATED_FRACTION = 0.95  # saturation time: |Q| first reaches this fraction of its final value
 
 
@@ -136,9 +135,10 @@ class PatchState(AnalysisBase):
         gens = np.full((len(atoms), n_max, 3), np.nan)
         donor = np.zeros((len(atoms), n_max), dtype=bool)
         seed, p, dim = patch_seed(self.params), float(self.params["p"]), int(self.params["dimension"])
+        d0 = float(self.params["d0_factor"])  # the generators' spacing the run used (driver/tribo.py)
         for row, (tag, key, typ) in enumerate(zip(atoms.ids, keys, atoms.types.astype(int))):
             n = self.counts[typ]
-            status, g, d = generate(seed, int(key), n, dim=dim, d0_factor=D0_FACTOR, p=p)
+            status, g, d = generate(seed, int(key), n, dim=dim, d0_factor=d0, p=p)
             if status != 0:
                 raise RuntimeError(f"patch regeneration failed for grain {tag} (key {key}, status {status})")
             gens[row, :n], donor[row, :n] = g, d.astype(bool)

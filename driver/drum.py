@@ -10,7 +10,7 @@ import numpy as np
 from . import files, geometry
 from .config import DrumParameters
 from .datafile import write_sphere_data
-from .tribo import tribo_context
+from .tribo import tribo_context, tribo_derived
 from .timing import steps
 from .wall import end_walls_context
 
@@ -43,6 +43,7 @@ def derived(params: DrumParameters) -> dict:
         "reference_mass": reference_mass,
         "cohesion_force": params.bond * reference_mass * params.gravity,
         "froude": params.omega**2 * params.drum_radius / params.gravity,
+        **tribo_derived(params),
     }
 
 

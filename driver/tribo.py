@@ -11,6 +11,10 @@ import numpy as np
 CHARGE_FILE = "charge.dat"
 MULTIRATE_FILE = "coulomb_multirate.dat"    # coulomb_every > 1: staleness of the held forces
 PATCH_FILE = "patches.lammpstrj"
+# minimum great-circle spacing of a grain's patch generators, as a fraction of the mean spacing
+# (fix tribo/patch `d0`, docs/fix_tribo_patch.md; its default): the deck's patch_d0, in params.json as
+# d0_factor, so the analysis regenerates the patches as the run made them
+D0_FACTOR = 0.5
 
 
 def lammps_round(value: float) -> int:
@@ -110,6 +114,7 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
             "dq": params.dq,
             "qmax_count": int(round(params.q_max / params.dq)),
             "rule": params.transfer_rule,
+            "d0": D0_FACTOR,
             "seed": params.seed,
         },
         "coulomb_style": coulomb_style,
@@ -118,6 +123,12 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
         "multirate_file": MULTIRATE_FILE,
         "patch_file": PATCH_FILE,
     }
+
+
+def tribo_derived(params) -> dict[str, Any]:
+    """What a tribocharged run's analysis needs of the patch model that the parameters only imply
+    (params.json): d0_factor, the generators' spacing. Empty without tribocharging."""
+    return {"d0_factor": D0_FACTOR} if getattr(params, "tribo", False) else {}
 
 
 def saturation_charge(q_max: float, p: float, n_patches_total: int | float) -> float:
