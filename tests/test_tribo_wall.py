@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from tribo_common import COL_PATCH0, COL_QUAT, generate, quat_to_matrix
-from wall_common import (DRUM_R, GRAN, KE_SI, W_AREA, W_FX, W_NCONTACT, W_NPATCH, W_NTRANSFER, W_QGRAIN,  # noqa: F401
-                         W_QSUM, W_QWALL, check_flat_image_force, drum_deck, image_expectation, patch_below_wall,
+from wall_common import (DRUM_R, GRAN, KE_SI, W_AREA, W_FX, W_NCONTACT, W_NPATCH, W_NTRANSFER, W_QGRAIN,
+                         W_QSUM, W_QWALL, check_flat_image_force, drum_deck, image_expectation, on_1_and_2_ranks, patch_below_wall,
                          patch_state, single_grain_deck, wvec)
 
 
@@ -480,12 +480,7 @@ if comm.rank == 0:
 
 
 def test_end_walls_as_region_walls_same_transfers_on_1_and_2_ranks(mpi_python, tmp_path):
-    from pathlib import Path
-    code = END_WALLS_PARALLEL.replace("TESTS", repr(str(Path(__file__).parent)))
-    res = []
-    for nprocs in (1, 2):
-        mpi_python(code, nprocs=nprocs)
-        res.append(json.loads((tmp_path / "result.json").read_text()))
+    res = on_1_and_2_ranks(mpi_python, tmp_path, END_WALLS_PARALLEL)
     side, lo, hi = (res[0][f] for f in ("tw", "te_lo", "te_hi"))
     assert lo[W_NTRANSFER] > 5 and hi[W_NTRANSFER] > 5            # grains charged at both end walls
     # grain + all three walls: exactly 0 (every fix reports the same grain charge)

@@ -9,15 +9,12 @@ region drum gives the same transfers on 1 and 2 ranks; misuse gets clear errors.
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 from lammps_plugins.patch_physics import contact_attempt, physics
 from tribo_common import COL_PATCH0
-from wall_common import (GRAN, W_NPATCH, W_NTRANSFER, W_QGRAIN, W_QSUM, W_QWALL, check_flat_image_force,
-                         patch_below_wall, poured_deck, single_grain_deck, wvec)
+from wall_common import (GRAN, W_NPATCH, W_NTRANSFER, W_QGRAIN, W_QSUM, W_QWALL, bed_deck, check_flat_image_force,
+                         on_1_and_2_ranks, patch_below_wall, poured_deck, single_grain_deck, wvec)
 
 ONSET, EVERY_STEP = 0, 1
 
@@ -173,11 +170,7 @@ if comm.rank == 0:
 
 
 def test_rotating_region_drum_same_transfers_on_1_and_2_ranks(mpi_python, tmp_path):
-    code = PARALLEL.replace("TESTS", repr(str(Path(__file__).parent)))
-    res = []
-    for nprocs in (1, 2):
-        mpi_python(code, nprocs=nprocs)
-        res.append(json.loads((tmp_path / "result.json").read_text()))
+    res = on_1_and_2_ranks(mpi_python, tmp_path, PARALLEL)
     assert res[0]["ntr"] > 20 and res[0]["qsum"] == 0.0
     assert res[0]["ntr"] == res[1]["ntr"] and res[0]["qwall"] == res[1]["qwall"]
     assert np.array_equal(res[0]["charges"], res[1]["charges"])
@@ -203,35 +196,16 @@ def test_2d_exterior_moving_region_walls(lmp):
     rng = np.random.default_rng(5)
     atoms = "\n".join(f"create_atoms 1 single {x + rng.uniform(-0.03, 0.03):.4f} {y:.4f} 0.0"
                       for x in np.arange(-2.5, 2.6, 1.1) for y in (0.7, 1.8))
-    lmp.commands_string(f"""
-units lj
-dimension 2
-atom_style sphere
-boundary f f p
-comm_modify vel yes
-region box block -4 14 -1 12 -0.5 0.5
-create_box 1 box
-{atoms}
-set type 1 diameter 1.0
-set type 1 density 1.0
-pair_style hybrid/overlay granular coul/patch tp
-pair_coeff * * granular {GRAN}
-pair_coeff * * coul/patch
-timestep 0.002
-variable bx equal 0.5*time
+    lmp.commands_string(bed_deck("-4 14 -1 12 -0.5 0.5", atoms, """variable bx equal 0.5*time
 region floor block -4 14 -1 0 INF INF side out units box
 region blade block -3.8 -3.4 0 3.5 INF INF side out move v_bx NULL NULL units box
 fix tp all tribo/patch npatch 8 p 0.0 seed 5 dq 0.002
 fix wf all tribo/wall tp region floor pD 1.0 patch_area 0.3 type insulating seed 3 soften/radius 0.5
 fix wb all tribo/wall tp region blade pD 1.0 patch_area 0.3 type grounded seed 4 soften/radius 0.5
-fix df all wall/gran/region granular {GRAN} region floor
-fix db all wall/gran/region granular {GRAN} region blade
-fix g all gravity 1.0 vector 0 -1 0
-fix nve all nve/sphere disc
-fix e2d all enforce2d
-thermo_modify norm no
-run 3000
-""")
+fix df all wall/gran/region granular GRAN region floor
+fix db all wall/gran/region granular GRAN region blade""".replace("GRAN", GRAN), dimension=2, gravity="0 -1 0",
+                                 integrate="fix nve all nve/sphere disc\nfix e2d all enforce2d"))
+    lmp.command("run 3000")
     floor = [lmp.extract_fix("wf", 0, 1, k) for k in range(5)]
     blade = [lmp.extract_fix("wb", 0, 1, k) for k in range(5)]
     assert lmp.get_natoms() == 10

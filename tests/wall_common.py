@@ -5,6 +5,9 @@ image-charge check against the formula (docs/model.md, "Charged walls")."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -37,13 +40,26 @@ def lattice_atoms(xs, ys, zs, *, jitter, seed, keep=lambda x, y, z: True, digits
     return "\n".join(lines)
 
 
-def bed_deck(box: str, atoms: str, walls: str) -> str:
+def on_1_and_2_ranks(mpi_python, tmp_path, code: str) -> list:
+    """Run the MPI script `code` (TESTS: this folder; it writes result.json on rank 0) on 1 and
+    on 2 ranks: the two results."""
+    code = code.replace("TESTS", repr(str(Path(__file__).parent)))
+    res = []
+    for nprocs in (1, 2):
+        mpi_python(code, nprocs=nprocs)
+        res.append(json.loads((tmp_path / "result.json").read_text()))
+    return res
+
+
+def bed_deck(box: str, atoms: str, walls: str, *, dimension=3, gravity="0 0 -1",
+             integrate="fix nve all nve/sphere") -> str:
     """A bed of 1-diameter grains (lj units) with 8 patches each, granular and patch Coulomb forces,
-    under gravity -z; `walls`: the regions and wall fixes, given after fix tribo/patch tp."""
+    under gravity (direction `gravity`); `walls`: the regions and wall fixes, given after the time
+    step (and fix tribo/patch tp among them); 2D: a monolayer, periodic in z."""
     return f"""
 units lj
-atom_style sphere
-boundary f f f
+{"dimension 2" + chr(10) if dimension == 2 else ""}atom_style sphere
+boundary f f {"f" if dimension == 3 else "p"}
 comm_modify vel yes
 region box block {box}
 create_box 1 box
@@ -55,8 +71,8 @@ pair_coeff * * granular {GRAN}
 pair_coeff * * coul/patch
 timestep 0.002
 {walls}
-fix g all gravity 1.0 vector 0 0 -1
-fix nve all nve/sphere
+fix g all gravity 1.0 vector {gravity}
+{integrate}
 thermo_modify norm no
 """
 
