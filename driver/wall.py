@@ -41,9 +41,7 @@ def wall_context(params) -> dict[str, Any]:
         "p_D": params.p_D,
         "wall_patch_area_used": wall_patch_area(params),
         "wall_patch_area_given": params.wall_patch_area,  # None: the deck derives it from R and n_patches
-        "wall_softening": params.wall_softening,
-        # every charged wall's fix reads its softening from the deck variable wall_softening
-        "wall_coulomb_style": wall_coulomb_style(params, softening=DECK_SOFTENING),
+        "wall_coulomb_style": wall_coulomb_style(params),
         "wall_file": WALL_FILE,
         "final_file": FINAL_FILE,
     }
@@ -59,13 +57,15 @@ def end_walls_context(params, end_walls: list[tuple[str, str]]) -> dict[str, Any
         return out
     return {**out, "end_walls_charged": True, "end_walls_file": END_WALLS_FILE,
             "end_walls": [{"name": name, "region": region, "seed_offset": k}
-                          for k, (name, region) in enumerate(end_walls, start=1)]}
+                          for k, (name, region) in enumerate(end_walls, start=1)],
+            "wall_region_style": wall_coulomb_style(params)}
 
 
 def region_walls_context(params, walls: list[tuple[str, str]]) -> dict[str, Any]:
     """Variables of templates/wall.j2 tribo_region_walls(): wall_context() and, when the walls are
     charged, `region_walls`, one dict per (name, region) of `walls` (fix wall_NAME on region
-    REGION, patch seed patch_seed + its 1-based index). Not charged: region_walls is empty."""
+    REGION, patch seed patch_seed + its 1-based index), and the fixes' Coulomb keywords with the
+    deck variable wall_softening. Not charged: region_walls is empty."""
     out = wall_context(params)
     if not out["wall_charged"]:
         return {**out, "region_walls": []}
@@ -73,4 +73,7 @@ def region_walls_context(params, walls: list[tuple[str, str]]) -> dict[str, Any]
         **out,
         "region_walls": [{"name": name, "region": region, "seed_offset": k}
                           for k, (name, region) in enumerate(walls, start=1)],
+        "wall_softening": params.wall_softening,
+        # the region walls' fixes read their softening from the deck variable wall_softening
+        "wall_region_style": wall_coulomb_style(params, softening=DECK_SOFTENING),
     }
