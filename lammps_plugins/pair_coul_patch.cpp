@@ -55,7 +55,8 @@ using namespace TriboDEM;
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
-    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean(0.0), use_avx512(false)
+    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean(0.0), use_avx512(false),
+    mixed(false), use_mixed(false)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -96,6 +97,7 @@ void PairCoulPatch::allocate()
    pair_style coul/patch FIXID [cutoff hard|shifted|screened LAMBDA]
                                [rcut RC | rcut/diameter F] [every K]
                                [soften EPS | soften/radius F]
+                               [precision double | mixed]
 ------------------------------------------------------------------------- */
 
 void PairCoulPatch::settings(int narg, char **arg)
@@ -105,6 +107,7 @@ void PairCoulPatch::settings(int narg, char **arg)
   fixid = arg[0];
   coulomb = CoulombSettings();
   every = 1;
+  mixed = false;
   int iarg = 1;
   while (iarg < narg) {
     std::string message;
@@ -117,8 +120,15 @@ void PairCoulPatch::settings(int narg, char **arg)
       every = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
       if (every < 1) error->all(FLERR, "Pair coul/patch: every must be >= 1, got {}", every);
       iarg += 2;
+    } else if (strcmp(arg[iarg], "precision") == 0) {
+      const std::string value = iarg + 1 < narg ? arg[iarg + 1] : "nothing";
+      if (value != "double" && value != "mixed")
+        error->all(FLERR, "Pair coul/patch: precision must be double or mixed, got {}", value);
+      mixed = value == "mixed";
+      iarg += 2;
     } else {
-      error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: {}, every)", arg[iarg], COULOMB_KEYWORDS);
+      error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: {}, every, precision)", arg[iarg],
+                 COULOMB_KEYWORDS);
     }
   }
   kernel.style = coulomb.law;
@@ -165,9 +175,15 @@ void PairCoulPatch::init_style()
 #if TRIBODEM_AVX512_PATH
   const char *generic = std::getenv("TRIBODEM_GENERIC_KERNEL");
   use_avx512 = __builtin_cpu_supports("avx512f") && !(generic && generic[0] == '1');
+  // the mixed kernel is AVX-512 code for the hard and shifted laws; elsewhere the double kernel
+  use_mixed = mixed && use_avx512 && __builtin_cpu_supports("avx512dq") && coulomb.law != CUT_YUKAWA;
 #else
   use_avx512 = false;
+  use_mixed = false;
 #endif
+  if (mixed && !use_mixed && comm->me == 0)
+    error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX-512 and the hard or shifted cut-off; "
+                   "using the double kernel");
   last_refresh = -1;    // a run starts with fresh patch forces
   nstale = 0;           // and a new mean of their change (pvector[1])
   stale_last = stale_mean = 0.0;
@@ -248,6 +264,27 @@ void PairCoulPatch::gather_blocks()
       }
     }
   }
+  if (use_mixed) gather_offsets();
+}
+
+// the mixed kernel's blocks: the same patches as float offsets from their grain's centre
+void PairCoulPatch::gather_offsets()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  double **x = atom->x;
+  blocks_f.resize(blocks.size());
+  for (int i = 0; i < nall; i++)
+    for (int b = bstart[i]; b < bstart[i + 1]; b++) {
+      const PatchBlock &blk = blocks[b];
+      PatchBlockF &bf = blocks_f[b];
+      for (int l = 0; l < LANES; l++) {
+        const bool used = blk.q[l] != 0.0;
+        bf.x[l] = used ? static_cast<float>(blk.x[l] - x[i][0]) : FAR_LANE_F;
+        bf.y[l] = used ? static_cast<float>(blk.y[l] - x[i][1]) : FAR_LANE_F;
+        bf.z[l] = used ? static_cast<float>(blk.z[l] - x[i][2]) : FAR_LANE_F;
+        bf.q[l] = static_cast<float>(blk.q[l]);
+      }
+    }
 }
 
 /* ----------------------------------------------------------------------
@@ -362,6 +399,35 @@ double PairCoulPatch::loop_grains(int newton_pair)
   return energy;
 }
 
+// the same with the mixed-precision kernel (tribo_patch_kernel_mixed.h; hard and shifted only)
+template <int STYLE, bool SOFT>
+double PairCoulPatch::loop_grains_mixed(int newton_pair)
+{
+  double energy = 0.0;
+#if TRIBODEM_AVX512_PATH
+  if constexpr (STYLE != CUT_YUKAWA) {
+    const int inum = list->inum;
+    const int *ilist = list->ilist;
+    double **x = atom->x;
+    const auto grain_forces = eflag_either ? &grain_patch_forces_mixed<STYLE, SOFT, true>
+                                           : &grain_patch_forces_mixed<STYLE, SOFT, false>;
+    for (int ii = 0; ii < inum; ii++) {
+      const int i = ilist[ii];
+      if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
+      const int nreach = reach_of(i);
+      if (nreach == 0) continue;
+      const size_t nacc = static_cast<size_t>(bstart[i + 1] - bstart[i]) * LANES;
+      if (acc_f.size() < nacc) acc_f.resize(nacc);
+      grain_forces(blocks_f.data(), fblocks.data(), bstart[i], bstart[i + 1], x[i], reach.data(), nreach,
+                   kernel.ke, epair.data(), acc_f.data());
+      if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
+    }
+  }
+#endif
+  (void) newton_pair;
+  return energy;
+}
+
 // calls fn(style, soft) with compile-time constants for the deck's kernel
 template <class Fn>
 void PairCoulPatch::with_kernel(Fn &&fn) const
@@ -384,7 +450,9 @@ double PairCoulPatch::patch_forces(int newton_pair)
   fblocks.assign(blocks.size(), ForceBlock{});
   double energy = 0.0;
   with_kernel([&](auto style, auto soft) {
-    energy = loop_grains<decltype(style)::value, decltype(soft)::value>(newton_pair);
+    constexpr int STYLE = decltype(style)::value;
+    constexpr bool SOFT = decltype(soft)::value;
+    energy = use_mixed ? loop_grains_mixed<STYLE, SOFT>(newton_pair) : loop_grains<STYLE, SOFT>(newton_pair);
   });
   return energy;
 }
@@ -586,6 +654,7 @@ double PairCoulPatch::memory_usage()
   double bytes = Pair::memory_usage();
   bytes += static_cast<double>(blocks.capacity()) * sizeof(PatchBlock);
   bytes += static_cast<double>(fblocks.capacity()) * sizeof(ForceBlock);
+  bytes += static_cast<double>(blocks_f.capacity()) * sizeof(PatchBlockF);
   bytes += static_cast<double>(maxheld) * 6 * sizeof(double);
   return bytes;
 }

@@ -12,6 +12,7 @@
 #include "tribo_coulomb.h"
 #include "tribo_coulomb_settings.h"
 #include "tribo_patch_kernel.h"
+#include "tribo_patch_kernel_mixed.h"
 #include "tribo_patch_view.h"
 
 #include <string>
@@ -64,11 +65,16 @@ class PairCoulPatch : public Pair {
   std::vector<TriboDEM::ForceBlock> fblocks;
   std::vector<int> bstart;
   bool use_avx512;    // see init_style()
+  bool mixed;         // keyword precision: mixed (float32 lanes, tribo_patch_kernel_mixed.h) or double
+  bool use_mixed;     // mixed asked for and possible here (init_style())
+  std::vector<TriboDEM::PatchBlockF> blocks_f;    // the same patches as offsets from their centres
+  std::vector<TriboDEM::LaneForceF> acc_f;
   std::vector<TriboDEM::ReachTerms> reach;    // neighbours of one grain within reach
   std::vector<double> epair;                  // their pair energies
   std::vector<int> jreach;                    // their local indices
   TriboDEM::KernelScratch scratch;
   void gather_blocks();
+  void gather_offsets();
 
   PairTerms pair_terms(double radi, double radj) const;
   int reach_of(int i);
@@ -77,6 +83,7 @@ class PairCoulPatch : public Pair {
                               TriboDEM::KernelScratch::Work *, TriboDEM::ForceBlock *);
   template <int STYLE, bool SOFT, bool EFLAG> GrainKernel kernel_for() const;
   template <int STYLE, bool SOFT> double loop_grains(int newton_pair);
+  template <int STYLE, bool SOFT> double loop_grains_mixed(int newton_pair);
   double pair_energies(int i, int nreach, int newton_pair);
   template <class Fn> void with_kernel(Fn &&fn) const;
   double patch_forces(int newton_pair);

@@ -174,6 +174,11 @@ if comm.rank == 0:
 """
 
 
+# precision mixed (float32 lanes): its largest force and torque error, relative to the largest
+# force and torque, stays below this (docs/pair_coul_patch.md, "Precision")
+MIXED_TOLERANCE = 1e-5
+
+
 def jittered_lattice(seed=4, L=6.0, m=4):
     """`create_atoms single` and `set atom` lines: a 4x4x4 lattice with random gaps, every 4th
     grain large, random spins (the same on any number of ranks, unlike create_atoms random
@@ -251,10 +256,16 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     ("hard", "rcut/diameter 1.0 soften/radius 0.5", "on", "auto"),
     ("yukawa", "cutoff screened 0.3 rcut/diameter 1.2", "on", "auto"),
     ("hard", "rcut/diameter 1.0 every 4", "on", "auto"),
-    ("hard", "rcut/diameter 1.0", "off", "auto")])
+    ("hard", "rcut/diameter 1.0", "off", "auto"),
+    ("hard", "rcut/diameter 1.0 precision mixed", "on", "auto"),
+    ("hard", "rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto"),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto"),
+    ("hard", "rcut/diameter 1.0 precision mixed", "off", "auto")])
 def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel):
     """Mixed 8- and 16-patch grains (one and two blocks of the vectorised kernel), both kernel
-    paths: `auto` is the AVX-512 code where the CPU has it, `generic` the portable one."""
+    paths: `auto` is the AVX-512 code where the CPU has it, `generic` the portable one; and the
+    mixed-precision kernel (`precision mixed`) within its stated tolerance
+    (docs/pair_coul_patch.md, "Precision": MIXED_TOLERANCE of the largest force and torque)."""
     if kernel == "generic":
         monkeypatch.setenv("TRIBODEM_GENERIC_KERNEL", "1")
     results = {}
@@ -263,21 +274,24 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch
     for nprocs in (1, 2):
         mpi_python(script, nprocs=nprocs)
         results[nprocs] = json.loads((tmp_path / "result.json").read_text())
+    tol = MIXED_TOLERANCE if "mixed" in cut else 1e-9
     r1, r2 = results[1], results[2]
     f1, t1 = np.array(r1["f"]), np.array(r1["torque"])
     fscale = np.abs(f1).max()
     assert fscale > 0
     # the same configuration on 1 and 2 ranks (after 60 steps of spinning) gives the same forces
-    assert np.allclose(np.array(r2["f"]), f1, rtol=0, atol=1e-9 * fscale)
-    assert np.allclose(np.array(r2["torque"]), t1, rtol=0, atol=1e-9 * np.abs(t1).max())
+    assert np.allclose(np.array(r2["f"]), f1, rtol=0, atol=tol * fscale)
+    assert np.allclose(np.array(r2["torque"]), t1, rtol=0, atol=tol * np.abs(t1).max())
     # Newton's third law overall, and agreement with the independent sum (patches rotated
     # by the fix's quaternions)
-    assert np.allclose(f1.sum(axis=0), 0.0, atol=1e-12 * fscale)
+    assert np.allclose(f1.sum(axis=0), 0.0, atol=max(1e-12, tol) * fscale)
     fb, tb, eb = brute_force(r1, style, 1.2 if style == "yukawa" else 1.0,
                              soften=0.5 if "soften" in cut else 0.0)
-    assert np.allclose(f1, fb, rtol=0, atol=1e-9 * fscale)
-    assert np.allclose(t1, tb, rtol=0, atol=1e-9 * np.abs(tb).max())
-    assert np.isclose(r1["pe"], eb, rtol=1e-10)
+    for name, got, want in (("force", f1, fb), ("torque", t1, tb)):
+        err = np.abs(got - want).max() / np.abs(want).max()
+        print(f"{cut}: max {name} error {err:.2e} of the largest")
+        assert err <= tol
+    assert np.isclose(r1["pe"], eb, rtol=max(1e-10, tol))
     # the grains really turned (quaternions away from identity)
     quats = np.array(r1["fix"])[:, COL_QUAT]
     assert np.all(np.abs(quats[:, 0]) < 0.9999)
