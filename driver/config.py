@@ -141,6 +141,9 @@ class TriboParameters(Bounded):
     coulomb_every: int = field(
         1, "steps", "multi-rate: patch forces recomputed every K steps and held in between (1 = exact; "
         "its error is in summary.json, docs/pair_coul_patch.md)", ge=1, le=1000)
+    coulomb_precision: Literal["double", "mixed"] = field(
+        "double", "-", "patch force kernel: double, or mixed (float32 lanes, relative error ~3e-7 of the largest "
+        "force, 2x the SIMD lanes: docs/pair_coul_patch.md, \"Precision\")")
 
     @model_validator(mode="after")
     def _quantum(self) -> "TriboParameters":

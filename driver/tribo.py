@@ -55,6 +55,8 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
     if params.patch_softening > 0:
         coulomb_style += f" soften/radius {params.patch_softening:.12g}"
     coulomb_style += " every ${coulomb_every}"  # the deck variable coulomb_every (base.lmp.j2)
+    if params.coulomb_precision != "double":
+        coulomb_style += f" precision {params.coulomb_precision}"
     return {
         "tribo": True,
         "coulomb": params.coulomb,

@@ -64,6 +64,7 @@ def deck_values_of(lmp, deck: str, tmp_path: Path, n_grains: int, edit: dict[str
 
 UNEDITED = [(name, preset, {}) for name, sc in SCENARIOS.items() for preset in sc.presets] + [
     ("drum", "tribo-mono", {"coulomb_every": 10, "screening": "yukawa", "bond": 1.5}),
+    ("drum", "tribo-mono", {"coulomb_precision": "mixed", "screening": "shifted"}),
     ("drum", "tribo-bi", {"size_ratio": 1.5, "n_patches": 2}),         # 2 * 1.5^2 = 4.5: rounds up, as LAMMPS
     ("drum", "tribo-wall", {"wall_patch_area": 2e-6, "wall": "grounded"}),
     ("drum", "granular3d", {"ends": "frictional", "fill": 0.35, "polydispersity": 0.2, "restitution": 1.0}),

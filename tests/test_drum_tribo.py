@@ -68,6 +68,11 @@ def test_options_reach_the_deck():
     assert "cutoff shifted rcut/diameter 1.5" in deck("tribo-mono", screening="shifted", coulomb_cutoff=1.5)
 
 
+def test_precision_option_reaches_the_deck():
+    assert "precision" not in deck("tribo-mono")
+    assert "soften/radius 0.5 every ${coulomb_every} precision mixed\n" in deck("tribo-mono", coulomb_precision="mixed")
+
+
 def test_multirate_option_reaches_the_deck_with_its_error_output():
     exact = deck("tribo-mono")
     assert "soften/radius 0.5 every ${coulomb_every}\n" in exact and "coul_multirate" not in exact

@@ -119,8 +119,8 @@ OPTION_CASES = [
     Case("drum-screened-multirate-everystep-cohesion-timebalance", "drum", "tribo-mono",
          ("screening=screened", "debye_length=0.5", "coulomb_every=5", "transfer_rule=every-step", "bond=1",
           "load_balance=time")),
-    Case("drum-shifted-pointcharges", "drum", "tribo-mono",
-         ("screening=shifted", "coulomb_cutoff=1.5", "patch_softening=0")),
+    Case("drum-shifted-pointcharges-mixed", "drum", "tribo-mono",
+         ("screening=shifted", "coulomb_cutoff=1.5", "patch_softening=0", "coulomb_precision=mixed")),
     Case("drum-charging-without-coulomb", "drum", "tribo-bi", ("coulomb=false",)),
     Case("drum-wall-grounded-patch-area", "drum", "tribo-wall",
          ("wall=grounded", "wall_patch_area=2e-6", "wall_softening=1")),
@@ -309,7 +309,8 @@ def test_the_cases_cover_every_preset_and_the_options():
     for key, value in [("screening", "yukawa"), ("screening", "screened"), ("screening", "shifted"),
                        ("transfer_rule", "every-step"), ("coulomb", "False"), ("wall", "grounded"),
                        ("ends", "frictional"), ("ends", "frictionless"), ("bidisperse", "True"),
-                       ("load_balance", "time"), ("tribo", "True"), ("patch_softening", "0")]:
+                       ("load_balance", "time"), ("tribo", "True"), ("patch_softening", "0"),
+                       ("coulomb_precision", "mixed")]:
         assert (key, value) in chosen, (key, value)
     for key in ("coulomb_every", "bond", "debye_length", "coulomb_cutoff", "wall_patch_area", "wall_softening"):
         assert any(key in _parse(c.options) for c in OPTION_CASES), key
