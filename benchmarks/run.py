@@ -1,6 +1,6 @@
 """Benchmark: atom-steps per second of the drum decks, on 1 and 2 MPI ranks.
 
-    ./dev bench [--out benchmarks/latest.json] [--quick] [--repeat N]
+    ./dev bench [--out benchmarks/latest.json] [--quick] [--repeat N] [--cases ...] [--carry-over]
 
 Each case is rendered by the driver (`--render-only`), then run by the wheel's `lmp` under
 `mpirun -np N`; the speed is atoms x steps / loop time of the rotation phase (the last `run`),
@@ -15,7 +15,10 @@ tribocharging (fix tribo/patch + pair coul/patch) and without (tribo=false, the 
 contact model). With it, every patch starts saturated (`presaturate yes` added to the rendered
 fix line: the driver has no parameter for it), the worst case for the patch forces (and the
 cheapest for the charging fix, which skips the contacts of grains that cannot transfer any more);
-`tribo8000_charging` is the multi-rate case starting uncharged, the charging fix's full cost.
+`tribo8000_charging` is the multi-rate case starting uncharged, the charging fix's full cost, and
+`tribo8000_charging_exact` the same with the patch forces every step. `tribo8000_mixed` is `_on` with
+the mixed-precision kernel; after its measured run the deck computes the patch forces of its final
+configuration with both kernels (`run 0`), and their difference is its error.
 """
 
 from __future__ import annotations
@@ -52,6 +55,14 @@ for _n in TRIBO_GRAINS:
 # the charging fix does all its work (saturated grains cannot transfer: their contacts are skipped)
 CHARGING = f"tribo{TRIBO_GRAINS[-1]}_charging"
 CASES[CHARGING] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_every{MULTIRATE_EVERY}"][1]})
+# the same charging phase with the patch forces exact every step (K = 1)
+CHARGING_EXACT = f"tribo{TRIBO_GRAINS[-1]}_charging_exact"
+CASES[CHARGING_EXACT] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1]})
+# exact every step with the mixed-precision kernel (pair coul/patch precision mixed); its error against
+# the double kernel is measured on the configuration the run ends with (ACCURACY)
+MIXED = f"tribo{TRIBO_GRAINS[-1]}_mixed"
+CASES[MIXED] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1], "coulomb_precision": "mixed"})
+UNCHARGED = (CHARGING, CHARGING_EXACT)
 # tribo-mono's charges are for its 2 mm grains; the smaller grains of these drums get the same
 # surface charge density (dq, q_max proportional to R^2: a material's saturation density)
 TRIBO_MONO_RADIUS, TRIBO_MONO_DQ = 0.002, 4e-11
@@ -85,12 +96,46 @@ def render(case: str, folder: Path, quick: bool) -> Path:
         shutil.rmtree(folder)
         settings.update(dq=f"{dq:.6g}", q_max=f"{10 * float(f'{dq:.6g}'):.6g}")
     deck = render_deck(preset, settings, folder) / "in.drum.lmp"
-    if tribo and overrides["tribo"] == "true" and case != CHARGING:
+    if tribo and overrides["tribo"] == "true" and case not in UNCHARGED:
         text, count = FIX_TRIBO.subn(r"\1 presaturate yes", deck.read_text())
         if count != 1:
             raise RuntimeError(f"{case}: expected one fix tribo/patch command in {deck}, found {count}")
         deck.write_text(text)
+    if case == MIXED:
+        deck.write_text(deck.read_text() + accuracy_epilogue(deck.read_text()))
     return deck
+
+
+# after the measured run: the patch forces alone (no gravity, walls, contacts) of the final configuration
+# with both kernels, one file each; `run 0` moves nothing, so both see the same grains
+ACCURACY = {"mixed": "forces_mixed.txt", "double": "forces_double.txt"}
+COUL_PATCH = re.compile(r"^pair_style\s+hybrid/overlay\s.*?coul/patch (\S+ .*?)(?: precision \S+)?$", re.MULTILINE)
+
+
+def accuracy_epilogue(text: str) -> str:
+    args = COUL_PATCH.search(text).group(1)
+    fixes = [f for f in ("rebalance", "drum_wall", "gravity", "integrate") if re.search(rf"^fix\s+{f}\s", text, re.M)]
+    lines = ["", "# benchmark: patch forces of the final configuration with both kernels (benchmarks/run.py)"]
+    lines += [f"unfix {f}" for f in fixes]
+    for precision, out in ACCURACY.items():
+        lines += [f"pair_style coul/patch {args} precision {precision}", "pair_coeff * *", "run 0 post no",
+                  f"write_dump all custom {out} id fx fy fz tqx tqy tqz modify sort id"]
+    return "\n".join(lines) + "\n"
+
+
+def kernel_error(folder: Path) -> dict:
+    """Mixed against double kernel on one configuration: RMS over grains and largest grain error of
+    the patch force and torque, both relative to the RMS force (torque) of the double kernel."""
+    import numpy as np
+
+    mixed, double = (np.loadtxt(folder / out, skiprows=9) for out in ACCURACY.values())
+    errors = {}
+    for name, cols in (("force", slice(1, 4)), ("torque", slice(4, 7))):
+        diff = np.linalg.norm(mixed[:, cols] - double[:, cols], axis=1)
+        scale = np.sqrt(np.mean(np.sum(double[:, cols] ** 2, axis=1)))
+        errors[f"{name}_error_rms"] = float(np.sqrt(np.mean(diff ** 2)) / scale)
+        errors[f"{name}_error_max"] = float(diff.max() / scale)
+    return errors
 
 
 def render_deck(preset: str, settings: dict, folder: Path) -> Path:
@@ -105,12 +150,15 @@ def speed(deck: Path, ranks: int) -> dict:
     cmd = [str(BIN / "mpirun"), "-np", str(ranks), str(BIN / "lmp"), "-in", deck.name, "-log", "log.lammps", "-screen", "none"]
     subprocess.run(cmd, cwd=deck.parent, check=True, capture_output=True, text=True)
     log = (deck.parent / "log.lammps").read_text()
-    seconds, procs, steps, atoms = LOOP.findall(log)[-1]
+    # the measured run: the last one with steps (the accuracy check's `run 0` comes after it)
+    seconds, procs, steps, atoms = [m for m in LOOP.findall(log) if int(m[2]) > 0][-1]
     seconds, steps, atoms = float(seconds), int(steps), int(atoms)
     result = {"ranks": ranks, "atoms": atoms, "steps": steps, "loop_seconds": seconds,
               "atom_steps_per_second": atoms * steps / seconds}
     if "c_coul_multirate[2]" in log:
         result["force_change_mean"] = last_thermo(log)["c_coul_multirate[2]"]
+    if (deck.parent / ACCURACY["mixed"]).exists():
+        result.update(kernel_error(deck.parent))
     return result
 
 
@@ -139,12 +187,28 @@ def measure_rounds(decks: dict[str, Path], repeat: int) -> dict:
 
 def last_thermo(log: str) -> dict:
     """The last thermo line of the last run, by column name."""
-    run = log[:log.rindex("Loop time")]
+    run = log[:[m.start() for m in LOOP.finditer(log) if int(m.group(3)) > 0][-1]]
     header = run.rindex("   Step")
     names = run[header:].splitlines()[0].split()
     rows = [line.split() for line in run[header:].splitlines()[1:] if line.split()]
     numeric = [row for row in rows if len(row) == len(names) and row[0].isdigit()]
     return dict(zip(names, map(float, numeric[-1])))
+
+
+def carry_over(report: dict, old: dict) -> None:
+    """The cases and ratios of `old` that `report` lacks, listed under carried_over (a ratio is carried
+    over whole, from the run it was measured in, never recomputed from cases of two runs)."""
+    cases = [case for case in old.get("cases", {}) if case not in report["cases"]]
+    ratios = [key for key in old.get("ratios", {}) if key not in report["ratios"]]
+    report["cases"].update({case: old["cases"][case] for case in cases})
+    report["ratios"].update({key: old["ratios"][key] for key in ratios})
+    previous = old.get("carried_over", {})
+    report["carried_over"] = {
+        "date": old.get("machine", {}).get("date"), "repeat": old.get("repeat"),
+        "cases": [c for c in cases if c not in previous.get("cases", [])],
+        "ratios": [k for k in ratios if k not in previous.get("ratios", [])],
+        # what the old file had carried over itself keeps its own date
+        **({"earlier": previous} if previous else {})}
 
 
 def machine() -> dict:
@@ -159,6 +223,9 @@ def main(argv=None) -> int:
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
     parser.add_argument("--repeat", type=int, default=1,
                         help="N rounds through all cases, keeping each case's fastest run (the least disturbed on a shared machine)")
+    parser.add_argument("--carry-over", action="store_true",
+                        help="keep, from the existing --out file, the cases and ratios this run does not measure "
+                             "(listed under carried_over with their date; every ratio comes from one run)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="tribodem-bench-") as tmp:
         decks = {case: render(case, Path(tmp) / case, args.quick) for case in args.cases}
@@ -185,6 +252,15 @@ def main(argv=None) -> int:
             ratios[f"force_change_every{MULTIRATE_EVERY}{suffix}"] = results[every]["1"]["force_change_mean"]
         if grains == n and CHARGING in results and off in results:
             ratios["tribo_over_plain_charging"] = rate(off, 1) / rate(CHARGING, 1)
+        for case, key in ((CHARGING_EXACT, "charging_exact"), (MIXED, "mixed")):
+            if grains == n and case in results:
+                if off in results:
+                    ratios[f"tribo_over_plain_{key}"] = rate(off, 1) / rate(case, 1)
+                ratios[f"speedup_2ranks_{grains}_{key}"] = rate(case, 2) / rate(case, 1)
+        if grains == n and MIXED in results:
+            for name in ("force", "torque"):
+                for stat in ("rms", "max"):
+                    ratios[f"{name}_error_{stat}_mixed"] = results[MIXED]["1"][f"{name}_error_{stat}"]
         for case, key in ((on, f"speedup_2ranks_{grains}"), (off, f"speedup_2ranks_{grains}_off"),
                           (every, f"speedup_2ranks_{grains}_every{MULTIRATE_EVERY}")):
             if case in results:
@@ -200,16 +276,22 @@ def main(argv=None) -> int:
                  "tribo_over_plain = cost ratio on/off at the largest N, 1 rank (tribo_over_plain_every<K>: with "
                  "the multi-rate update; force_change_every<K>: its mean RMS change of the patch forces between "
                  "refreshes relative to their RMS over the measured run, 1 rank); speedup_2ranks_<N>[_every<K>] "
-                 "= tribocharging on, 2 ranks over 1.",
+                 "= tribocharging on, 2 ranks over 1. _charging_exact: the charging phase (uncharged start) "
+                 "with the patch forces exact every step (K = 1). _mixed: _on with the mixed-precision kernel "
+                 "(coulomb_precision=mixed, pair coul/patch precision mixed); {force,torque}_error_{rms,max}_mixed: "
+                 "its error against the double kernel on the configuration the 1-rank run ends with (patch "
+                 "forces alone), RMS over grains and largest grain, relative to the RMS patch force (torque).",
     }
     report = {"machine": machine(), "quick": args.quick, "repeat": args.repeat, "cases": results, "ratios": ratios,
               "notes": notes}
+    if args.carry_over and args.out.exists():
+        carry_over(report, json.loads(args.out.read_text()))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp_out = args.out.with_suffix(".tmp")
     tmp_out.write_text(json.dumps(report, indent=2) + "\n")
     tmp_out.replace(args.out)
     for key, value in ratios.items():
-        print(f"{key:<36} {value:.2f}")
+        print(f"{key:<36} {value:.3g}")
     print(f"written: {args.out}")
     return 0
 

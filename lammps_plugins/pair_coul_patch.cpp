@@ -176,7 +176,9 @@ void PairCoulPatch::init_style()
   const char *generic = std::getenv("TRIBODEM_GENERIC_KERNEL");
   use_avx512 = __builtin_cpu_supports("avx512f") && !(generic && generic[0] == '1');
   // the mixed kernel is AVX-512 code for the hard and shifted laws; elsewhere the double kernel
-  use_mixed = mixed && use_avx512 && __builtin_cpu_supports("avx512dq") && coulomb.law != CUT_YUKAWA;
+  bool vector_law = false;
+  with_law(coulomb.law, [&](auto law) { vector_law = LawOf<decltype(law)::value>::type::vector; });
+  use_mixed = mixed && use_avx512 && __builtin_cpu_supports("avx512dq") && vector_law;
 #else
   use_avx512 = false;
   use_mixed = false;
@@ -364,13 +366,13 @@ double PairCoulPatch::pair_energies(int i, int nreach, int newton_pair)
    energy of this rank's pairs
 ------------------------------------------------------------------------- */
 
-// the vectorised kernel of one grain: AVX-512 intrinsics where the CPU has them (not for
-// yukawa, whose exponential they lack), else the generic code (tribo_patch_kernel.h)
+// the vectorised kernel of one grain: AVX-512 intrinsics where the CPU has them (laws with
+// `vector`, tribo_coulomb.h), else the generic code (tribo_patch_kernel.h)
 template <int STYLE, bool SOFT, bool EFLAG>
 PairCoulPatch::GrainKernel PairCoulPatch::kernel_for() const
 {
 #if TRIBODEM_AVX512_PATH
-  if constexpr (STYLE != CUT_YUKAWA)
+  if constexpr (LawOf<STYLE>::type::vector)
     if (use_avx512) return &grain_patch_forces_avx512<STYLE, SOFT, EFLAG>;
 #endif
   return &grain_patch_forces<STYLE, SOFT, EFLAG>;
@@ -382,7 +384,7 @@ double PairCoulPatch::loop_grains(int newton_pair)
   const int inum = list->inum;
   const int *ilist = list->ilist;
   const double ke = kernel.ke;
-  const double lambinv = (STYLE == CUT_YUKAWA) ? 1.0 / kernel.lambda : 0.0;
+  const double lambinv = kernel.lambda > 0.0 ? 1.0 / kernel.lambda : 0.0;
   // chosen once per step: with or without the pair energies
   const GrainKernel grain_forces = eflag_either ? kernel_for<STYLE, SOFT, true>() : kernel_for<STYLE, SOFT, false>();
   double energy = 0.0;
@@ -405,7 +407,7 @@ double PairCoulPatch::loop_grains_mixed(int newton_pair)
 {
   double energy = 0.0;
 #if TRIBODEM_AVX512_PATH
-  if constexpr (STYLE != CUT_YUKAWA) {
+  if constexpr (LawOf<STYLE>::type::vector) {
     const int inum = list->inum;
     const int *ilist = list->ilist;
     double **x = atom->x;
@@ -428,19 +430,13 @@ double PairCoulPatch::loop_grains_mixed(int newton_pair)
   return energy;
 }
 
-// calls fn(style, soft) with compile-time constants for the deck's kernel
+// calls fn(style, soft) with compile-time constants for the deck's kernel (the laws of
+// TRIBODEM_COULOMB_LAWS, tribo_coulomb.h)
 template <class Fn>
 void PairCoulPatch::with_kernel(Fn &&fn) const
 {
-  using H = std::integral_constant<int, CUT_HARD>;
-  using S = std::integral_constant<int, CUT_SHIFTED>;
-  using Y = std::integral_constant<int, CUT_YUKAWA>;
-  using On = std::true_type;
-  using Off = std::false_type;
   const bool soft = coulomb.softened();
-  if (kernel.style == CUT_HARD) soft ? fn(H(), On()) : fn(H(), Off());
-  else if (kernel.style == CUT_SHIFTED) soft ? fn(S(), On()) : fn(S(), Off());
-  else soft ? fn(Y(), On()) : fn(Y(), Off());
+  with_law(kernel.style, [&](auto law) { soft ? fn(law, std::true_type()) : fn(law, std::false_type()); });
 }
 
 // patch forces of this step (fblocks); returns the energy
@@ -617,7 +613,7 @@ double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double,
   double e = 0.0;
   with_kernel([&](auto style, auto soft) {
     constexpr int STYLE = decltype(style)::value;
-    const double lambinv = (STYLE == CUT_YUKAWA) ? 1.0 / kernel.lambda : 0.0;
+    const double lambinv = kernel.lambda > 0.0 ? 1.0 / kernel.lambda : 0.0;
     for (int a = start[i]; a < start[i + 1]; a++)
       for (int b = start[j]; b < start[j + 1]; b++) {
         const double d[3] = {px[a] - px[b], py[a] - py[b], pz[a] - pz[b]};

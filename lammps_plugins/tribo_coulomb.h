@@ -22,10 +22,9 @@
 #define TRIBODEM_TRIBO_COULOMB_H
 
 #include <cmath>
+#include <type_traits>
 
 namespace TriboDEM {
-
-enum CoulombCutoff { CUT_HARD = 0, CUT_SHIFTED = 1, CUT_YUKAWA = 2 };
 
 // constants of the shifted form for a cut-off rc and softening eps^2
 struct ShiftTerms {
@@ -43,28 +42,87 @@ inline ShiftTerms shift_terms(double rc, double eps2)
   return s;
 }
 
-// force scale and energy (e) for kq = ke qa qb at squared distance r2 < rc^2, softening eps2
-// (used only when SOFT), screening 1/lambda (yukawa)
-template <int STYLE, bool SOFT>
-inline double patch_kernel(double r2, double eps2, double kq, const ShiftTerms &shift,
-                           double lambinv, double &e)
-{
-  const double s2 = SOFT ? r2 + eps2 : r2;
-  const double sinv = 1.0 / std::sqrt(s2);
-  if (STYLE == CUT_HARD) {
+// The Coulomb laws. Each is a struct with
+//   template <bool SOFT> static double force(r2, eps2, kq, shift, lambinv, e):
+// the force scale and energy (e) for kq = ke qa qb at squared distance r2 < rc^2, softening eps2
+// (used only when SOFT), screening 1/lambda; and `vector`: whether the AVX-512 kernels
+// (tribo_patch_kernel.h, tribo_patch_kernel_mixed.h) have its formula (else the portable kernel).
+struct HardLaw {
+  static constexpr bool vector = true;
+  template <bool SOFT>
+  static double force(double r2, double eps2, double kq, const ShiftTerms &, double, double &e)
+  {
+    const double sinv = 1.0 / std::sqrt(SOFT ? r2 + eps2 : r2);
     e = kq * sinv;
     return e * sinv * sinv;
   }
-  if (STYLE == CUT_SHIFTED) {
+};
+
+struct ShiftedLaw {
+  static constexpr bool vector = true;
+  template <bool SOFT>
+  static double force(double r2, double eps2, double kq, const ShiftTerms &shift, double, double &e)
+  {
+    const double s2 = SOFT ? r2 + eps2 : r2;
+    const double sinv = 1.0 / std::sqrt(s2);
     const double r = SOFT ? std::sqrt(r2) : s2 * sinv;
     // softened, r = 0: the direction r_a - r_b is 0, so is the force (finite fscale)
     const double rinv = SOFT ? (r2 > 0.0 ? 1.0 / r : 0.0) : sinv;
     e = kq * (sinv - shift.uc + (r - shift.rc) * shift.fc);
     return kq * (sinv * sinv * sinv - shift.fc * rinv);
   }
-  const double screen = std::exp(-s2 * sinv * lambinv);
-  e = kq * screen * sinv;
-  return e * (sinv + lambinv) * sinv;
+};
+
+struct ScreenedLaw {
+  static constexpr bool vector = false;    // the AVX-512 code has no exponential
+  template <bool SOFT>
+  static double force(double r2, double eps2, double kq, const ShiftTerms &, double lambinv, double &e)
+  {
+    const double s2 = SOFT ? r2 + eps2 : r2;
+    const double sinv = 1.0 / std::sqrt(s2);
+    const double screen = std::exp(-s2 * sinv * lambinv);
+    e = kq * screen * sinv;
+    return e * (sinv + lambinv) * sinv;
+  }
+};
+
+// THE table of laws, the one place a new law is added (with its struct above; the Python side:
+// COULOMB_LAWS in lammps_plugins/patch_physics.py). X(id, keyword, law struct, needs a length):
+// the id is its value in CoulombCutoff (the C API's `style`), the keyword its word after `cutoff`
+// (tribo_coulomb_settings.cpp), a law that needs a length takes it after the keyword (lambda).
+#define TRIBODEM_COULOMB_LAWS(X)                \
+  X(CUT_HARD, "hard", HardLaw, false)           \
+  X(CUT_SHIFTED, "shifted", ShiftedLaw, false)  \
+  X(CUT_YUKAWA, "screened", ScreenedLaw, true)
+
+#define TRIBODEM_LAW_ID(id, word, law, length) id,
+enum CoulombCutoff { TRIBODEM_COULOMB_LAWS(TRIBODEM_LAW_ID) N_COULOMB_LAWS };
+#undef TRIBODEM_LAW_ID
+
+// the law struct of a CoulombCutoff value
+template <int STYLE> struct LawOf;
+#define TRIBODEM_LAW_OF(id, word, law, length) \
+  template <> struct LawOf<id> {               \
+    using type = law;                          \
+  };
+TRIBODEM_COULOMB_LAWS(TRIBODEM_LAW_OF)
+#undef TRIBODEM_LAW_OF
+
+// force scale and energy of law STYLE (see the law structs)
+template <int STYLE, bool SOFT>
+inline double patch_kernel(double r2, double eps2, double kq, const ShiftTerms &shift,
+                           double lambinv, double &e)
+{
+  return LawOf<STYLE>::type::template force<SOFT>(r2, eps2, kq, shift, lambinv, e);
+}
+
+// calls fn(std::integral_constant<int, STYLE>()) for the law `style` at run time
+template <class Fn> inline void with_law(int style, Fn &&fn)
+{
+#define TRIBODEM_LAW_CASE(id, word, law, length) \
+  if (style == id) return fn(std::integral_constant<int, id>());
+  TRIBODEM_COULOMB_LAWS(TRIBODEM_LAW_CASE)
+#undef TRIBODEM_LAW_CASE
 }
 
 struct CoulombKernel {
@@ -79,17 +137,15 @@ struct CoulombKernel {
   {
     const double eps2 = eps * eps;
     const ShiftTerms shift = shift_terms(rc, eps2);
-    const double lambinv = style == CUT_YUKAWA ? 1.0 / lambda : 0.0;
+    const double lambinv = lambda > 0.0 ? 1.0 / lambda : 0.0;
     const double kq = ke * qq;
-    const bool soft = eps2 > 0.0;
-    if (style == CUT_HARD)
-      return soft ? patch_kernel<CUT_HARD, true>(r2, eps2, kq, shift, lambinv, energy)
-                  : patch_kernel<CUT_HARD, false>(r2, eps2, kq, shift, lambinv, energy);
-    if (style == CUT_SHIFTED)
-      return soft ? patch_kernel<CUT_SHIFTED, true>(r2, eps2, kq, shift, lambinv, energy)
-                  : patch_kernel<CUT_SHIFTED, false>(r2, eps2, kq, shift, lambinv, energy);
-    return soft ? patch_kernel<CUT_YUKAWA, true>(r2, eps2, kq, shift, lambinv, energy)
-                : patch_kernel<CUT_YUKAWA, false>(r2, eps2, kq, shift, lambinv, energy);
+    double fscale = 0.0;
+    with_law(style, [&](auto law) {
+      constexpr int STYLE = decltype(law)::value;
+      fscale = eps2 > 0.0 ? patch_kernel<STYLE, true>(r2, eps2, kq, shift, lambinv, energy)
+                          : patch_kernel<STYLE, false>(r2, eps2, kq, shift, lambinv, energy);
+    });
+    return fscale;
   }
 };
 

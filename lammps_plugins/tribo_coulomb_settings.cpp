@@ -37,6 +37,18 @@ int number_after(int narg, const char *const *arg, int iarg, int offset, bool po
   return 2 + offset;
 }
 
+// "hard, shifted or screened LAMBDA": the laws of the table, for messages
+std::string law_words()
+{
+  std::string words;
+  int n = 0;
+#define TRIBODEM_LAW_LIST(id, word, kind, length) \
+  words += std::string(n++ ? (n == N_COULOMB_LAWS ? " or " : ", ") : "") + word + ((length) ? " LAMBDA" : "");
+  TRIBODEM_COULOMB_LAWS(TRIBODEM_LAW_LIST)
+#undef TRIBODEM_LAW_LIST
+  return words;
+}
+
 }    // namespace
 
 int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, int iarg,
@@ -45,25 +57,30 @@ int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, 
   const std::string key = arg[iarg];
   if (key == "cutoff") {
     const std::string law = iarg + 1 < narg ? arg[iarg + 1] : "";
-    if (law == "hard" || law == "shifted") {
-      s.law = law == "hard" ? CUT_HARD : CUT_SHIFTED;
-      return 2;
+    // the laws of TRIBODEM_COULOMB_LAWS (tribo_coulomb.h); a law with a length takes it next
+#define TRIBODEM_LAW_WORD(id, word, kind, length)                                                     \
+    if (law == word) {                                                                                \
+      if (!(length)) {                                                                                \
+        s.law = id;                                                                                   \
+        s.lambda = 0.0;                                                                               \
+        return 2;                                                                                     \
+      }                                                                                               \
+      const int used = number_after(narg, arg, iarg, 1, true, "cutoff " word " LAMBDA (screening length)", \
+                                    s.lambda, error);                                                  \
+      if (used > 0) s.law = id;                                                                       \
+      return used;                                                                                    \
     }
-    if (law == "screened") {
-      const int used = number_after(narg, arg, iarg, 1, true, "cutoff screened LAMBDA (screening length)",
-                                    s.lambda, error);
-      if (used > 0) s.law = CUT_YUKAWA;
-      return used;
-    }
+    TRIBODEM_COULOMB_LAWS(TRIBODEM_LAW_WORD)
+#undef TRIBODEM_LAW_WORD
     if (law == "yukawa")
       error = "cutoff yukawa is now spelled cutoff screened LAMBDA (under pair_style hybrid/overlay the "
               "word yukawa starts LAMMPS' pair style yukawa)";
     else if (law.empty())
-      error = "cutoff needs hard, shifted or screened LAMBDA, got nothing (under pair_style "
+      error = "cutoff needs " + law_words() + ", got nothing (under pair_style "
               "hybrid/overlay, cutoff yukawa is cut short by LAMMPS' pair style yukawa: write cutoff "
               "screened LAMBDA)";
     else
-      error = "cutoff must be hard, shifted or screened LAMBDA, got " + law;
+      error = "cutoff must be " + law_words() + ", got " + law;
     return -1;
   }
   if (key == "rcut" || key == "rcut/diameter") {
