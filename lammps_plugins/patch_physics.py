@@ -10,6 +10,7 @@ C++ definition (tribo_outputs.h), the only place it is written down.
 from __future__ import annotations
 
 import ctypes
+import enum
 import functools
 from pathlib import Path
 from typing import NamedTuple
@@ -95,6 +96,14 @@ def output_columns() -> OutputColumns:
     physics().tribodem_output_columns(cols.ctypes.data_as(INT_P))
     q, quat, npatch, key, patch0 = (int(c) for c in cols)
     return OutputColumns(q, slice(quat, quat + 4), npatch, key, patch0)
+
+
+class CoulombLaw(enum.IntEnum):
+    """The patch Coulomb laws, the `style` of the C API; the values and their `cutoff` words are
+    those of TRIBODEM_COULOMB_LAWS (tribo_coulomb.h), the one C++ table of laws (checked by the tests)."""
+    HARD = 0
+    SHIFTED = 1
+    SCREENED = 2
 
 
 def parse_coulomb(words: list[str]) -> tuple[int, dict, str]:

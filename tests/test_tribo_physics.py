@@ -284,3 +284,18 @@ def test_shifted_force_vanishes_at_cutoff_and_yukawa_screens():
     _, f, e = patch_force(CUT_YUKAWA, rc, r * u, np.zeros(3), 1.0, 1.0, lam=lam)
     assert np.isclose(e, 2.5 * np.exp(-r / lam) / r)
     assert np.isclose(f[2], 2.5 * np.exp(-r / lam) * (1 / r ** 2 + 1 / (lam * r)))
+
+
+def test_python_law_enum_matches_the_cpp_table():
+    """CoulombLaw (patch_physics.py) and TRIBODEM_COULOMB_LAWS (tribo_coulomb.h) name the same laws:
+    each member's word parses to its value, and a word not in the enum is refused with the table's list."""
+    from lammps_plugins.patch_physics import CoulombLaw, parse_coulomb
+
+    for law in CoulombLaw:
+        words = ["cutoff", law.name.lower()] + (["0.5"] if law is CoulombLaw.SCREENED else [])
+        used, settings, message = parse_coulomb(words)
+        assert used == len(words), message
+        assert settings["law"] == law.value
+    used, _, message = parse_coulomb(["cutoff", "coulomb"])
+    assert used == -1
+    assert message == "cutoff must be hard, shifted or screened LAMBDA, got coulomb"
