@@ -69,7 +69,7 @@ def test_options_reach_the_deck():
 
 
 def test_precision_option_reaches_the_deck():
-    assert "precision" not in deck("tribo-mono")
+    assert "soften/radius 0.5 every ${coulomb_every}\n" in deck("tribo-mono")    # double: the default
     assert "soften/radius 0.5 every ${coulomb_every} precision mixed\n" in deck("tribo-mono", coulomb_precision="mixed")
 
 
