@@ -102,6 +102,8 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
     spec = "npatch ${n_patches}" if len(counts) == 1 else "npatch/type 1 ${n_patches} npatch/type 2 ${n_patches_2}"
     coulomb_style = pair_coulomb_keywords(params, absolute_cutoff)
     coulomb_style += " every ${coulomb_every}"  # the deck variable coulomb_every (base.lmp.j2)
+    if params.coulomb_precision != "double":
+        coulomb_style += f" precision {params.coulomb_precision}"
     return {
         "tribo": True,
         "coulomb": params.coulomb,
