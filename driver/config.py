@@ -195,6 +195,11 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
     dump_interval: float = field(0.02, "s", "time between saved frames (<= run_time - transient_time)",
                                  gt=0, le=1e5)
     thermo_interval: float = field(0.05, "s", "time between thermo lines in the log", gt=0, le=1e5)
+    shape: Literal["disk", "star"] = field(
+        "disk", "-", "grain shape of a 2D drum: disk (one sphere), or star (a rigid clump of spheres with the "
+        "outline of a star of star_spikes spikes, the area of the disk of radius R), docs/grain_shape.md")
+    star_ratio: float = field(1.5, "-", "R / R_0 of a star: outer (tip) over inner (notch) radius", ge=1, le=4)
+    star_spikes: int = field(8, "-", "spikes of a star", ge=3, le=32)
     load_balance: Literal["atoms", "time"] = field(
         "atoms", "-", "how the ranks' domains are rebalanced every 200 steps of rotation: atoms = equal atom "
         "counts (runs repeat exactly), time = by the measured time per rank (faster on several ranks, "
@@ -212,6 +217,8 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
         if self.wall != "none" and (not self.tribo or self.dimension != 3):
             raise ValueError(f"wall = {self.wall!r}: a charged drum wall needs tribo = true and dimension = 3 "
                              f"(got tribo = {str(self.tribo).lower()}, dimension = {self.dimension}); or wall = 'none'")
+        if self.shape == "star":
+            _check_star(self)
         if self.transient_time >= self.run_time:
             raise ValueError(f"transient_time = {self.transient_time}: must be < run_time = {self.run_time} s")
         return self
@@ -267,7 +274,23 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
 
     @property
     def max_radius(self) -> float:
-        return self.radius * (self.size_ratio if self.bidisperse else 1 + self.polydispersity)
+        """The largest distance from a grain's centre to its edge (a star: to its farthest tip sphere)."""
+        largest = self.radius * (self.size_ratio if self.bidisperse else 1 + self.polydispersity)
+        return largest * self.clump().reach if self.shape == "star" else largest
+
+    @property
+    def time_step_radius(self) -> float:
+        """Radius of the sphere whose mass sets the time step (base.lmp.j2 `min_radius`): the smallest
+        grain, or for stars the sphere of the smallest star's effective contact mass (driver/star.py)."""
+        if self.shape != "star":
+            return self.min_radius
+        return self.min_radius * self.clump().contact_mass_fraction() ** (1 / 3)
+
+    def clump(self):
+        """The star clump of R_eq = 1 (driver/star.py), cached per (ratio, spikes)."""
+        from .star import cached_clump
+
+        return cached_clump(self.star_ratio, self.star_spikes)
 
     @property
     def min_radius(self) -> float:
@@ -277,6 +300,19 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
     def omega(self) -> float:
         """rad/s"""
         return self.omega_rpm * 2 * math.pi / 60
+
+
+def _check_star(p: "DrumParameters") -> None:
+    """shape = star: a 2D drum of one kind of grain, no charges (not yet for clumps)."""
+    if p.dimension != 2:
+        raise ValueError(f"shape = 'star': needs dimension = 2 (a monolayer), got dimension = {p.dimension}; "
+                         "or shape = 'disk'")
+    if p.bidisperse:
+        raise ValueError("shape = 'star': bidisperse = true is not allowed (one star shape, radii R (1 +- "
+                         "polydispersity)); or shape = 'disk'")
+    if p.tribo:
+        raise ValueError("shape = 'star': tribo = true is not supported yet (patches on clumps, "
+                         "docs/grain_shape.md); or shape = 'disk'")
 
 
 def parse_value(text: str) -> Any:

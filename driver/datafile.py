@@ -28,3 +28,44 @@ def write_sphere_data(path: Path, *, box, types: np.ndarray, radii: np.ndarray, 
 
     write_text_atomic(path, "\n".join(lines) + "\n")  # no temporary file is left if writing fails
     return path
+
+
+def write_clump_data(path: Path, *, box, positions: np.ndarray, angles: np.ndarray, radii: np.ndarray,
+                     offsets: np.ndarray, sphere_radii: np.ndarray, density: float, title: str) -> Path:
+    """Star clumps (driver/star.py) as atom_style sphere atoms plus a Molecules section (the
+    `fix property/atom mol` of the deck): grain g, of equivalent radius radii[g], centred at
+    positions[g] and turned by angles[g], is molecule g + 1 of K spheres (offsets, sphere_radii of
+    R_eq = 1). `density` is the spheres' own, chosen by the caller so that they weigh the body."""
+    from .folders import write_text_atomic
+    from .star import rotated
+
+    path = Path(path)
+    n, k = len(radii), len(sphere_radii)
+    lines = [title, "", f"{n * k} atoms", "1 atom types", ""]
+    for (lo, hi), name in zip(box, "xyz"):
+        lines.append(f"{lo:.12g} {hi:.12g} {name}lo {name}hi")
+    lines += ["", "Atoms # sphere", ""]
+    atom = 0
+    for g in range(n):
+        centres = positions[g, :2] + radii[g] * rotated(offsets, angles[g])
+        for (x, y), r in zip(centres, sphere_radii * radii[g]):
+            atom += 1
+            lines.append(f"{atom} 1 {2 * r:.12g} {density:.12g} {x:.12g} {y:.12g} 0")
+    lines += ["", "Molecules", ""]
+    lines += [f"{a + 1} {a // k + 1}" for a in range(n * k)]
+    write_text_atomic(path, "\n".join(lines) + "\n")
+    return path
+
+
+def write_body_file(path: Path, *, positions: np.ndarray, bodies: list[dict]) -> Path:
+    """The `fix rigid/small ... infile` file: per body (molecule ID) its mass, centre, inertia (lab
+    frame; a star's in-plane inertia is isotropic, so any turn about z keeps it) and zero motion."""
+    from .folders import write_text_atomic
+
+    lines = ["# tribodem: mass, centre and inertia of every star (driver/star.py, docs/grain_shape.md)",
+             f"{len(bodies)}"]
+    for g, (body, (x, y, z)) in enumerate(zip(bodies, positions)):
+        lines.append(f"{g + 1} {body['mass']:.12g} {x:.12g} {y:.12g} {z:.12g} {body['ixx']:.12g} {body['iyy']:.12g} "
+                     f"{body['izz']:.12g} 0 0 0 0 0 0 0 0 0 0 0 0")
+    write_text_atomic(Path(path), "\n".join(lines) + "\n")
+    return Path(path)

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import files, geometry
 from .config import DrumParameters
-from .datafile import write_sphere_data
+from .datafile import write_body_file, write_clump_data, write_sphere_data
 from .tribo import tribo_context
 from .timing import steps
 from .wall import wall_context
@@ -17,6 +17,7 @@ from .wall import wall_context
 TEMPLATE = "drum.lmp.j2"
 DECK_NAME = "in.drum.lmp"
 DATA_FILE = "initial.data"
+BODY_FILE = "bodies.rigid"  # shape = star: mass, centre and inertia of every clump (fix rigid/small infile)
 DUMP_FILE = "dump.lammpstrj"
 DUMP_COLUMNS = "id type radius x y z vx vy vz"
 DECK_VALUES_FILE = files.DECK_VALUES  # the values the deck ran with (templates/base.lmp.j2), read by the analysis
@@ -25,7 +26,7 @@ DECK_VALUES_FILE = files.DECK_VALUES  # the values the deck ran with (templates/
 def derived(params: DrumParameters) -> dict:
     """Quantities the deck and the analysis share (all recomputable from the parameters)."""
     contact = params.contact()
-    dt = contact.time_step(params.min_radius, params.steps_per_contact)
+    dt = contact.time_step(params.time_step_radius, params.steps_per_contact)
     settle = steps(params.settle_time, dt)
     reference_mass = contact.mass(params.radius)
     return {
@@ -40,6 +41,7 @@ def derived(params: DrumParameters) -> dict:
         "reference_mass": reference_mass,
         "cohesion_force": params.bond * reference_mass * params.gravity,
         "froude": params.omega**2 * params.drum_radius / params.gravity,
+        **(params.clump().report() if params.shape == "star" else {}),
     }
 
 
@@ -60,11 +62,12 @@ def context(params: DrumParameters) -> dict:
         "deck_values_file": DECK_VALUES_FILE,
         "data_file": DATA_FILE,
         "dump_file": DUMP_FILE,
-        "dump_columns": DUMP_COLUMNS + (" q" if tribo["tribo"] else ""),
+        "dump_columns": DUMP_COLUMNS + (" q" if tribo["tribo"] else "") + (" mol" if p.shape == "star" else ""),
+        **_shape_context(p),
         "dimension": p.dimension,
         "boundary": ("p f f" if p.ends == "periodic" else "f f f") if axis_3d else "f f p",
         "steps_per_contact": p.steps_per_contact,
-        "min_radius": p.min_radius,
+        "min_radius": p.time_step_radius,
         "settle_time": p.settle_time,
         "run_time": p.run_time,
         "transient_time": p.transient_time,
@@ -86,6 +89,23 @@ def context(params: DrumParameters) -> dict:
     }
 
 
+def _shape_context(p: DrumParameters) -> dict:
+    """The star clumps' part of the deck (templates/drum.lmp.j2): none for disks."""
+    if p.shape != "star":
+        return {"star": False}
+    clump = p.clump()
+    n = clump.n_spheres
+    return {
+        "star": True,
+        "body_file": BODY_FILE,
+        "spheres_per_grain": n,
+        "n_grains_formula": f"count(all)/{n}",
+        "thermo_energies": "c_ke_bodies c_rke",
+        # rigid/small: the ghost cut-off must span a body from the sphere that owns it (the central one)
+        "ghost_cutoff": 2 * p.max_radius + 0.3 * p.radius,
+    }
+
+
 def _box(p: DrumParameters, half: float) -> tuple[tuple[float, float], ...]:
     if p.dimension == 2:
         thick = 1.1 * p.max_radius
@@ -102,9 +122,27 @@ def write_initial_grains(params: DrumParameters, folder: Path) -> Path:
     positions = geometry.random_positions(params.n_grains, dimension=params.dimension, drum_radius=params.drum_radius,
                                           width=params.width, max_radius=params.max_radius, rng=rng)
     box = _box(params, params.drum_radius * 1.02)
+    if params.shape == "star":
+        return _write_stars(params, folder, box, radii, positions, rng)
     return write_sphere_data(Path(folder) / DATA_FILE, box=box, types=types, radii=radii, density=params.density,
                              positions=positions, n_types=2 if params.bidisperse else 1, charge=params.tribo,
                              title=f"tribodem drum: {params.n_grains} grains, seed {params.seed}")
+
+
+def _write_stars(params: DrumParameters, folder: Path, box, radii: np.ndarray, positions: np.ndarray,
+                 rng: np.random.Generator) -> Path:
+    """The stars' spheres (data file) and bodies (infile), each star turned at random about z."""
+    clump = params.clump()
+    bodies = [clump.body(r, params.density) for r in radii]
+    # the spheres weigh the body (equal density): LAMMPS' per-atom masses agree with the infile's
+    sphere_volume = 4 / 3 * math.pi * float(np.sum(clump.radii**3))
+    density = bodies[0]["mass"] / (sphere_volume * radii[0] ** 3)
+    angles = rng.uniform(0.0, 2 * math.pi / params.star_spikes, len(radii))
+    write_body_file(Path(folder) / BODY_FILE, positions=positions, bodies=bodies)
+    return write_clump_data(Path(folder) / DATA_FILE, box=box, positions=positions, angles=angles, radii=radii,
+                            offsets=clump.offsets, sphere_radii=clump.radii, density=density,
+                            title=f"tribodem drum: {params.n_grains} stars R/R_0 = {params.star_ratio:g}, "
+                                  f"{clump.n_spheres} spheres each, seed {params.seed}")
 
 
 def analyze(folder: Path) -> dict:
