@@ -219,7 +219,8 @@ def open_run(run_dir: str | os.PathLike) -> tuple[mda.Universe, dict]:
         # The dump has no masses or elements; the analysis needs neither.
         warnings.filterwarnings("ignore", message="Guessed all Masses")
         universe = mda.Universe(str(dump), topology_format="LAMMPSDUMP", format=DrumDumpReader,
-                                additional_columns=["radius"], dt=float(params["dt"]), convert_units=False)
+                                additional_columns=["radius"] + (["mol"] if params.get("shape") == "star" else []),
+                                dt=float(params["dt"]), convert_units=False)
     if "radius" not in universe.trajectory.ts.data:
         raise ValueError(f"{dump}: the dump has no 'radius' column (expected columns id type radius x y z vx vy vz)")
     if not universe.trajectory.ts.has_velocities:

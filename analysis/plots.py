@@ -70,6 +70,39 @@ def snapshot(universe, params: dict, frame: int, fit: dict | None = None) -> Fig
     return fig
 
 
+def star_snapshot(universe, params: dict, frame: int, outlines: list, fit: dict | None = None) -> Figure:
+    """The stars of `frame` drawn as their real outlines (star polygons, analysis/shape.py), filled by
+    the speed of their centres, over the clumps' spheres (grey): what LAMMPS integrates."""
+    from matplotlib.collections import PolyCollection
+
+    ts = universe.trajectory[frame]
+    y, z = cross_section(universe.atoms.positions, int(params["dimension"]))
+    diameter = 2 * ts.data["radius"] * MM
+    fig = _figure(7.0, 5.8)
+    ax = fig.add_subplot()
+    spheres = EllipseCollection(diameter, diameter, np.zeros_like(diameter), units="xy",
+                                offsets=np.column_stack([y, z]) * MM, offset_transform=ax.transData,
+                                facecolors="none", edgecolors="0.6", linewidths=0.3)
+    ax.add_collection(spheres)
+    stars = PolyCollection([o * MM for o in outlines], edgecolors="black", linewidths=0.4, alpha=0.85,
+                           cmap="viridis")
+    order = np.argsort(universe.atoms.ids)
+    speed = np.linalg.norm(universe.atoms.velocities[order].astype(np.float64), axis=1)
+    k = len(order) // max(len(outlines), 1)
+    stars.set_array(speed[: k * len(outlines)].reshape(len(outlines), k)[:, 0])  # the central sphere: the centre's speed
+    ax.add_collection(stars)
+    fig.colorbar(stars, ax=ax, label="star centre speed |v| (m/s)", shrink=0.85)
+    _drum_axes(ax, float(params["drum_radius"]), float(params["omega"]))
+    if fit is not None:
+        _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
+        ax.legend(loc="upper left", fontsize="small")
+    time = ts.data["step"] * float(params["dt"])
+    ax.set_title(f"Drum at step {ts.data['step']} (t = {time:.3g} s), {len(outlines)} stars R/R_0 = "
+                 f"{float(params['star_ratio']):g}, C = {float(params['circularity']):.2f}\n(star outlines; grey: "
+                 "the clumps' spheres)")
+    return fig
+
+
 def _draw_chord(ax, fit: dict, drum_radius: float, label: str, **style) -> None:
     """The fitted line z = a y + b across the whole drum (clipped to the wall)."""
     a, b = fit["slope"], fit["intercept"]

@@ -76,6 +76,23 @@ def summarize(params: dict, interface: InterfaceAnalysis, profile: VelocityProfi
     }
 
 
+def analyze_stars(universe, params: dict, frames, fit: dict) -> tuple[dict, dict]:
+    """The star run's extra results: theta of the centres, the outline's circularity, dilatancy and the
+    packing fraction at rest (analysis/shape.py); the snapshot redrawn with the star outlines."""
+    from .shape import CentreInterface, bed_measures, star_outlines
+
+    centres = CentreInterface(universe, params).run(frames=frames)
+    last = int(frames[-1])
+    results = {
+        "shape": "star", "star_ratio": float(params["star_ratio"]), "star_spikes": int(params["star_spikes"]),
+        "circularity": float(params["circularity"]), "clump_circularity": float(params["clump_circularity"]),
+        "theta_centres": centres.results.theta, "sigma_mean_centres": centres.results.sigma_mean,
+        **bed_measures(universe, params, frames),
+    }
+    figures = {"snapshot.png": plots.star_snapshot(universe, params, last, star_outlines(universe, params, last), fit)}
+    return results, figures
+
+
 def analyze_run(run_dir: str | os.PathLike) -> dict:
     """Analyse DIR, write its tables, plots and summary.json (last); return the summary dict.
 
@@ -100,6 +117,10 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
         "velocity_profile.png": plots.velocity_plot(profile),
     }
     results = summarize(params, interface, profile)
+    if params.get("shape") == "star":  # star clumps (docs/grain_shape.md): centres, dilatancy, packing
+        shape_results, shape_figures = analyze_stars(universe, params, frames, fit)
+        results.update(shape_results)
+        figures.update(shape_figures)
     if params.get("tribo"):  # charge statistics of a tribocharged run (README.md "Analysis")
         from .charge import analyze_charge
 
