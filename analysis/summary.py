@@ -121,6 +121,10 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
         shape_results, shape_figures = analyze_stars(universe, params, frames, fit)
         results.update(shape_results)
         figures.update(shape_figures)
+    elif int(params["dimension"]) == 2:  # disks: the same bed measures, C = 1
+        from .shape import bed_measures
+
+        results.update({"shape": "disk", "circularity": 1.0, **bed_measures(universe, params, frames)})
     if params.get("tribo"):  # charge statistics of a tribocharged run (README.md "Analysis")
         from .charge import analyze_charge
 

@@ -42,6 +42,9 @@ CASES = {
     "drum3d_plain": ("granular3d", {}),
     "drum3d_cohesion": ("granular3d", {"bond": 2.0}),
 }
+# star grains (docs/grain_shape.md): the 2D plain drum with R/R_0 = 3/2 star clumps instead of disks
+STAR_CASE, STAR_RATIO = "drum2d_stars", 1.5
+CASES[STAR_CASE] = ("granular2d", {"shape": "star", "star_ratio": STAR_RATIO})
 TRIBO_GRAINS = (800, 8000)
 MULTIRATE_EVERY = 10    # the multi-rate case: patch forces every K steps (pair coul/patch every K)
 for _n in TRIBO_GRAINS:
@@ -147,6 +150,20 @@ def last_thermo(log: str) -> dict:
     return dict(zip(names, map(float, numeric[-1])))
 
 
+def star_ratios(results: dict, rate) -> dict:
+    """The star bed's cost per grain-step (and per simulated second) relative to the disks'."""
+    if STAR_CASE not in results or "drum2d_plain" not in results:
+        return {}
+    from driver.star import cached_clump
+
+    clump = cached_clump(STAR_RATIO, 8)
+    per_grain = rate("drum2d_plain", 1) / (rate(STAR_CASE, 1) / clump.n_spheres)
+    dt_ratio = clump.contact_mass_fraction() ** 0.5  # dt ~ sqrt(m_eff): driver/config.py time_step_radius
+    return {"star_spheres_per_grain": clump.n_spheres, "star_grain_step_cost_over_disks": per_grain,
+            "star_time_step_over_disks": dt_ratio, "star_cost_per_simulated_second_over_disks": per_grain / dt_ratio,
+            "speedup_2ranks_" + STAR_CASE: rate(STAR_CASE, 2) / rate(STAR_CASE, 1)}
+
+
 def machine() -> dict:
     return {"host": platform.node(), "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
             "python": platform.python_version(), "date": dt.datetime.now().isoformat(timespec="seconds")}
@@ -189,7 +206,12 @@ def main(argv=None) -> int:
                           (every, f"speedup_2ranks_{grains}_every{MULTIRATE_EVERY}")):
             if case in results:
                 ratios[key] = rate(case, 2) / rate(case, 1)
+    ratios.update(star_ratios(results, rate))
     notes = {
+        "stars": f"{STAR_CASE}: drum2d_plain with shape=star, star_ratio={STAR_RATIO:g} (one clump of K spheres per "
+                 "grain); star_grain_step_cost_over_disks = time per grain-step of the stars / of the disks, 1 rank "
+                 "(each star is K atoms); star_time_step_over_disks = dt of the stars / of the disks (their "
+                 "smaller effective contact mass); star_cost_per_simulated_second_over_disks = the two combined.",
         "tribo": "tribo<N>_on/off: preset tribo-mono with n_grains=N, radius from fill=0.5, dq and q_max = 10 dq "
                  "scaled from tribo-mono's by (R / 2 mm)^2 (the same surface charge density); _on has fix "
                  "tribo/patch (p=0.5, 8 patches) + pair coul/patch (hard cut-off 1 diameter, soften/radius 0.5) "

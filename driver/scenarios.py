@@ -173,6 +173,7 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
     grains = d.get("n_grains", getattr(params, "n_grains", 0)) or 0
     if scenario.name == "recoater":
         grains *= params.n_layers + 1  # every pass tops the heap up again
+    grains *= d.get("spheres_per_grain", 1)  # star clumps: LAMMPS holds every sphere (driver/star.py)
     patches = 0.0
     if getattr(params, "tribo", False):
         patches = params.n_patches * (params.size_ratio**2 if getattr(params, "bidisperse", False) else 1.0)
