@@ -131,25 +131,28 @@ def test_bad_shape_parameters_are_refused_before_the_run(driver_cli, tmp_path, s
 
 
 def _expanded_block(stretch: float, n: int = 30, r: float = 1e-3):
-    """A synthetic bed: n x n touching disks (spacing 2r), its spacing stretched by `stretch`."""
+    """A synthetic bed: n x n disks on a square lattice of spacing 2.2 r (gaps bridged by the closing),
+    each shifted at random by up to 0.05 r (no two overlap; no alignment with the grid), the lattice
+    spacing stretched by `stretch` about the block's centre, the shifts kept."""
     k = np.arange(n) - (n - 1) / 2
-    y, z = np.meshgrid(k * 2 * r * stretch, k * 2 * r * stretch)
-    return y.ravel(), z.ravel() - 0.02, np.full(n * n, r)
+    y, z = np.meshgrid(k * 2.2 * r * stretch, k * 2.2 * r * stretch)
+    shift = np.random.default_rng(17).uniform(-0.05 * r, 0.05 * r, (2, n * n))
+    return y.ravel() + shift[0], z.ravel() - 0.02 + shift[1], np.full(n * n, r)
 
 
 def test_dilatancy_of_a_bed_at_rest_is_one_and_of_an_expanded_bed_the_area_ratio():
     from analysis.shape import bed_area
 
     r, n = 1e-3, 30
+    side = (n - 1) * 2.2 * r + 2 * r  # the block's square envelope
     rest, grains = bed_area(*_expanded_block(1.0, n, r), drum_radius=0.08, radius=r)
     again, _ = bed_area(*_expanded_block(1.0, n, r), drum_radius=0.08, radius=r)
     assert again / rest == 1.0
-    # touching disks: the envelope is the block's square, the disks cover pi/4 of it
-    assert rest == pytest.approx((2 * r * n) ** 2, rel=0.01)
-    assert grains / rest == pytest.approx(math.pi / 4, rel=0.01)
-    stretch = 1.1  # gaps of 0.2 r, bridged by the closing: the square grows by ((n-1) stretch + 1)^2 / n^2
+    assert rest == pytest.approx(side**2, rel=0.01)
+    assert grains == pytest.approx(n * n * math.pi * r * r, rel=0.01)
+    stretch = 1.1  # the square grows by ((n-1) 2.2 r stretch + 2 r)^2 / side^2
     moved, _ = bed_area(*_expanded_block(stretch, n, r), drum_radius=0.08, radius=r)
-    assert moved / rest == pytest.approx(((n - 1) * stretch + 1) ** 2 / n**2, rel=0.01)
+    assert moved / rest == pytest.approx(((n - 1) * 2.2 * r * stretch + 2 * r) ** 2 / side**2, rel=0.01)
 
 
 @pytest.fixture(scope="module")
@@ -194,3 +197,29 @@ def test_the_clumps_stay_rigid_and_in_the_plane_on_1_and_2_ranks(star_beds):
     # the same bed on 1 and 2 ranks: the same number of stars, packed alike
     s1, s2 = (json.loads((star_beds[r] / "summary.json").read_text()) for r in (1, 2))
     assert s1["packing_fraction_rest"] == pytest.approx(s2["packing_fraction_rest"], abs=0.05)
+
+
+@pytest.mark.mpi
+def test_quick_grain_shape_study_runs_and_plots_theta_and_dilatancy_per_circularity(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import pandas as pd
+
+    path = Path(__file__).resolve().parents[1] / "studies" / "grain_shape.yaml"
+    results = tmp_path / "res"
+    base = [sys.executable, "-P", "-m", "driver", "study", str(path)]
+    out = subprocess.run([*base, "run", "--quick", "--quiet", "--results", str(results)], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stdout + out.stderr
+    out = subprocess.run([*base, "plot", "--quick", "--results", str(results)], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    for name in ("theta_by_circularity.png", "dilatancy_by_circularity.png", "theta_vs_omega_rpm.png",
+                 "dilatancy_vs_omega_rpm.png"):
+        assert (results / "plots" / name).stat().st_size > 5000, name
+    table = pd.read_csv(results / "results.csv")
+    assert len(table) == 4 and set(table["state"]) == {"complete"}
+    assert sorted(table["circularity"].round(2).unique()) == [0.9, 1.0]
+    assert table["dilatancy"].between(0.8, 1.4).all() and table["packing_fraction_rest"].between(0.4, 0.95).all()

@@ -56,7 +56,8 @@ def run_rate(run: Run, ranks: int, cases: dict) -> tuple[float, str]:
 
 def run_seconds(run: Run, ranks: int, cases: dict) -> float:
     steps = run.resolved.get("settle_steps", 0) + run.resolved.get("run_steps", 0)
-    return RUN_OVERHEAD_SECONDS + run.resolved.get("n_grains", 0) * steps / run_rate(run, ranks, cases)[0]
+    atoms = run.resolved.get("n_grains", 0) * run.resolved.get("spheres_per_grain", 1)  # a star: K spheres
+    return RUN_OVERHEAD_SECONDS + atoms * steps / run_rate(run, ranks, cases)[0]
 
 
 def local_slots(ranks: int, jobs: int | None = None) -> int:
