@@ -45,6 +45,15 @@ def _drum_axes(ax, drum_radius: float, omega: float) -> None:
     ax.set_ylabel("z (mm), vertical")
 
 
+def _finish_snapshot(fig, ax, mappable, label: str, params: dict, fit: dict | None) -> None:
+    """Colour bar, drum wall and sense of rotation, and the interface fit of a snapshot."""
+    fig.colorbar(mappable, ax=ax, label=label, shrink=0.85)
+    _drum_axes(ax, float(params["drum_radius"]), float(params["omega"]))
+    if fit is not None:
+        _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
+        ax.legend(loc="upper left", fontsize="small")
+
+
 def snapshot(universe, params: dict, frame: int, fit: dict | None = None) -> Figure:
     """Grains of `frame` as circles to scale in the cross-section, coloured by speed |v|."""
     ts = universe.trajectory[frame]
@@ -59,11 +68,7 @@ def snapshot(universe, params: dict, frame: int, fit: dict | None = None) -> Fig
                                cmap="viridis", edgecolors="none")
     grains.set_array(speed)
     ax.add_collection(grains)
-    fig.colorbar(grains, ax=ax, label="grain speed |v| (m/s)", shrink=0.85)
-    _drum_axes(ax, float(params["drum_radius"]), float(params["omega"]))
-    if fit is not None:
-        _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
-        ax.legend(loc="upper left", fontsize="small")
+    _finish_snapshot(fig, ax, grains, "grain speed |v| (m/s)", params, fit)
     view = "disks, x-y plane" if dimension == 2 else "spheres projected along the drum axis x"
     time = ts.data["step"] * float(params["dt"])
     ax.set_title(f"Drum at step {ts.data['step']} (t = {time:.3g} s), {universe.atoms.n_atoms} grains\n({view})")
@@ -91,11 +96,7 @@ def star_snapshot(universe, params: dict, frame: int, outlines: list, fit: dict 
     k = len(order) // max(len(outlines), 1)
     stars.set_array(speed[: k * len(outlines)].reshape(len(outlines), k)[:, 0])  # the central sphere: the centre's speed
     ax.add_collection(stars)
-    fig.colorbar(stars, ax=ax, label="star centre speed |v| (m/s)", shrink=0.85)
-    _drum_axes(ax, float(params["drum_radius"]), float(params["omega"]))
-    if fit is not None:
-        _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
-        ax.legend(loc="upper left", fontsize="small")
+    _finish_snapshot(fig, ax, stars, "star centre speed |v| (m/s)", params, fit)
     time = ts.data["step"] * float(params["dt"])
     ax.set_title(f"Drum at step {ts.data['step']} (t = {time:.3g} s), {len(outlines)} stars R/R_0 = "
                  f"{float(params['star_ratio']):g}, C = {float(params['circularity']):.2f}\n(star outlines; grey: "

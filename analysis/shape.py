@@ -74,9 +74,12 @@ def occupancy(y: np.ndarray, z: np.ndarray, radii: np.ndarray, *, half_width: fl
     return grid
 
 
-def _disk(radius_cells: int) -> np.ndarray:
-    r = np.arange(-radius_cells, radius_cells + 1)
-    return r[:, None] ** 2 + r[None, :] ** 2 <= radius_cells**2
+def _closing(full: np.ndarray, radius_cells: float) -> np.ndarray:
+    """Morphological closing with a disk of radius_cells, through two Euclidean distance transforms
+    (O(cells), whatever the radius): dilation = within the radius of a full cell, erosion = farther
+    than the radius from an empty one; beyond the grid counts as full."""
+    dilated = ndimage.distance_transform_edt(~full) <= radius_cells
+    return ndimage.distance_transform_edt(dilated) > radius_cells
 
 
 def bed_area(y: np.ndarray, z: np.ndarray, radii: np.ndarray, *, drum_radius: float, radius: float) -> tuple[float, float]:
@@ -88,7 +91,7 @@ def bed_area(y: np.ndarray, z: np.ndarray, radii: np.ndarray, *, drum_radius: fl
     n = grains.shape[0]
     centre = (np.arange(n) + 0.5) * cell - half
     inside = centre[None, :] ** 2 + centre[:, None] ** 2 <= drum_radius**2
-    closed = ndimage.binary_closing(grains | ~inside, structure=_disk(closing), border_value=1)
+    closed = _closing(grains | ~inside, closing)
     # holes after the outside is removed again: the space above the bed opens onto it, the pores do not
     bed = ndimage.binary_fill_holes(closed & inside)
     labels, count = ndimage.label(bed)

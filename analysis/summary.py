@@ -13,6 +13,9 @@ writes, each atomically (io.py):
 - for tribocharged runs also the charge statistics (charge.py): DIR/charge_time.png,
   DIR/charge_histogram.png, DIR/patches.png and the summary keys Q_transferred, Q_net,
   Q_by_type, saturation_time, Q_transferred_theory, ...;
+- for 2D runs the bed's area and dilatancy (shape.py): the summary keys dilatancy, packing_fraction_rest,
+  circularity (1 for disks); star runs (shape = star) also theta_centres, clump_circularity, and a
+  snapshot.png of the star outlines (docs/grain_shape.md);
 - DIR/summary.json, last: an existing summary.json is removed first, so the file exists only if
   every other output of this analysis was written.
 """
