@@ -177,7 +177,7 @@ class StarClump:
 
     def report(self) -> dict:
         """The shape's numbers for params.json (lengths in R_eq)."""
-        return {key: float(value) for key, value in {
+        return {key: value if isinstance(value, int) else float(value) for key, value in {
             "star_outer_radius": self.outer, "star_inner_radius": self.outer / self.ratio,
             "star_area": self.star_area, "clump_area": self.clump_area,
             "clump_area_error": self.clump_area / self.star_area - 1,

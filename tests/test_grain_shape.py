@@ -182,6 +182,7 @@ def test_the_clumps_stay_rigid_and_in_the_plane_on_1_and_2_ranks(star_beds):
     from analysis.dump import open_run
 
     k = json.loads((star_beds[1] / "params.json").read_text())["spheres_per_grain"]
+    assert isinstance(k, int) and k == star.star_clump(1.2, 8).n_spheres
     for run in star_beds.values():
         universe, _ = open_run(run)
         shapes = []
