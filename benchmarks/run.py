@@ -45,6 +45,7 @@ CASES = {
 # star grains (docs/grain_shape.md): the 2D plain drum with R/R_0 = 3/2 star clumps instead of disks
 STAR_CASE, STAR_RATIO = "drum2d_stars", 1.5
 CASES[STAR_CASE] = ("granular2d", {"shape": "star", "star_ratio": STAR_RATIO})
+STAR_QUICK = {"n_grains": 200}  # --quick: a smaller bed (the cost per grain-step hardly depends on it)
 TRIBO_GRAINS = (800, 8000)
 MULTIRATE_EVERY = 10    # the multi-rate case: patch forces every K steps (pair coul/patch every K)
 for _n in TRIBO_GRAINS:
@@ -80,7 +81,7 @@ def render(case: str, folder: Path, quick: bool) -> Path:
         timing = TRIBO_QUICK if quick else {**TRIBO_TIMING, "run_time": TRIBO_RUN_TIME[overrides["n_grains"]]}
     else:
         timing = QUICK if quick else TIMING
-    settings = {**overrides, **timing, **BALANCE}
+    settings = {**overrides, **timing, **BALANCE, **(STAR_QUICK if quick and case == STAR_CASE else {})}
     if tribo:
         # the grain radius follows from the fill: render once to learn it, then scale the charges
         radius = json.loads((render_deck(preset, settings, folder) / "params.json").read_text())["radius"]

@@ -14,9 +14,9 @@ from driver import star
 
 # issue 17's grains: 2R (mm) and C of R/R_0 = 6/5, 3/2, 2 at the area of the 5.3 mm disk
 TABLE = [(6 / 5, 6.0, 0.89), (3 / 2, 6.65, 0.68), (2.0, 7.75, 0.46)]
-STAR_BED = ["--preset", "granular2d", "--set", "shape=star", "--set", "star_ratio=1.2", "--set", "n_grains=40",
-            "--set", "drum_radius=0.012", "--set", "settle_time=0.1", "--set", "run_time=0.15",
-            "--set", "transient_time=0.05", "--set", "dump_interval=0.01"]
+STAR_BED = ["--preset", "granular2d", "--set", "shape=star", "--set", "star_ratio=1.2", "--set", "n_grains=24",
+            "--set", "drum_radius=0.01", "--set", "settle_time=0.08", "--set", "run_time=0.1",
+            "--set", "transient_time=0.04", "--set", "dump_interval=0.01"]
 
 
 def _regular_polygon_area(n: int, r: float) -> float:
@@ -167,7 +167,7 @@ def test_a_star_bed_runs_settles_turns_and_is_measured(star_beds, ranks):
     params = json.loads((run / "params.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
     deck = json.loads((run / "deck_values.json").read_text())
-    assert deck["n_grains"] == 40 and summary["edited_in_deck"] == {}
+    assert deck["n_grains"] == 24 and summary["edited_in_deck"] == {}
     assert abs(params["clump_area_error"]) < 1e-9 and abs(params["clump_circularity_error"]) < 0.02
     for key in ("circularity", "dilatancy", "packing_fraction_rest", "theta", "theta_centres"):
         assert math.isfinite(summary[key]), key
@@ -194,7 +194,7 @@ def test_the_clumps_stay_rigid_and_in_the_plane_on_1_and_2_ranks(star_beds):
             shapes.append(np.linalg.norm(xyz - xyz[:, :1], axis=2))  # distances to each clump's central sphere
         assert np.allclose(shapes[0], shapes[1], rtol=0, atol=1e-9)
         final = xyz[:, 0, :2]
-        assert np.all(np.hypot(*final.T) < 0.012)
+        assert np.all(np.hypot(*final.T) < 0.01)
     # the same bed on 1 and 2 ranks: the same number of stars, packed alike
     s1, s2 = (json.loads((star_beds[r] / "summary.json").read_text()) for r in (1, 2))
     assert s1["packing_fraction_rest"] == pytest.approx(s2["packing_fraction_rest"], abs=0.05)
