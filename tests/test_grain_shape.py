@@ -192,7 +192,8 @@ def test_the_clumps_stay_rigid_and_in_the_plane_on_1_and_2_ranks(star_beds):
             xyz = universe.atoms.positions[order].astype(float).reshape(-1, k, 3)
             assert np.all(xyz[:, :, 2] == 0.0)
             shapes.append(np.linalg.norm(xyz - xyz[:, :1], axis=2))  # distances to each clump's central sphere
-        assert np.allclose(shapes[0], shapes[1], rtol=0, atol=1e-9)
+        # the dump's 6 significant digits: 1e-8 m on coordinates of mm; a clump that deformed would differ by far more
+        assert np.allclose(shapes[0], shapes[1], rtol=0, atol=1e-7)
         final = xyz[:, 0, :2]
         assert np.all(np.hypot(*final.T) < 0.01)
     # the same bed on 1 and 2 ranks: the same number of stars, packed alike
