@@ -13,6 +13,9 @@ writes, each atomically (io.py):
 - for tribocharged runs also the charge statistics (charge.py): DIR/charge_time.png,
   DIR/charge_histogram.png, DIR/patches.png and the summary keys Q_transferred, Q_net,
   Q_by_type, saturation_time, Q_transferred_theory, ...;
+- for 2D runs the bed's area and dilatancy (shape.py): the summary keys dilatancy, packing_fraction_rest,
+  circularity (1 for disks); star runs (shape = star) also theta_centres, clump_circularity, and a
+  snapshot.png of the star outlines (docs/grain_shape.md);
 - DIR/summary.json, last: an existing summary.json is removed first, so the file exists only if
   every other output of this analysis was written.
 """
@@ -76,6 +79,23 @@ def summarize(params: dict, interface: InterfaceAnalysis, profile: VelocityProfi
     }
 
 
+def analyze_stars(universe, params: dict, frames, fit: dict) -> tuple[dict, dict]:
+    """The star run's extra results: theta of the centres, the outline's circularity, dilatancy and the
+    packing fraction at rest (analysis/shape.py); the snapshot redrawn with the star outlines."""
+    from .shape import CentreInterface, bed_measures, star_outlines
+
+    centres = CentreInterface(universe, params).run(frames=frames)
+    last = int(frames[-1])
+    results = {
+        "shape": "star", "star_ratio": float(params["star_ratio"]), "star_spikes": int(params["star_spikes"]),
+        "circularity": float(params["circularity"]), "clump_circularity": float(params["clump_circularity"]),
+        "theta_centres": centres.results.theta, "sigma_mean_centres": centres.results.sigma_mean,
+        **bed_measures(universe, params, frames),
+    }
+    figures = {"snapshot.png": plots.star_snapshot(universe, params, last, star_outlines(universe, params, last), fit)}
+    return results, figures
+
+
 def analyze_run(run_dir: str | os.PathLike) -> dict:
     """Analyse DIR, write its tables, plots and summary.json (last); return the summary dict.
 
@@ -100,6 +120,14 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
         "velocity_profile.png": plots.velocity_plot(profile),
     }
     results = summarize(params, interface, profile)
+    if params.get("shape") == "star":  # star clumps (docs/grain_shape.md): centres, dilatancy, packing
+        shape_results, shape_figures = analyze_stars(universe, params, frames, fit)
+        results.update(shape_results)
+        figures.update(shape_figures)
+    elif int(params["dimension"]) == 2:  # disks: the same bed measures, C = 1
+        from .shape import bed_measures
+
+        results.update({"shape": "disk", "circularity": 1.0, **bed_measures(universe, params, frames)})
     if params.get("tribo"):  # charge statistics of a tribocharged run (README.md "Analysis")
         from .charge import analyze_charge
 
