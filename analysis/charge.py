@@ -123,37 +123,59 @@ class PatchState(AnalysisBase):
         self.results = Results()
 
     def _single_frame(self):
-        from lammps_plugins.patch_physics import generate, output_columns
-
         ts = self._ts
         atoms = self.universe.atoms
-        n_max = max(self.counts.values())
-        layout = output_columns()
-        col = lambda k: np.asarray(ts.data[f"f_tribo[{k + 1}]"], dtype=float)  # noqa: E731  (0-based k)
-        quats = np.column_stack([col(k) for k in range(layout.quat.start, layout.quat.stop)])
-        charges = np.column_stack([col(layout.patch0 + k) for k in range(n_max)])
-        keys = col(layout.patch_key).astype(np.int64)
-        gens = np.full((len(atoms), n_max, 3), np.nan)
-        donor = np.zeros((len(atoms), n_max), dtype=bool)
-        seed, p, dim = patch_seed(self.params), float(self.params["p"]), int(self.params["dimension"])
-        for row, (tag, key, typ) in enumerate(zip(atoms.ids, keys, atoms.types.astype(int))):
-            n = self.counts[typ]
-            status, g, d = generate(seed, int(key), n, dim=dim, d0_factor=D0_FACTOR, p=p)
-            if status != 0:
-                raise RuntimeError(f"patch regeneration failed for grain {tag} (key {key}, status {status})")
-            gens[row, :n], donor[row, :n] = g, d.astype(bool)
-            charges[row, n:] = np.nan
-        radii = np.asarray(ts.data["radius"], dtype=float)
-        centres = ts.positions.astype(float)
-        positions = centres[:, None, :] + radii[:, None, None] * rotate(quats, np.nan_to_num(gens))
-        positions[np.isnan(gens)] = np.nan
-        self.results.patches = Patches(ids=atoms.ids.copy(), types=atoms.types.astype(int), centres=centres,
-                                       radii=radii, net=col(layout.net_charge), positions=positions, charges=charges, donor=donor)
-        wrong = np.where(donor, charges < 0, charges > 0) & np.isfinite(charges)
-        self.results.sign_violations = int(wrong.sum())
+        positions = ts.positions.astype(float)
+        columns = {"id": atoms.ids, "type": atoms.types.astype(int), "x": positions[:, 0], "y": positions[:, 1],
+                   "z": positions[:, 2], **ts.data}
+        self.results.patches = patches_of_frame(columns, self.params)
+        self.results.sign_violations = sign_violations(self.results.patches)
 
     def _conclude(self):
         pass
+
+
+def sign_violations(patches: Patches) -> int:
+    """Patches whose charge has the wrong sign for their kind (donors >= 0, acceptors <= 0)."""
+    wrong = np.where(patches.donor, patches.charges < 0, patches.charges > 0) & np.isfinite(patches.charges)
+    return int(wrong.sum())
+
+
+def patches_of_frame(columns, params: dict, cache: dict | None = None) -> Patches:
+    """The world-frame patches of one frame of a dump that has fix tribo/patch's per-atom columns
+    (`f_tribo[k]`, layout from the C++ via output_columns()): each grain's generators and donor
+    flags regenerated from (seed, patch key, patch count) exactly as the fix makes them, turned by
+    the grain's quaternion. `cache` (a dict kept across the frames of one run) saves regenerating
+    a grain whose key is unchanged. `columns` maps id, type, radius, x, y, z, f_tribo[k] to arrays."""
+    from lammps_plugins.patch_physics import generate, output_columns
+
+    cache = {} if cache is None else cache
+    counts = patch_counts(params)
+    n_max = max(counts.values())
+    layout = output_columns()
+    col = lambda k: np.asarray(columns[f"f_tribo[{k + 1}]"], dtype=float)  # noqa: E731  (0-based k)
+    quats = np.column_stack([col(k) for k in range(layout.quat.start, layout.quat.stop)])
+    charges = np.column_stack([col(layout.patch0 + k) for k in range(n_max)])
+    keys = col(layout.patch_key).astype(np.int64)
+    ids, types = np.asarray(columns["id"]).astype(np.int64), np.asarray(columns["type"]).astype(int)
+    gens = np.full((len(ids), n_max, 3), np.nan)
+    donor = np.zeros((len(ids), n_max), dtype=bool)
+    seed, p, dim = patch_seed(params), float(params["p"]), int(params["dimension"])
+    for row, (tag, key, typ) in enumerate(zip(ids, keys, types)):
+        n = counts[int(typ)]
+        if (key, n) not in cache:
+            status, g, d = generate(seed, int(key), n, dim=dim, d0_factor=D0_FACTOR, p=p)
+            if status != 0:
+                raise RuntimeError(f"patch regeneration failed for grain {tag} (key {key}, status {status})")
+            cache[key, n] = (g, d.astype(bool))
+        gens[row, :n], donor[row, :n] = cache[key, n]
+        charges[row, n:] = np.nan
+    radii = np.asarray(columns["radius"], dtype=float)
+    centres = np.column_stack([np.asarray(columns[c], dtype=float) for c in ("x", "y", "z")])
+    positions = centres[:, None, :] + radii[:, None, None] * rotate(quats, np.nan_to_num(gens))
+    positions[np.isnan(gens)] = np.nan
+    return Patches(ids=ids, types=types, centres=centres, radii=radii, net=col(layout.net_charge),
+                   positions=positions, charges=charges, donor=donor)
 
 
 def open_patches(run_dir: Path, params: dict) -> mda.Universe:

@@ -7,11 +7,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
-from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
-
-from .dump import SECTION_COLUMNS  # noqa: E402
 
 NANO = 1e9  # plots in nC
 TYPE_NAMES = {1: "small", 2: "large"}
@@ -63,39 +59,13 @@ def grain_charge_histogram(patches, params: dict):
     return fig
 
 
-def patch_snapshot(patches, params: dict):
+def patch_snapshot(patches, params: dict, step: int = 0):
     """Cross-section: grains coloured by net charge; their patches on the visible side as dots,
-    red for donors and blue for acceptors, the dot size growing with |q|."""
-    iy, iz = SECTION_COLUMNS[int(params["dimension"])]
-    fig = Figure(figsize=(7.2, 6.4))
-    ax = fig.subplots()
-    q = patches.net * NANO
-    vmax = max(np.abs(q).max(), 1e-12)
-    circles = PatchCollection([Circle((c[iy], c[iz]), r) for c, r in zip(patches.centres, patches.radii)],
-                              cmap="coolwarm", edgecolor="0.3", linewidth=0.3)
-    circles.set_array(q)
-    circles.set_clim(-vmax, vmax)
-    ax.add_collection(circles)
-    fig.colorbar(circles, ax=ax, shrink=0.8, label="grain net charge (nC)")
-    pos = patches.positions
-    visible = np.isfinite(pos[..., 0])
-    if int(params["dimension"]) == 3:  # the half of each sphere facing the viewer on +x
-        visible &= pos[..., 0] >= patches.centres[:, None, 0]
-    qmax = float(params["q_max"])
-    size = 4 + 26 * np.clip(np.abs(np.nan_to_num(patches.charges)) / qmax, 0, 1)
-    for kind, colour in ((True, "red"), (False, "blue")):
-        sel = visible & (patches.donor == kind)
-        ax.scatter(pos[..., iy][sel], pos[..., iz][sel], s=size[sel], c=colour, edgecolors="white", linewidths=0.3,
-                   label="donor patches" if kind else "acceptor patches", zorder=3)
-    wall = Circle((0, 0), float(params["drum_radius"]), fill=False, color="k", lw=1.5)
-    ax.add_patch(wall)
-    lim = 1.05 * float(params["drum_radius"])
-    ax.set_xlim(-lim, lim)
-    ax.set_ylim(-lim, lim)
-    ax.set_aspect("equal")
-    ax.set_xlabel("y (m), horizontal")
-    ax.set_ylabel("z (m), vertical")
-    ax.set_title("Grains (colour: net charge) and their patches at the end\n(dot size: |q| / q_max)")
+    red for donors and blue for acceptors, the dot size growing with |q| (plots.grain_picture)."""
+    from .plots import charge_colouring, grain_picture
+
+    fig, ax = grain_picture(patches.centres, patches.radii, charge_colouring(patches.net), params, step,
+                            "Grains (colour: net charge) and their patches at the end\n(dot size: |q| / q_max)",
+                            patches=patches)
     ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
     return fig

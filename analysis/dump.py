@@ -21,6 +21,8 @@ from __future__ import annotations
 import json
 import os
 import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +61,46 @@ def read_params(run_dir: str | os.PathLike, scenario: str, required: tuple[str, 
     if params["scenario"] != scenario:
         raise ValueError(f"{path}: scenario is {params['scenario']!r}; the {scenario} analysis needs {scenario!r}")
     return ran_parameters(params, run_dir)
+
+
+@dataclass
+class DumpFrame:
+    """One frame of a LAMMPS `dump custom` text file: step and per-atom columns (float64)."""
+
+    step: int
+    columns: dict[str, np.ndarray]
+    box: list[str] | None = None  # the frame's 4 header lines from ITEM: BOX BOUNDS on (kept verbatim)
+
+
+def iter_dump_frames(path: str | os.PathLike) -> Iterator[DumpFrame]:
+    """The frames of a LAMMPS dump custom text file one at a time (any atom count per frame, so
+    runs that insert grains, the recoater's, read too); needs id, radius, x, y."""
+    path = Path(path)
+    with open(path, encoding="utf-8") as handle:
+        line_no = 0
+        while True:
+            head = [handle.readline() for _ in range(9)]
+            if not head[0]:
+                return
+            if not head[0].startswith("ITEM: TIMESTEP"):
+                raise ValueError(f"{path}:{line_no + 1}: expected 'ITEM: TIMESTEP', got {head[0][:40]!r}")
+            step, n = int(head[1]), int(head[3])
+            header = head[8].split()
+            if header[:2] != ["ITEM:", "ATOMS"]:
+                raise ValueError(f"{path}:{line_no + 9}: expected 'ITEM: ATOMS ...'")
+            names = header[2:]
+            for needed in ("id", "radius", "x", "y"):
+                if needed not in names:
+                    raise ValueError(f"{path}: the dump has no {needed!r} column (has {' '.join(names)})")
+            rows = [handle.readline() for _ in range(n)]
+            data = np.loadtxt(rows, dtype=np.float64, ndmin=2).reshape(n, len(names))
+            line_no += 9 + n
+            yield DumpFrame(step, {name: data[:, c] for c, name in enumerate(names)}, [line.rstrip("\n") for line in head[4:8]])
+
+
+def read_dump_frames(path: str | os.PathLike) -> list[DumpFrame]:
+    """Every frame of a LAMMPS dump custom file (any atom count per frame); needs id, radius, x, y."""
+    return list(iter_dump_frames(path))
 
 
 def check_dump(path: str | os.PathLike) -> int:

@@ -1,4 +1,5 @@
-"""PNG plots of a drum run: snapshot, interface cloud with fits, sigma*(y), velocity profile.
+"""PNG plots of a drum run: snapshot (and the grain pictures of every scenario: grain_picture, also
+the frames of movies), interface cloud with fits, sigma*(y), velocity profile.
 
 Figures are built with matplotlib's object API (Figure + Agg canvas, no pyplot state), so they
 work headless and in threads. Lengths in the cross-section are drawn in mm, the drum wall as a
@@ -9,16 +10,18 @@ Figure; `io.save_figure_atomic` writes it.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import EllipseCollection
+from matplotlib.colors import BoundaryNorm, ListedColormap, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, FancyArrowPatch
 
-from .dump import cross_section
+from .views import MM, draw_outline, extent, view_of
 
-MM = 1e3  # m -> mm for the axes
+NANO = 1e9  # C -> nC
 
 
 def _figure(width: float = 6.4, height: float = 6.4) -> Figure:
@@ -45,28 +48,116 @@ def _drum_axes(ax, drum_radius: float, omega: float) -> None:
     ax.set_ylabel("z (mm), vertical")
 
 
+@dataclass
+class Colouring:
+    """Per-grain colours of a picture: values (N,), a colour map and its norm (fixed over the
+    frames of a movie), the colour bar's label and, for categories (type, layer), its ticks."""
+
+    values: np.ndarray
+    cmap: object
+    norm: Normalize
+    label: str
+    ticks: list[int] | None = None
+
+
+def speed_colouring(speed: np.ndarray, vmax: float | None = None) -> Colouring:
+    top = float(np.max(speed)) if vmax is None and speed.size else (vmax or 0.0)
+    return Colouring(speed, "viridis", Normalize(0.0, max(top, 1e-12)), "grain speed |v| (m/s)")
+
+
+def charge_colouring(charge: np.ndarray, vmax: float | None = None) -> Colouring:
+    """Grain net charges in nC on a diverging map centred on 0 (coolwarm: negative blue)."""
+    q = charge * NANO
+    top = float(np.max(np.abs(q))) if vmax is None and q.size else (vmax or 0.0) * NANO
+    top = max(top, 1e-12)
+    return Colouring(q, "coolwarm", Normalize(-top, top), "grain net charge (nC)")
+
+
+def category_colouring(values: np.ndarray, n: int, label: str, names: list[str] | None = None) -> Colouring:
+    """Integer categories 1..n (0 = none, grey): atom types, recoater layers."""
+    import matplotlib
+
+    base = matplotlib.colormaps["tab10" if n <= 10 else "tab20"]
+    cmap = ListedColormap(["#b0b0b0"] + [base(i % base.N) for i in range(n)])
+    return Colouring(values.astype(float), cmap, BoundaryNorm(np.arange(-0.5, n + 1.5), cmap.N), label,
+                     ticks=list(range(0, n + 1)))
+
+
+def picture_size(params: dict, width: float = 7.0) -> tuple[float, float]:
+    """Figure size (inches) of a scenario's picture: the drum's 7 x 5.8, else the machine's aspect."""
+    if params["scenario"] == "drum":
+        return 7.0, 5.8
+    x0, x1, y0, y1 = extent(params)
+    return 10.0, float(np.clip(10.0 * (y1 - y0) / (x1 - x0) + 1.6, 2.4, 8.0))
+
+
+def grain_picture(positions: np.ndarray, radii: np.ndarray, colouring: Colouring, params: dict, step: int,
+                  title: str, *, patches=None, limits: tuple[float, float, float, float] | None = None,
+                  size: tuple[float, float] | None = None) -> tuple[Figure, object]:
+    """The one drawing of grains of the toolkit (snapshot.png, patches.png, movie frames): the
+    scenario's view (views.py) with its outline, the grains as circles to scale, drawn far to near,
+    coloured by `colouring` with a colour bar, and the donor (red) / acceptor (blue) patches facing
+    the viewer as dots (size growing with |q| / q_max) when `patches` (charge.Patches) is given."""
+    view = view_of(params)
+    fig = _figure(*(size or picture_size(params)))
+    ax = fig.add_subplot()
+    order = view.order(positions)
+    u, v = view.project(positions[order])
+    diameter = 2 * radii[order] * MM
+    grains = EllipseCollection(diameter, diameter, np.zeros_like(diameter), units="xy",
+                               offsets=np.column_stack([u, v]) * MM, offset_transform=ax.transData,
+                               cmap=colouring.cmap, norm=colouring.norm, edgecolors="none")
+    grains.set_array(colouring.values[order])
+    ax.add_collection(grains)
+    bar = fig.colorbar(grains, ax=ax, label=colouring.label, shrink=0.85)
+    if colouring.ticks is not None:
+        bar.set_ticks(colouring.ticks)
+    if patches is not None:
+        _draw_patches(ax, patches, view, float(params["q_max"]))
+    draw_outline(ax, params, step)
+    if params["scenario"] != "drum":  # the drum's axes are set by its outline
+        x0, x1, y0, y1 = limits or extent(params)
+        ax.set_xlim(x0 * MM, x1 * MM)
+        ax.set_ylim(y0 * MM, y1 * MM)
+        ax.set_aspect("equal")
+        ax.set_xlabel(view.xlabel)
+        ax.set_ylabel(view.ylabel)
+    ax.set_title(title)
+    return fig, ax
+
+
+def _draw_patches(ax, patches, view, q_max: float) -> None:
+    pos = patches.positions
+    visible = view.facing(pos, patches.centres)
+    size = 4 + 26 * np.clip(np.abs(np.nan_to_num(patches.charges)) / q_max, 0, 1)
+    for kind, colour in ((True, "red"), (False, "blue")):
+        sel = visible & (patches.donor == kind)
+        ax.scatter(pos[..., view.axes[0]][sel] * MM, pos[..., view.axes[1]][sel] * MM, s=size[sel], c=colour,
+                   edgecolors="white", linewidths=0.3, label="donor patches" if kind else "acceptor patches",
+                   zorder=3)
+
+
+def frame_title(params: dict, step: int, n_grains: int, extra: str = "") -> str:
+    """'<Machine> at step S (t = ... s), N grains' and the view, the time stamp of every picture."""
+    names = {"drum": "Drum", "tube": "Tube", "recoater": "Recoater"}
+    dimension = int(params.get("dimension", 3))
+    views = {"drum": "disks, x-y plane" if dimension == 2 else "spheres projected along the drum axis x",
+             "tube": "side view, seen from -y", "recoater": "disks, x-y plane"}
+    time = step * float(params["dt"])
+    return (f"{names[params['scenario']]} at step {step} (t = {time:.3g} s), {n_grains} grains\n"
+            f"({views[params['scenario']]}{extra})")
+
+
 def snapshot(universe, params: dict, frame: int, fit: dict | None = None) -> Figure:
     """Grains of `frame` as circles to scale in the cross-section, coloured by speed |v|."""
     ts = universe.trajectory[frame]
-    dimension = int(params["dimension"])
-    y, z = cross_section(universe.atoms.positions, dimension)
     speed = np.linalg.norm(universe.atoms.velocities.astype(np.float64), axis=1)
-    diameter = 2 * ts.data["radius"] * MM
-    fig = _figure(7.0, 5.8)
-    ax = fig.add_subplot()
-    grains = EllipseCollection(diameter, diameter, np.zeros_like(diameter), units="xy",
-                               offsets=np.column_stack([y, z]) * MM, offset_transform=ax.transData,
-                               cmap="viridis", edgecolors="none")
-    grains.set_array(speed)
-    ax.add_collection(grains)
-    fig.colorbar(grains, ax=ax, label="grain speed |v| (m/s)", shrink=0.85)
-    _drum_axes(ax, float(params["drum_radius"]), float(params["omega"]))
+    positions = universe.atoms.positions.astype(np.float64)
+    fig, ax = grain_picture(positions, np.asarray(ts.data["radius"], dtype=float), speed_colouring(speed), params,
+                            int(ts.data["step"]), frame_title(params, int(ts.data["step"]), universe.atoms.n_atoms))
     if fit is not None:
         _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
         ax.legend(loc="upper left", fontsize="small")
-    view = "disks, x-y plane" if dimension == 2 else "spheres projected along the drum axis x"
-    time = ts.data["step"] * float(params["dt"])
-    ax.set_title(f"Drum at step {ts.data['step']} (t = {time:.3g} s), {universe.atoms.n_atoms} grains\n({view})")
     return fig
 
 

@@ -36,7 +36,7 @@ from MDAnalysis.analysis.base import AnalysisBase
 from MDAnalysis.coordinates.memory import MemoryReader
 
 from .deck_values import provenance
-from .dump import read_params
+from .dump import DumpFrame, read_dump_frames, read_params
 from .interface import highest_per_bin
 from .io import save_figure_atomic, write_csv_atomic, write_json_atomic
 
@@ -67,37 +67,6 @@ def load_params(run_dir: str | os.PathLike) -> dict:
         if metres in params and params.get(key) is not None:
             params[key] = float(params[metres]) / d
     return params
-
-
-@dataclass
-class DumpFrame:
-    """One frame of a LAMMPS `dump custom` text file: step and per-atom columns (float64)."""
-
-    step: int
-    columns: dict[str, np.ndarray]
-
-
-def read_dump_frames(path: str | os.PathLike) -> list[DumpFrame]:
-    """Every frame of a LAMMPS dump custom file (any atom count per frame); needs id, radius, x, y."""
-    path = Path(path)
-    lines = path.read_text().splitlines()
-    frames, i = [], 0
-    while i < len(lines):
-        if not lines[i].startswith("ITEM: TIMESTEP"):
-            raise ValueError(f"{path}:{i + 1}: expected 'ITEM: TIMESTEP', got {lines[i][:40]!r}")
-        step = int(lines[i + 1])
-        n = int(lines[i + 3])
-        header = lines[i + 8].split()
-        if header[:2] != ["ITEM:", "ATOMS"]:
-            raise ValueError(f"{path}:{i + 9}: expected 'ITEM: ATOMS ...'")
-        names = header[2:]
-        for needed in ("id", "radius", "x", "y"):
-            if needed not in names:
-                raise ValueError(f"{path}: the dump has no {needed!r} column (has {' '.join(names)})")
-        data = np.loadtxt(lines[i + 9:i + 9 + n], dtype=np.float64, ndmin=2).reshape(n, len(names))
-        frames.append(DumpFrame(step, {name: data[:, c] for c, name in enumerate(names)}))
-        i += 9 + n
-    return frames
 
 
 def open_layers(run_dir: str | os.PathLike) -> tuple[mda.Universe, dict]:

@@ -13,6 +13,7 @@ writes, each atomically (io.py):
 - for tribocharged runs also the charge statistics (charge.py): DIR/charge_time.png,
   DIR/charge_histogram.png, DIR/patches.png and the summary keys Q_transferred, Q_net,
   Q_by_type, saturation_time, Q_transferred_theory, ...;
+- for tribocharged runs DIR/patch_frames.lammpstrj: the patches of every frame (patch_dump.py, OVITO);
 - DIR/summary.json, last: an existing summary.json is removed first, so the file exists only if
   every other output of this analysis was written.
 """
@@ -110,8 +111,12 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
 
             results.update(wall_summary(run_dir))
         figures.update(charge_figures)
+        from .patch_dump import has_patch_state, write_patch_dump
+
+        if has_patch_state(run_dir / "dump.lammpstrj"):  # the patches at every frame, for OVITO (docs/ovito.md)
+            write_patch_dump(run_dir, params)
     for name, fig in figures.items():
-        save_figure_atomic(fig, run_dir / name)
+        save_figure_atomic(fig, run_dir / name, tight=name != "snapshot.png")  # snapshot: a movie frame's size
 
     summary = json_ready(results)  # non-finite -> None, as in the file
     write_json_atomic(run_dir / SUMMARY_FILE, summary)

@@ -148,5 +148,9 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     save_figure_atomic(tube_plots.final_state(grains, params), run_dir / "final.png")
     if tribo:
         save_figure_atomic(tube_plots.charge_vs_time(charge, wall, params), run_dir / "charge_time.png")
+        from .patch_dump import has_patch_state, write_patch_dump
+
+        if has_patch_state(run_dir / "dump.lammpstrj"):  # the patches at every frame, for OVITO (docs/ovito.md)
+            write_patch_dump(run_dir, params)
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
     return summary

@@ -64,6 +64,7 @@ def make_parser() -> argparse.ArgumentParser:
         "Run under MPI as `mpirun -np N python -m driver SCENARIO ...`.",
         epilog=f"scenarios:\n{scenario_lines}\n  analyze    re-run the analysis of a run folder"
                "\n  study      parameter studies from one file: plan, run, submit, collect, plot"
+               "\n  movie      render a run folder's dump frames to a movie (MP4 / GIF)"
                "\n\nexit codes: 0 done, 1 run or analysis failed, 2 bad input (nothing done), 130 interrupted, "
                "143 terminated",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -85,9 +86,10 @@ def make_parser() -> argparse.ArgumentParser:
                        help="write the run folder (deck, parameters, grains) without running it")
     a = sub.add_parser("analyze", help="analyse a finished simulation folder again (summary + plots)")
     a.add_argument("folder", type=Path)
-    from . import study
+    from . import movie, study
 
     study.add_parser(sub)
+    movie.add_parser(sub)
     return parser
 
 
@@ -123,6 +125,10 @@ def _main(argv: list[str] | None) -> int:
         from . import study
 
         return study.main(args)
+    if args.command == "movie":
+        from . import movie
+
+        return movie.main(args)
     if args.command == "analyze":
         if not is_rank_zero():
             return EXIT_OK

@@ -105,6 +105,8 @@ class GrainParameters(Bounded):
     bond: float = field(0.0, "-", "Bond number Bo = F_0/(m g) of the cohesion (0 = none)", ge=0, le=1000)
     gravity: float = field(9.81, "m/s^2", "gravitational acceleration", gt=0, le=1000)
     steps_per_contact: float = field(20.0, "-", "time steps per contact duration t_c", ge=5, le=1000)
+    movie: bool = field(False, "-", "also render the dump frames to a movie at the end of the run "
+                        "(`python -m driver movie` with its defaults)")
 
     def contact(self) -> ContactModel:
         return ContactModel(

@@ -41,7 +41,7 @@ SUMMARY = "summary.json"
 STATUS = "status.json"
 PARAMS = "params.json"
 # what a run (deck, data, LAMMPS outputs, analysis) writes into its folder; add new output kinds here
-OWN_PATTERNS = ("in.*.lmp", "*.data", "log.lammps", "*.lammpstrj", "*.dat", "*.csv", "*.png", "*.parquet",
+OWN_PATTERNS = ("in.*.lmp", "*.data", "log.lammps", "*.lammpstrj", "*.dat", "*.csv", "*.png", "*.parquet", "*.mp4", "*.gif",
                 PARAMS, STATUS, SUMMARY, "wall_final.json", files.DECK_VALUES, files.DECK_FINISHED, ".*.tmp", ".*.tmp.*", MARKER, LOCK)
 LOCK_WAIT = 1.0  # seconds a claim retries a held lock (a process that was just killed may still be exiting)
 

@@ -316,6 +316,10 @@ def analyze_folder(folder: Path) -> dict[str, Any]:
     finish_status(folder, "analyzing", simulation="finished")
     t0 = time.perf_counter()
     try:
+        if params.get("movie"):  # `--set movie=true`: the movie first, so that summary.json stays the last file
+            from .movie import movie_at_end
+
+            movie_at_end(folder)
         summary = scenario.analyze(folder)
     except Exception as exc:
         (folder / SUMMARY).unlink(missing_ok=True)
