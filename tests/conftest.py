@@ -123,3 +123,17 @@ def synthetic_drum():
         sys.modules[name] = module  # dataclasses resolve their module through sys.modules
         spec.loader.exec_module(module)
     return sys.modules[name]
+
+
+SHORT_TRIBO_RUN = ["drum", "--preset", "tribo-mono", "--set", "settle_time=0.1", "--set", "run_time=0.4",
+                   "--set", "transient_time=0.1", "--set", "dump_interval=0.05", "--set", "movie=true"]
+
+
+@pytest.fixture(scope="session")
+def short_tribo_run(tmp_path_factory):
+    """One real 0.5 s tribo-mono drum run on 2 ranks with `movie = true` (11 frames), shared by the
+    movie, OVITO and notebook tests (session scope: made once)."""
+    folder = tmp_path_factory.mktemp("short-tribo")
+    out = run_driver([*SHORT_TRIBO_RUN, "--quiet", "--out", "run"], folder, nprocs=2)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return folder / "run"

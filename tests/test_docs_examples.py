@@ -12,7 +12,8 @@ Convention for the fenced blocks of docs/*.md:
               is checked through the CLI's own entry point, driver.cli.main, with `--render-only
               --out TMP` added: the command line is accepted as written (scenario, preset, options,
               parameter names and values) and its deck is rendered. Full-size runs take minutes;
-              every preset runs for real, shrunk, in tests/test_presets_run.py. `--help` and
+              every preset runs for real, shrunk, in tests/test_presets_run.py. A `movie` line
+              is parsed by the CLI's parser (its options accepted as written). `--help` and
               `study FILE plan` lines run as written (from the repository root: the paths are
               relative to it); any other line must name an existing script (`sh studies/x.sh`).
 - ```          (no language) syntax synopses, file formats, diagrams, sample output: not run.
@@ -172,6 +173,12 @@ def test_bash_example_commands_are_accepted(block, tmp_path, monkeypatch, capsys
             except SystemExit as exc:  # argparse ends --help so
                 code = exc.code
             assert code in (0, None), f"{block.id}: {' '.join(words)}: exit {code}\n{capsys.readouterr().err}"
+            continue
+        if argv[:1] == ["movie"]:  # the options are accepted as written (a movie needs a finished run folder)
+            from driver.cli import make_parser
+
+            args = make_parser().parse_args(argv)
+            assert args.command == "movie", f"{block.id}: {' '.join(words)}"
             continue
         assert argv[0] in SCENARIOS, f"{block.id}: unknown scenario {argv[0]!r}"
         out = tmp_path / f"cmd{k}"
