@@ -6,9 +6,13 @@
 
 #include "lammpsplugin.h"
 
+#include "error.h"
 #include "fix.h"
 #include "lammps.h"
 #include "pair.h"
+
+#include <cstring>
+#include <string>
 
 #include "fix_coul_patch_hold.h"
 #include "fix_tribo_patch.h"
@@ -31,6 +35,15 @@ template <class FixStyle> Fix *create_fix(LAMMPS *lmp, int narg, char **arg)
 
 extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
 {
+  // The styles use LAMMPS' classes directly (their layout is the headers' they were compiled
+  // with): loaded into another LAMMPS version they could crash, so they refuse to load
+  // (docs/cluster.md). LAMMPS' own plugin loader only warns.
+  auto *instance = (LAMMPS *) lmp;
+  if (std::strcmp(instance->version, LAMMPS_VERSION_STRING) != 0)
+    instance->error->all(FLERR,
+                         std::string("tribodemplugin.so was built against LAMMPS version ") +
+                             LAMMPS_VERSION_STRING + " but this is LAMMPS version " + instance->version +
+                             ": rebuild the plugins against this LAMMPS' headers (docs/cluster.md)");
   auto register_plugin = (lammpsplugin_regfunc) regfunc;
   lammpsplugin_t plugin;
   plugin.version = LAMMPS_VERSION_STRING;

@@ -32,7 +32,8 @@ def batch_environment():
 BATCH_LABELS = {"study_file": "the study file name", "results": "the results folder", "tasks_file": "the results folder",
                 "log_dir": "the results folder", "slurm_output": "the results folder", "pbs_output": "the results folder",
                 "venv": "cluster.venv", "setup": "cluster.setup", "modules": "cluster.modules",
-                "python": "the Python interpreter path", "mpirun": "the mpirun path", "job_name": "study"}
+                "python": "the Python interpreter path", "mpirun": "the mpirun path", "job_name": "study",
+                "lmp": "cluster.lmp", "plugin_path": "cluster.plugin_path", "deck": "the scenario's deck"}
 
 
 def wall_time_of(study: Study, runs: list[Run]) -> str:
@@ -66,6 +67,7 @@ def batch_context(study: Study, results: Path, tasks_file: Path, n_tasks: int, p
         "launcher": c.launcher, "mpirun": mpirun,
         "python": sys.executable if own_env else "python3", "scenario": study.scenario.name,
         "request": REQUEST, "run_subdir": RUN_SUBDIR,
+        "lmp": c.lmp, "plugin_path": c.plugin_path, "deck": study.scenario.module.DECK_NAME,
     }
     from ..shell import check_context
 

@@ -209,6 +209,11 @@ class ClusterSettings(_Strict):
     venv: str | None = Field(None, description="virtual environment to activate (its folder)")
     setup: list[str] = Field(default_factory=list, description="extra shell lines run before each run")
     launcher: Literal["mpirun", "srun"] = Field("mpirun", description="MPI launcher of each run")
+    lmp: str | None = Field(None, description="the site's LAMMPS executable: each run's deck runs with it "
+                                               "(`launcher` ... lmp -in DECK) instead of the venv's lammps module; "
+                                               "docs/cluster.md")
+    plugin_path: str | None = Field(None, description="LAMMPS_PLUGIN_PATH for `lmp`: the folder of the plugins built "
+                                                       "for it (default: the installed toolkit's plugin folder)")
     max_concurrent: int | None = Field(None, ge=1, le=100_000, strict=True,
                                        description="array throttle: at most this many runs at once")
     max_array_size: int = Field(1000, ge=1, le=1_000_000, strict=True,
