@@ -16,6 +16,7 @@ writes, each atomically (io.py):
 - for 2D runs the bed's area and dilatancy (shape.py): the summary keys dilatancy, packing_fraction_rest,
   circularity (1 for disks); star runs (shape = star) also theta_centres, clump_circularity, and a
   snapshot.png of the star outlines (docs/grain_shape.md);
+- for tribocharged runs DIR/patch_frames.lammpstrj: the patches of every frame (patch_dump.py, OVITO);
 - DIR/summary.json, last: an existing summary.json is removed first, so the file exists only if
   every other output of this analysis was written.
 """
@@ -138,8 +139,12 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
 
             results.update(wall_summary(run_dir))
         figures.update(charge_figures)
+        from .patch_dump import has_patch_state, write_patch_dump
+
+        if has_patch_state(run_dir / "dump.lammpstrj"):  # the patches at every frame, for OVITO (docs/ovito.md)
+            write_patch_dump(run_dir, params)
     for name, fig in figures.items():
-        save_figure_atomic(fig, run_dir / name)
+        save_figure_atomic(fig, run_dir / name, tight=name != "snapshot.png")  # snapshot: a movie frame's size
 
     summary = json_ready(results)  # non-finite -> None, as in the file
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
