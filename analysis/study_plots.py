@@ -6,7 +6,14 @@ the values of the other swept parameters (those zipped with the x parameter vary
 not separate curves). Theory is drawn beside the data where the study asks for it:
 - "dury": the cohesive Dury model (study_theory.fit_dury_viscosity) fitted to each curve of
   theta against omega_rpm, c in the legend and in plots/dury_fit.csv;
-- "saturation": |Q|_inf(p) = q_max N_patches 2 min(p, 1 - p) beside the charge against p.
+- "saturation": |Q|_inf(p) = q_max N_patches 2 min(p, 1 - p) beside the charge against p (the
+  summary's Q_transferred, or a column sampled from charge.dat's Q_abs, named Q_abs_at_...);
+- "bidisperse": beside the net charge of the small and large grains (Q_by_type.1, Q_by_type.2)
+  against p, the well-mixed expectation 0 with the standard deviation of the donor draws and the
+  counting bounds; beside per-class |Q| (sampled Q_abs_type1, Q_abs_type2), q_max P_i 2 min(p, 1 - p).
+Points where a run's bed does not flow (theta_valid false: flow_regime slipping, aggregate,
+centrifuging, ...; analysis/regime.py) are marked with a red cross on the angle and fluctuation plots.
+Figures from the runs' files (time series, histograms, sampled columns) are in study_series.py.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from . import study_theory
+from . import study_series, study_theory
 from .io import save_figure_atomic, write_csv_atomic
 
 # results of the drum summary (analysis/summary.py) and their units, for axis labels
@@ -32,10 +39,32 @@ RESULT_LABELS = {
     "Q_transferred": "|Q|, total transferred charge (nC)",
     "bond_q": "Bo_q, charged Bond number",
     "y_over_Rd": "y / R_d (horizontal position in the drum)",
+    "depth_over_Rd": "d / R_d, depth below the interface",
+    "u_rot_m_s": "u, velocity along the interface in the drum's frame (m/s)",
+    "Q_by_type.1": "Q_S, net charge of the small grains (nC)",
+    "Q_by_type.2": "Q_L, net charge of the large grains (nC)",
+    "Q_abs_type1": "|Q|_S, transferred charge of the small grains (nC)",
+    "Q_abs_type2": "|Q|_L, transferred charge of the large grains (nC)",
+    "Q_all": "net charge of all grains (nC)",
+    "Q_cup": "net charge of the cup grains (nC)",
+    "Q_net": "net charge of the grains (nC)",
 }
+# results that need a flowing layer (marked where theta_valid is false)
+FLOW_RESULTS = ("theta", "theta_top", "theta_bottom", "delta_theta", "sigma_mean")
+BIDISPERSE_NET = {"Q_by_type.1": 1, "Q_by_type.2": -1}     # Q_S and Q_L = -Q_S
+BIDISPERSE_ABS = {"Q_abs_type1": 0, "Q_abs_type2": 1}      # index in class_patches
 # charges are stored in C and drawn in nC
-SCALE = {"Q_transferred": 1e9, "q_max": 1e9, "dq": 1e9}
+SCALE = {"Q_transferred": 1e9, "q_max": 1e9, "dq": 1e9, **{k: 1e9 for k in (
+    "Q_by_type.1", "Q_by_type.2", "Q_abs_type1", "Q_abs_type2", "Q_all", "Q_cup", "Q_net")}}
 SATURATION_RESULT = "Q_transferred"  # summary key of the total |q| over all grain patches (C)
+
+
+def _scale_of(name: str) -> float:
+    return SCALE.get(name, 1e9 if name.startswith("Q_abs_at") else 1.0)
+
+
+def is_saturation_result(name: str) -> bool:
+    return name == SATURATION_RESULT or name.startswith("Q_abs_at")
 
 
 def _figure(width: float = 6.4, height: float = 4.6) -> Figure:
@@ -92,7 +121,7 @@ def result_figure(table: pd.DataFrame, x: str, y: str, series: list[str], units:
         points = points[pd.to_numeric(points[x], errors="coerce") > 0]
     fig = _figure()
     ax = fig.add_subplot()
-    sx, sy = SCALE.get(x, 1.0), SCALE.get(y, 1.0)
+    sx, sy = _scale_of(x), _scale_of(y)
     for key, group in _groups(points, series):
         xs = group[x].to_numpy(float) * sx
         line = ax.errorbar(xs, group["mean"] * sy, yerr=np.nan_to_num(group["std"].to_numpy()) * sy, marker="o",
@@ -104,8 +133,12 @@ def result_figure(table: pd.DataFrame, x: str, y: str, series: list[str], units:
             fit = _draw_dury(ax, rows, group, color)
             if fits is not None and fit:
                 fits.append({**dict(zip(series, key)), **fit})
-        if "saturation" in theory and y == SATURATION_RESULT and x == "p":
+        if "saturation" in theory and is_saturation_result(y) and x == "p":
             _draw_saturation(ax, rows, group, color, sy)
+        if "bidisperse" in theory and x == "p" and (y in BIDISPERSE_NET or y in BIDISPERSE_ABS):
+            _draw_bidisperse(ax, rows, y, color, sy)
+        if y in FLOW_RESULTS and "theta_valid" in table:
+            _mark_not_flowing(ax, rows, group, x, sx, sy)
     if logx:
         ax.set_xscale("log")
     ax.set_xlabel(axis_label(x, units))
@@ -152,18 +185,52 @@ def _draw_saturation(ax, rows: pd.DataFrame, group: pd.DataFrame, color, scale: 
             linewidth=1, label="|Q|∞ = q_max N_patches 2 min(p, 1−p)")
 
 
-def profile_figure(table: pd.DataFrame, results: Path, spec, swept: list[str], units: dict[str, str],
+def _not_flowing(rows: pd.DataFrame) -> pd.Series:
+    return rows["theta_valid"].map(lambda v: v is False or str(v).lower() == "false")
+
+
+def _mark_not_flowing(ax, rows: pd.DataFrame, group: pd.DataFrame, x: str, sx: float, sy: float) -> None:
+    """A red cross on each point where at least one repeat's bed does not flow (regime.py)."""
+    bad = rows[_not_flowing(rows)]
+    if bad.empty:
+        return
+    marked = group[group["point_id"].isin(bad["point_id"])]
+    regimes = ", ".join(sorted(bad["flow_regime"].astype(str).unique())) if "flow_regime" in bad else "?"
+    label = None if any(t.get_label().startswith("bed not flowing") for t in ax.collections) else \
+        f"bed not flowing in a repeat ({regimes}): not an angle of repose"
+    ax.scatter(marked[x].to_numpy(float) * sx, marked["mean"] * sy, marker="x", s=70, color="red", zorder=5,
+               label=label)
+
+
+def _draw_bidisperse(ax, rows: pd.DataFrame, y: str, color, scale: float) -> None:
+    """Counting theory of the size classes beside Q_S, Q_L (net) or |Q|_S, |Q|_L (docs/model.md)."""
+    try:
+        q_max = _constant(rows, "q_max")
+        counts = {study_theory.class_patches(r) for r in rows.to_dict("records") if r.get("bidisperse")}
+    except (ValueError, KeyError):
+        return
+    if len(counts) != 1:
+        return
+    small, large = counts.pop()
+    p = np.linspace(0, 1, 201)
+    if y in BIDISPERSE_ABS:
+        ax.plot(p, study_theory.class_saturation(p, q_max, (small, large)[BIDISPERSE_ABS[y]]) * scale, "--",
+                color=color, linewidth=1, label="q_max P_i 2 min(p, 1−p) (well-mixed)")
+        return
+    sign = BIDISPERSE_NET[y]
+    lo, hi = (b * sign * scale for b in study_theory.small_net_bounds(p, q_max, small, large))
+    sd = study_theory.small_net_sd(p, q_max, small, large) * scale
+    ax.fill_between(p, np.minimum(lo, hi), np.maximum(lo, hi), color=color, alpha=0.08,
+                    label="counting bounds on the saturated class charge")
+    ax.fill_between(p, -sd, sd, color=color, alpha=0.25, label="well-mixed: 0 ± std of the donor draws")
+    ax.axhline(0.0, color=color, linestyle="--", linewidth=0.8)
+
+
+def profile_figure(table: pd.DataFrame, results: Path, spec, study, units: dict[str, str],
                    title: str) -> Figure | None:
     """Mean over repeats of a per-run profile (e.g. sigma*(y) of interface.csv), one curve per value of `by`."""
-    rows = table
-    fixed = {}
-    for name in swept:
-        if name == spec.by:
-            continue
-        value = spec.at.get(name, sorted(table[name].dropna().unique())[0])
-        fixed[name] = value
-        rows = rows[np.isclose(pd.to_numeric(rows[name], errors="coerce"), float(value))] \
-            if isinstance(value, (int, float)) and not isinstance(value, bool) else rows[rows[name] == value]
+    rows, fixed = study_series.select_runs(table, study, spec.by, spec.at)
+    fixed = {k: v for k, v in fixed.items() if k != spec.by}
     if rows.empty:
         return None
     fig = _figure()
@@ -184,7 +251,7 @@ def profile_figure(table: pd.DataFrame, results: Path, spec, swept: list[str], u
         ax.errorbar(stats["_x"], stats["mean"], yerr=np.nan_to_num(stats["std"].to_numpy()), marker="o", markersize=3,
                     capsize=2, linewidth=1, label=f"{spec.by} = {_fmt(value, spec.by)} ({len(curves)} runs)")
     ax.set_xlabel(axis_label(spec.x, units))
-    ax.set_ylabel(spec.y if spec.y != "sigma_star" else "σ*(y) = σ / R")
+    ax.set_ylabel(RESULT_LABELS.get(spec.y, spec.y) if spec.y != "sigma_star" else "σ*(y) = σ / R")
     at = ", ".join(f"{k} = {_fmt(v, k)}" for k, v in fixed.items())
     ax.set_title(f"{title}\n{spec.y} profile, mean ± std over repeats" + (f" at {at}" if at else ""),
                  fontsize="medium")
@@ -208,8 +275,8 @@ def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path) -> tu
     swept = study.swept
     title = study.settings.study
     written: list[Path] = []
-    notes: list[str] = []
     fits: list[dict] = []
+    table, notes = study_series.add_samples(table, results, settings.samples)
 
     def save(fig: Figure | None, name: str) -> None:
         if fig is not None:
@@ -225,7 +292,7 @@ def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path) -> tu
     for y in settings.results:
         if not present(y):
             continue
-        for x in settings.against or swept:
+        for x in swept if settings.against is None else settings.against:
             if table[x].nunique(dropna=True) < 2:
                 continue  # one value (e.g. a quick variant): nothing to draw against
             partners = study.zip_partners(x)
@@ -233,15 +300,28 @@ def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path) -> tu
             save(result_figure(table, x, y, series, units, title=title, theory=settings.theory, fits=fits),
                  f"{y}_vs_{x}.png")
     for spec in settings.figures:
+        rows = study_series.filter_at(table, spec.at)
         for y in spec.y:
-            if present(spec.x) and present(y):
-                save(result_figure(table, spec.x, y, spec.series or [], units, title=title, logx=spec.logx,
+            if rows.empty:
+                notes.append(f"figure {spec.name or y}: no complete run at {spec.at}")
+            elif present(spec.x) and present(y):
+                save(result_figure(rows, spec.x, y, spec.series or [], units, title=title, logx=spec.logx,
                                    theory=settings.theory), _figure_name(spec, y))
     for spec in settings.profiles:
-        fig = profile_figure(table, results, spec, swept, units, title)
+        fig = profile_figure(table, results, spec, study, units, title)
         if fig is None:
             notes.append(f"profile of {spec.y} by {spec.by}: no complete run at {spec.at or 'the first values'}")
         save(fig, f"{spec.y}_profile_by_{spec.by}.png")
+    for spec in settings.timeseries:
+        fig = study_series.timeseries_figure(table, results, spec, study, title, settings.theory)
+        if fig is None:
+            notes.append(f"time series {spec.name or spec.y} by {spec.by}: no complete run at {spec.at}")
+        save(fig, f"{spec.name or '_'.join(spec.y)}_vs_{spec.x}_by_{spec.by}.png")
+    for spec in settings.histograms:
+        fig = study_series.histogram_figure(table, results, spec, study, title)
+        if fig is None:
+            notes.append(f"histogram of {spec.column} by {spec.by}: no complete run at {spec.at}")
+        save(fig, f"{spec.name or spec.column + '_histogram'}_by_{spec.by}.png")
     if fits:
         write_csv_atomic(outdir / "dury_fit.csv", pd.DataFrame(fits))
         written.append(outdir / "dury_fit.csv")

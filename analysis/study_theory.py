@@ -118,3 +118,38 @@ def saturation_charge(p, q_max: float, patches: int):
     """|Q|_inf = q_max N_patches 2 min(p, 1 - p) (C), docs/model.md, "Saturation charge"; p scalar or array."""
     p = np.asarray(p, float)
     return q_max * patches * 2 * np.minimum(p, 1 - p)
+
+
+# ---------------------------------------------------------------------------- bi-disperse size classes
+
+def class_patches(params: dict) -> tuple[int, int]:
+    """(P_S, P_L): patches of the small (type 1) and the large (type 2) grains, as total_patches counts them."""
+    n, count = int(params["n_patches"]), int(params["n_grains"])
+    large = count // 2
+    return (count - large) * n, large * int(round(n * float(params["size_ratio"]) ** 2))
+
+
+def class_saturation(p, q_max: float, class_patch_count: int):
+    """|Q|_inf of one size class, q_max P_i 2 min(p, 1 - p): docs/model.md, "Bi-disperse net charge"."""
+    return saturation_charge(p, q_max, class_patch_count)
+
+
+def small_net_bounds(p, q_max: float, small: int, large: int) -> tuple[np.ndarray, np.ndarray]:
+    """Counting bounds (lower, upper) on the saturated net charge Q_S of the small grains (C), with the
+    expected counts D_i = p P_i, A_i = (1 - p) P_i; Q_L = -Q_S. docs/model.md, "Bi-disperse net charge"."""
+    p = np.asarray(p, float)
+    total = small + large
+    donors, acceptors = p * total, (1 - p) * total
+    d_s, a_s, d_l, a_l = p * small, (1 - p) * small, p * large, (1 - p) * large
+    # p <= 1/2: every donor at +q_max, the small acceptors take X_S in [max(0, D - A_L), min(A_S, D)] quanta
+    lo_d, hi_d = d_s - np.minimum(a_s, donors), d_s - np.maximum(0, donors - a_l)
+    # p > 1/2: every acceptor at -q_max, the small donors give Y_S in [max(0, A - D_L), min(D_S, A)]
+    lo_a, hi_a = np.maximum(0, acceptors - d_l) - a_s, np.minimum(d_s, acceptors) - a_s
+    donors_exhausted = p <= 0.5
+    return q_max * np.where(donors_exhausted, lo_d, lo_a), q_max * np.where(donors_exhausted, hi_d, hi_a)
+
+
+def small_net_sd(p, q_max: float, small: int, large: int):
+    """Standard deviation of Q_S from the binomial donor draws, q_max sqrt(m/(1-m) P_S P_L / P), m = min(p, 1-p)."""
+    m = np.minimum(np.asarray(p, float), 1 - np.asarray(p, float))
+    return q_max * np.sqrt(m / (1 - m) * small * large / (small + large))

@@ -9,6 +9,8 @@ writes, each atomically (io.py):
 - DIR/interface.csv: per bin y, coverage, mean height, sigma, sigma*, free-surface flag;
 - DIR/interface_cloud.csv: the interface cloud (frame, step, y, z of the top grain per bin);
 - DIR/velocity_profile.csv: per cell depth, d/R_d, s, u_lab, u_rot, spread, samples;
+- DIR/regime.csv: per frame the flow-regime measures (regime.py), and the summary keys
+  flow_regime, theta_valid (false: the angles and <sigma*> are not those of a flowing layer), regime_*;
 - DIR/snapshot.png, DIR/interface.png, DIR/sigma.png, DIR/velocity_profile.png;
 - for tribocharged runs also the charge statistics (charge.py): DIR/charge_time.png,
   DIR/charge_histogram.png, DIR/patches.png and the summary keys Q_transferred, Q_net,
@@ -30,11 +32,12 @@ from .dump import analysis_frames, open_run
 from .interface import COVERAGE_MIN, InterfaceAnalysis
 from .deck_values import provenance
 from .io import json_ready, save_figure_atomic, write_csv_atomic, write_json_atomic
+from .regime import flow_regime
 from .velocity import VelocityProfile
 
 SUMMARY_FILE = "summary.json"
-OUTPUT_FILES = ("interface.csv", "interface_cloud.csv", "velocity_profile.csv", "snapshot.png", "interface.png",
-                "sigma.png", "velocity_profile.png", SUMMARY_FILE)
+OUTPUT_FILES = ("interface.csv", "interface_cloud.csv", "velocity_profile.csv", "regime.csv", "snapshot.png",
+                "interface.png", "sigma.png", "velocity_profile.png", SUMMARY_FILE)
 
 
 def interface_table(interface: InterfaceAnalysis) -> pd.DataFrame:
@@ -89,10 +92,12 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     interface = InterfaceAnalysis(universe, params).run(frames=frames)
     fit = interface.results.fits["theta"]
     profile = VelocityProfile(universe, params, fit["slope"], fit["intercept"]).run(frames=frames)
+    regime, regime_frames = flow_regime(universe, params, frames, interface)
 
     write_csv_atomic(run_dir / "interface.csv", interface_table(interface))
     write_csv_atomic(run_dir / "interface_cloud.csv", cloud_table(interface))
     write_csv_atomic(run_dir / "velocity_profile.csv", profile.table())
+    write_csv_atomic(run_dir / "regime.csv", regime_frames)
     figures = {
         "snapshot.png": plots.snapshot(universe, params, int(frames[-1]), fit),
         "interface.png": plots.interface_plot(interface),
@@ -100,6 +105,7 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
         "velocity_profile.png": plots.velocity_plot(profile),
     }
     results = summarize(params, interface, profile)
+    results.update(regime)
     if params.get("tribo"):  # charge statistics of a tribocharged run (README.md "Analysis")
         from .charge import analyze_charge
 

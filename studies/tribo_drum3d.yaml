@@ -1,9 +1,12 @@
-# Tribocharged flow in the 3D drum (README.md "The rotating drum", preset tribo-flow: 800 grains,
-# 8 patches each, half-filled, 30 rpm; docs/model.md, "Patch model" and "Bond numbers").
-# p in 0..1, q_max in 0.05..0.3 nC (dq = q_max / 10: the default cap of 10 transfers per patch),
-# grain radius R_0 .. 2 R_0 at constant fill 0.5 (801, 237 and 100 grains), 3 repeats: 252 runs.
-# Plots: theta_top, theta_bottom, Delta_theta and <sigma*> against p, q_max and R, and <sigma*>
-# against the charged Bond number Bo_q (docs/model.md, "Bond numbers"): the collapse plot.
+# Tribocharged flow in the 3D drum (README.md "The rotating drum", preset granular3d + patches:
+# ~800 grains, 8 patches each, half-filled, 30 rpm; docs/model.md, "Patch model" and "Bond numbers"),
+# figures 69, 70 and 71 of the table in studies/README.md. Four one-parameter sweeps, as the panels:
+#   p 0..1 at q_max 0.18 nC  |  q_max 0.05..0.3 nC at p 0.5  |  R_0 .. 2 R_0 at fill 0.5 (801, 237,
+#   100 grains)  |  p at q_max 0.3 nC (p = 0 and 1 carry no charge, so they are the 0.18 nC runs)
+# dq = q_max / 10 (the default cap of 10 transfers per patch); 16 points x 3 repeats = 48 runs.
+# Plots: theta_top, theta_bottom, Delta_theta (69) and <sigma*> (70) against p, q_max and R, and
+# <sigma*> against the charged Bond number Bo_q (71, the collapse); a strongly charged bed that
+# turns as one ball is marked (flow_regime aggregate, docs/regime.md), not read as an angle.
 study: tribo-drum3d
 description: tribocharged flow in a 3D drum, patch charging with Coulomb forces
 scenario: drum
@@ -22,11 +25,27 @@ base:
   run_time: 5.0
   transient_time: 1.5
 sweep:
-  p: [0, 0.1, 0.25, 0.5, 0.75, 0.9, 1]
-  zip:                        # q_max = 10 dq at every level
-    q_max: [5.0e-11, 1.0e-10, 1.8e-10, 3.0e-10]
-    dq: [5.0e-12, 1.0e-11, 1.8e-11, 3.0e-11]
-  radius: [0.00138, 0.00207, 0.00276]    # R_0, 1.5 R_0, 2 R_0
+  points:
+    # p sweep at q_max 0.18 nC (69, 70)
+    - {p: 0, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00138}
+    - {p: 0.1, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00138}
+    - {p: 0.25, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00138}
+    - {p: 0.5, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00138}
+    - {p: 0.75, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00138}
+    - {p: 0.9, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00138}
+    - {p: 1, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00138}
+    # q_max sweep at p 0.5 (70, 71)
+    - {p: 0.5, q_max: 5.00e-11, dq: 5.00e-12, radius: 0.00138}
+    - {p: 0.5, q_max: 1.00e-10, dq: 1.00e-11, radius: 0.00138}
+    - {p: 0.5, q_max: 3.00e-10, dq: 3.00e-11, radius: 0.00138}
+    # R_0 .. 2 R_0 at half fill (70, 71)
+    - {p: 0.5, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00207}
+    - {p: 0.5, q_max: 1.80e-10, dq: 1.80e-11, radius: 0.00276}
+    # p sweep at q_max 0.3 nC (71)
+    - {p: 0.1, q_max: 3.00e-10, dq: 3.00e-11, radius: 0.00138}
+    - {p: 0.25, q_max: 3.00e-10, dq: 3.00e-11, radius: 0.00138}
+    - {p: 0.75, q_max: 3.00e-10, dq: 3.00e-11, radius: 0.00138}
+    - {p: 0.9, q_max: 3.00e-10, dq: 3.00e-11, radius: 0.00138}
 repeats: 3
 base_seed: 31
 ranks: 2
@@ -37,13 +56,21 @@ cluster:
   memory: 4G
 plots:
   results: [theta_top, theta_bottom, delta_theta, sigma_mean]
+  against: []                 # drawn by `figures`, each sweep at the others' reference values
   figures:
+    - {x: p, y: [theta_top, theta_bottom, delta_theta, sigma_mean], name: vs_p, series: [q_max],
+       at: {radius: 0.00138}}
+    - {x: q_max, y: [theta_top, theta_bottom, delta_theta, sigma_mean], name: vs_q_max,
+       at: {p: 0.5, radius: 0.00138}}
+    - {x: radius, y: [theta_top, theta_bottom, delta_theta, sigma_mean], name: vs_radius,
+       at: {p: 0.5, q_max: 1.8e-10}}
     - {x: bond_q, y: [sigma_mean], name: collapse_sigma_vs_bond_q, logx: true}
 quick:
   base: {drum_radius: 0.02, width: 0.01, settle_time: 0.1, run_time: 0.3, transient_time: 0.1}
   sweep:
-    p: [0.25, 0.5]
-    zip: {q_max: [1.0e-10, 3.0e-10], dq: [1.0e-11, 3.0e-11]}
-    radius: [0.002]           # 112 grains
-  repeats: 2
+    points:
+      - {p: 0.25, q_max: 1.0e-10, dq: 1.0e-11, radius: 0.002}
+      - {p: 0.5, q_max: 1.0e-10, dq: 1.0e-11, radius: 0.002}
+      - {p: 0.5, q_max: 3.0e-10, dq: 3.0e-11, radius: 0.002}
+  repeats: 1
   ranks: 1

@@ -9,9 +9,12 @@ from pathlib import Path
 from ..console import fail, is_rank_zero
 from .batch import submit
 from .local import run_local
-from .plan import plan
+from .plan import core_hours, plan, plan_total
 from .spec import StudyError, load_study
 from .table import collect, plot
+
+
+ACTIONS = ("plan", "run", "submit", "collect", "plot")
 
 
 def _description() -> str:
@@ -24,8 +27,9 @@ def add_parser(sub) -> None:
     """The `study` sub-command (called from cli.make_parser)."""
     p = sub.add_parser("study", help="parameter studies: plan, run, submit, collect, plot",
                        description=_description(), formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("file", type=Path, help="study file (.yaml/.yml/.toml)")
-    p.add_argument("action", choices=["plan", "run", "submit", "collect", "plot"])
+    p.add_argument("words", nargs="+", metavar="FILE ACTION | ACTION FILE...",
+                   help="a study file (.yaml/.yml/.toml) and one of " + ", ".join(ACTIONS)
+                   + "; `plan` also takes several files (ACTION first) and prints their total cost")
     p.add_argument("--quick", action="store_true", help="the file's small `quick:` variant")
     p.add_argument("--results", type=Path, help="results folder (overrides the file's `results`)")
     p.add_argument("--jobs", type=int, help="run: concurrent runs (default: floor(cores / ranks))")
@@ -35,9 +39,49 @@ def add_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _files_and_action(words: list[str]) -> tuple[list[Path], str]:
+    """(files, action) of `FILE ACTION` or `ACTION FILE [FILE ...]` (several files: plan only)."""
+    if words[0] in ACTIONS and len(words) >= 2:
+        action, files = words[0], words[1:]
+    elif len(words) == 2 and words[1] in ACTIONS:
+        action, files = words[1], words[:1]
+    else:
+        raise StudyError(f"study: give FILE ACTION or ACTION FILE...; ACTION is one of {', '.join(ACTIONS)} "
+                         f"(got {' '.join(words)})")
+    if len(files) > 1 and action != "plan":
+        raise StudyError(f"study {action}: one study file at a time (several files: plan only)")
+    return [Path(f) for f in files], action
+
+
+def _plan_several(files: list[Path], args: argparse.Namespace) -> int:
+    """plan of each file, then the table of their costs and the total."""
+    if args.results is not None:
+        return fail("study plan: --results applies to one study file, not several")
+    studies = []
+    for path in files:  # every file validated before anything is printed
+        try:
+            studies.append(load_study(path, quick=args.quick))
+        except StudyError as exc:
+            return fail(str(exc) + "\nnothing was run or submitted")
+    costs = []
+    for path, study in zip(files, studies):
+        plan(study, Path(os.path.abspath(study.results_dir())).resolve(), args)
+        print()
+        costs.append((path.name, len(study.runs), core_hours(study)))
+    plan_total(costs)
+    return 0
+
+
 def main(args: argparse.Namespace) -> int:
     if not is_rank_zero():
         return 0  # a study runs its own MPI jobs; a copy started by mpirun on other ranks does nothing
+    try:
+        files, args.action = _files_and_action(args.words)
+    except StudyError as exc:
+        return fail(str(exc))
+    if len(files) > 1:
+        return _plan_several(files, args)
+    args.file = files[0]
     try:
         study = load_study(args.file, quick=args.quick)
     except StudyError as exc:

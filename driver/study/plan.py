@@ -19,6 +19,10 @@ DEFAULT_RATES = {(2, 1): 4.2e6, (2, 2): 6.6e6, (3, 1): 3.3e6, (3, 2): 5.0e6}
 # before the plugin; the plugin's measured cost is in docs/performance.md), so a run with tribo +
 # coulomb is taken as 9x the plain cost until benchmarks measure it.
 COULOMB_COST_FACTOR = 9.0
+# benchmarks/latest.json cases of the tribocharged 800-grain drum, by (coulomb, coulomb_every > 1);
+# where measured they replace the plain drum rate (and the factor above)
+TRIBO_CASES = {(True, False): "tribo800_on", (True, True): "tribo800_every10", (False, False): "tribo800_off",
+               (False, True): "tribo800_off"}
 # Start-up of one run (MPI, LAMMPS, plugin load) plus its analysis: a few seconds at small sizes.
 RUN_OVERHEAD_SECONDS = 5.0
 
@@ -40,6 +44,9 @@ def run_rate(run: Run, ranks: int, cases: dict) -> tuple[float, str]:
     params = run.resolved
     dim = int(params.get("dimension", 3))
     case = f"drum{dim}d_{'cohesion' if params.get('bond', 0) > 0 else 'plain'}"
+    tribo_case = TRIBO_CASES.get((bool(params.get("coulomb")), int(params.get("coulomb_every", 1)) > 1))
+    if params.get("tribo") and tribo_case in cases:  # the benchmarked tribocharged drum (800 grains)
+        case = tribo_case
     measured = cases.get(case, {})
     if str(ranks) in measured:
         rate, origin = measured[str(ranks)]["atom_steps_per_second"], f"benchmarks:{case}/{ranks}"
@@ -48,7 +55,7 @@ def run_rate(run: Run, ranks: int, cases: dict) -> tuple[float, str]:
     else:  # the DEFAULT_RATES figures, for 1 and 2 ranks; beyond, ideal scaling from 2 ranks
         rate = DEFAULT_RATES[(2 if dim == 2 else 3, min(ranks, 2))] * max(1.0, ranks / 2)
         origin = "default (built-in rates)"
-    if params.get("tribo") and params.get("coulomb"):
+    if params.get("tribo") and params.get("coulomb") and case != tribo_case:
         rate /= COULOMB_COST_FACTOR
         origin += f" / {COULOMB_COST_FACTOR:g} (Coulomb)"
     return rate, origin
@@ -72,6 +79,22 @@ def _human(seconds: float) -> str:
     if seconds < 7200:
         return f"{seconds / 60:.1f} min"
     return f"{seconds / 3600:.1f} h"
+
+
+def core_hours(study: Study, cases: dict | None = None) -> float:
+    """Planned cost of the whole study: the sum over its runs of estimated seconds x ranks, in hours."""
+    cases = benchmark_rates() if cases is None else cases
+    ranks = study.settings.ranks
+    return sum(run_seconds(r, ranks, cases) for r in study.runs) * ranks / 3600
+
+
+def plan_total(costs: list[tuple[str, int, float]]) -> None:
+    """The table of several studies' planned costs (file, runs, core-hours) and their total."""
+    total = sum(c for _, _, c in costs)
+    print(f"\n{'study file':<36} {'runs':>6} {'core-hours':>11} {'share':>6}")
+    for name, runs, cost in sorted(costs, key=lambda c: -c[2]):
+        print(f"{name:<36} {runs:>6} {cost:>11.3g} {100 * cost / total if total else 0:>5.0f}%")
+    print(f"{'total':<36} {sum(r for _, r, _ in costs):>6} {total:>11.3g}")
 
 
 def plan(study: Study, results: Path, args) -> int:

@@ -238,6 +238,7 @@ class FigureSpec(_Strict):
     name: str | None = Field(None, pattern=NAME)
     logx: bool = False
     series: list[str] | None = Field(None, description="columns that separate curves (default: none)")
+    at: dict[str, Any] = Field(default_factory=dict, description="only the runs with these values of swept parameters")
 
 
 class ProfileSpec(_Strict):
@@ -250,12 +251,51 @@ class ProfileSpec(_Strict):
     at: dict[str, Any] = Field(default_factory=dict, description="values of the other swept parameters")
 
 
+class TimeSeriesSpec(_Strict):
+    """Per-run time series (a file of each run folder, e.g. charge.dat), mean +- std over repeats,
+    one curve per level of `by` (and per y); analysis/study_series.py."""
+
+    file: str = "charge.dat"
+    x: str = "time"
+    y: list[str] = Field(min_length=1)
+    by: str
+    values: list[Any] | None = Field(None, description="levels of `by` drawn (default: all)")
+    at: dict[str, Any] = Field(default_factory=dict, description="values of the other swept parameters")
+    name: str | None = Field(None, pattern=NAME)
+
+
+class HistogramSpec(_Strict):
+    """Histogram of a per-grain column at the end of each run (pooled over repeats), one per level of `by`."""
+
+    file: str = "patches.lammpstrj"
+    column: str = "net_charge"
+    by: str
+    values: list[Any] | None = Field(None, description="levels of `by` drawn (default: all)")
+    at: dict[str, Any] = Field(default_factory=dict, description="values of the other swept parameters")
+    split: str | None = Field(None, description="a per-grain column separating histograms, e.g. type")
+    bins: int = Field(30, ge=2, le=1000, strict=True)
+    name: str | None = Field(None, pattern=NAME)
+
+
+class SampleSpec(_Strict):
+    """A results column read from each run's time series: y at x = at (default: the last row)."""
+
+    name: str = Field(pattern=NAME)
+    file: str = "charge.dat"
+    x: str = "time"
+    y: str
+    at: float | None = None
+
+
 class PlotSettings(_Strict):
     results: list[str] = Field(default_factory=lambda: ["theta", "sigma_mean"], min_length=1)
-    against: list[str] | None = Field(None, description="x axes (default: every swept parameter)")
-    theory: list[Literal["dury", "saturation"]] = Field(default_factory=list)
+    against: list[str] | None = Field(None, description="x axes (default: every swept parameter; [] none)")
+    theory: list[Literal["dury", "saturation", "bidisperse"]] = Field(default_factory=list)
     figures: list[FigureSpec] = Field(default_factory=list)
     profiles: list[ProfileSpec] = Field(default_factory=list)
+    timeseries: list[TimeSeriesSpec] = Field(default_factory=list)
+    histograms: list[HistogramSpec] = Field(default_factory=list)
+    samples: list[SampleSpec] = Field(default_factory=list)
 
 
 class StudySettings(_Strict):
@@ -662,14 +702,16 @@ def _check_plots(source: Source, settings: StudySettings, groups: list[list[str]
         if name not in swept:
             errors.append(f"{source.where(('plots', 'against', i))}: plots.against: '{name}' is not swept; "
                           f"swept: {', '.join(swept)}")
-    for i, prof in enumerate(settings.plots.profiles):
-        if prof.by not in swept:
-            errors.append(f"{source.where(('plots', 'profiles', i, 'by'))}: plots.profiles.by: '{prof.by}' "
-                          f"is not swept; swept: {', '.join(swept)}")
-        for name in prof.at:
-            if name not in swept:
-                errors.append(f"{source.where(('plots', 'profiles', i, 'at', name))}: plots.profiles.at: "
-                              f"'{name}' is not swept")
+    for kind in ("profiles", "timeseries", "histograms", "figures"):
+        for i, spec in enumerate(getattr(settings.plots, kind)):
+            by = getattr(spec, "by", None)
+            if by is not None and by not in swept:
+                errors.append(f"{source.where(('plots', kind, i, 'by'))}: plots.{kind}.by: '{by}' "
+                              f"is not swept; swept: {', '.join(swept)}")
+            for name in spec.at:
+                if name not in swept:
+                    errors.append(f"{source.where(('plots', kind, i, 'at', name))}: plots.{kind}.at: "
+                                  f"'{name}' is not swept")
     if errors:
         raise StudyError("\n".join(errors))
 

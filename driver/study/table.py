@@ -35,6 +35,8 @@ def run_row(study: Study, run: Run, results: Path) -> dict[str, Any]:
         if key in params and params[key] == value:
             continue  # the summary echoes this parameter
         row[f"summary.{key}" if key in params else key] = value
+        if isinstance(value, dict):  # e.g. Q_by_type: also one column per entry, Q_by_type.1, ...
+            row.update({f"{key}.{k}": v for k, v in value.items() if not isinstance(v, (list, dict))})
     for key, column in PROVENANCE.items():
         row[column] = status.get(key)
     row["ranks"] = status.get("ranks", study.settings.ranks)
