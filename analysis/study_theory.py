@@ -134,19 +134,23 @@ def class_saturation(p, q_max: float, class_patch_count: int):
     return saturation_charge(p, q_max, class_patch_count)
 
 
+def small_net_bounds_from_counts(positive, q_max: float, d_s, a_s, d_l, a_l):
+    """Counting bounds (lower, upper) on the net charge Q_S of the small grains (C) when the donors
+    hold `positive` in all (= |Q| / 2) and the acceptors -positive: the small donors hold
+    Pos_S in [max(0, positive - q_max D_L), min(q_max D_S, positive)], the small acceptors
+    Neg_S in [max(0, positive - q_max A_L), min(q_max A_S, positive)], Q_S = Pos_S - Neg_S.
+    Holds at every time; docs/model.md, "Bi-disperse net charge"."""
+    lower = np.maximum(0, positive - q_max * d_l) - np.minimum(q_max * a_s, positive)
+    upper = np.minimum(q_max * d_s, positive) - np.maximum(0, positive - q_max * a_l)
+    return lower, upper
+
+
 def small_net_bounds(p, q_max: float, small: int, large: int) -> tuple[np.ndarray, np.ndarray]:
-    """Counting bounds (lower, upper) on the saturated net charge Q_S of the small grains (C), with the
-    expected counts D_i = p P_i, A_i = (1 - p) P_i; Q_L = -Q_S. docs/model.md, "Bi-disperse net charge"."""
+    """The bounds at saturation (donors hold q_max min(D, A)) with the expected counts D_i = p P_i,
+    A_i = (1 - p) P_i; Q_L = -Q_S."""
     p = np.asarray(p, float)
-    total = small + large
-    donors, acceptors = p * total, (1 - p) * total
-    d_s, a_s, d_l, a_l = p * small, (1 - p) * small, p * large, (1 - p) * large
-    # p <= 1/2: every donor at +q_max, the small acceptors take X_S in [max(0, D - A_L), min(A_S, D)] quanta
-    lo_d, hi_d = d_s - np.minimum(a_s, donors), d_s - np.maximum(0, donors - a_l)
-    # p > 1/2: every acceptor at -q_max, the small donors give Y_S in [max(0, A - D_L), min(D_S, A)]
-    lo_a, hi_a = np.maximum(0, acceptors - d_l) - a_s, np.minimum(d_s, acceptors) - a_s
-    donors_exhausted = p <= 0.5
-    return q_max * np.where(donors_exhausted, lo_d, lo_a), q_max * np.where(donors_exhausted, hi_d, hi_a)
+    positive = q_max * np.minimum(p, 1 - p) * (small + large)
+    return small_net_bounds_from_counts(positive, q_max, p * small, (1 - p) * small, p * large, (1 - p) * large)
 
 
 def small_net_sd(p, q_max: float, small: int, large: int):

@@ -37,13 +37,22 @@ def charge_figure(table: pd.DataFrame, x: str) -> Figure:
     return fig
 
 
+def reference_runs(table: pd.DataFrame) -> pd.DataFrame:
+    """The reference tube of a table that also holds variants (tube_angle.yaml: q_max x 2, mu_roll x 20):
+    the runs at the smallest q_max and mu_roll."""
+    for name in ("q_max", "mu_roll"):
+        if name in table and table[name].nunique() > 1:
+            table = table[table[name] == table[name].min()]
+    return table
+
+
 def main(argv: list[str]) -> int:
     if len(argv) != 2:
         print(__doc__.strip().splitlines()[-1], file=sys.stderr)
         return 2
     for folder, x, name in ((argv[0], "angle", "charge_vs_angle.png"),
                             (argv[1], "length_factor", "charge_vs_length.png")):
-        table = pd.read_csv(Path(folder) / "results.csv")
+        table = reference_runs(pd.read_csv(Path(folder) / "results.csv"))
         path = Path(folder) / "plots" / name
         path.parent.mkdir(parents=True, exist_ok=True)
         save_figure_atomic(charge_figure(table, x), path)

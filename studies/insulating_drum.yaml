@@ -27,5 +27,5 @@ quick:
   base: {settle_time: 0.05, run_time: 0.2, transient_time: 0.05}
   sweep:
     p: [0.25, 0.75]
-    p_D: [0, 1]
+    p_D: [1]
   repeats: 1

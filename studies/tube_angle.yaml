@@ -30,7 +30,6 @@ quick:
   sweep:
     angle: [20, 60]
     points:
-      - {q_max: 4.0e-10, mu_roll: 0.005}
-      - {q_max: 8.0e-10, mu_roll: 0.005}
+      - {q_max: 8.0e-10, mu_roll: 0.1}
   repeats: 1
   ranks: 1

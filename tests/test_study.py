@@ -59,7 +59,7 @@ def line_of(path: Path, needle: str) -> int:
 # ----------------------------------------------------------------------------- shipped studies
 
 @pytest.mark.parametrize("name, points, repeats", [
-    ("cohesion_drum2d", 6 * 4 * 4, 5), ("tribo_drum3d", 7 * 4 * 3, 3), ("saturation", 11 * 2, 3)])
+    ("cohesion_drum2d", 6 + 3 + 3, 5), ("tribo_drum3d", 7 + 3 + 2 + 4, 3), ("saturation", 11 * 2, 3)])
 def test_shipped_studies_pass_plan_full_and_quick(capsys, tmp_path, name, points, repeats):
     path = STUDIES / f"{name}.yaml"
     study = load_study(path)

@@ -173,11 +173,11 @@ def test_quick_cohesion_study_runs_and_plots_theta_with_the_dury_fit(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     plots = results / "plots"
-    for name in ("theta_vs_omega_rpm.png", "theta_vs_bond.png", "sigma_mean_vs_bond.png", "delta_theta_vs_bond.png",
-                 "sigma_star_profile_by_bond.png"):
+    for name in ("vs_omega_theta.png", "vs_bond_theta.png", "vs_bond_sigma_mean.png", "vs_bond_delta_theta.png",
+                 "sigma_star_profile_by_bond.png", "u_rot_m_s_profile_by_bond.png"):
         assert (plots / name).stat().st_size > 5000, name
     fits = pd.read_csv(plots / "dury_fit.csv")
-    assert sorted(fits["bond"]) == [0, 2] and (fits["c"] >= 0).all()
+    assert sorted(fits["bond"]) == [2] and (fits["c"] >= 0).all()  # theta(omega) at Bo 2
     table = pd.read_csv(results / "results.csv")
-    assert len(table) == 8 and set(table["state"]) == {"complete"}
+    assert len(table) == 6 and set(table["state"]) == {"complete"}
     assert sorted(table["cohesion_force"].unique())[0] == 0.0  # Bo = 0 runs have no cohesion

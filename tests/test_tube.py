@@ -116,7 +116,8 @@ def test_short_insulating_tube_conserves_charge(driver_cli, tmp_path):
 # ----------------------------------------------------------------------------- the study
 
 @pytest.mark.parametrize("name, axis, values", [("tube_angle", "angle", [5, 15, 30, 45, 60, 80]),
-                                                ("tube_length", "length_factor", [0.75, 1.0, 2.0, 3.0])])
+                                                ("tube_length", "length_factor", [0.75, 1.0, 1.5, 2.0, 2.5, 3.0]),
+                                                ("tube_qmax", "q_max", [2e-10, 4e-10, 8e-10, 1.2e-9, 1.6e-9])])
 def test_tube_studies_are_valid_full_and_quick(name, axis, values):
     from pathlib import Path
 
@@ -124,7 +125,7 @@ def test_tube_studies_are_valid_full_and_quick(name, axis, values):
 
     path = Path(__file__).parents[1] / "studies" / f"{name}.yaml"
     study = load_study(path)
-    assert sorted(run.swept[axis] for run in study.runs) == values
+    assert sorted({run.swept[axis] for run in study.runs}) == values
     assert study.settings.ranks == 2
     assert len(load_study(path, quick=True).runs) == 2
 
