@@ -48,6 +48,7 @@ RESULT_LABELS = {
     "Q_all": "net charge of all grains (nC)",
     "Q_cup": "net charge of the cup grains (nC)",
     "Q_net": "net charge of the grains (nC)",
+    "Q_net_grains": "net charge of the grains (nC)",
 }
 # results that need a flowing layer (marked where theta_valid is false)
 FLOW_RESULTS = ("theta", "theta_top", "theta_bottom", "delta_theta", "sigma_mean")
@@ -55,7 +56,7 @@ BIDISPERSE_NET = {"Q_by_type.1": 1, "Q_by_type.2": -1}     # Q_S and Q_L = -Q_S
 BIDISPERSE_ABS = {"Q_abs_type1": 0, "Q_abs_type2": 1}      # index in class_patches
 # charges are stored in C and drawn in nC
 SCALE = {"Q_transferred": 1e9, "q_max": 1e9, "dq": 1e9, **{k: 1e9 for k in (
-    "Q_by_type.1", "Q_by_type.2", "Q_abs_type1", "Q_abs_type2", "Q_all", "Q_cup", "Q_net")}}
+    "Q_by_type.1", "Q_by_type.2", "Q_abs_type1", "Q_abs_type2", "Q_all", "Q_cup", "Q_net", "Q_net_grains")}}
 SATURATION_RESULT = "Q_transferred"  # summary key of the total |q| over all grain patches (C)
 
 

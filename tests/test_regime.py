@@ -146,3 +146,18 @@ def test_aggregate_turning_as_one_ball_on_the_wall(synthetic_drum, tmp_path, par
     result = _classify(synthetic_drum, tmp_path, params, frames)
     assert result["regime_spin_ratio"] == pytest.approx(drum_radius / a, rel=1e-3)
     assert result["flow_regime"] == "aggregate" and result["theta_valid"] is False
+
+
+def test_real_short_run_of_a_cohesionless_drum_is_rolling(finished_run):
+    """150 disks at 30 rpm (Fr = 0.02), 0.8 s: a flowing layer on a flat surface, angles valid."""
+    import json
+
+    run = finished_run("rolling", ["drum", "--preset", "cohesion2d", "--set", "n_grains=150",
+                                   "--set", "drum_radius=0.02", "--set", "bond=0", "--set", "settle_time=0.15",
+                                   "--set", "run_time=0.8", "--set", "transient_time=0.2",
+                                   "--set", "dump_interval=0.02"], nprocs=1)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["flow_regime"] == "rolling" and summary["theta_valid"] is True
+    assert summary["regime_f_rigid"] < rg.RIGID_MIN and summary["regime_airborne"] < rg.AIRBORNE_MIN
+    frames = __import__("pandas").read_csv(run / "regime.csv")
+    assert len(frames) == summary["regime_frames"] and frames["f_wall"].between(0, 1).all()

@@ -20,7 +20,7 @@ STUDIES = REPO / "studies"
 QUICK = {  # study file: plots its quick variant must draw
     "saturation": ["fig52_Q_abs_vs_time_by_p.png", "fig54_grain_charge_by_p.png",
                    "fig55_net_charge_by_size_vs_time_by_p.png", "fig56_net_charge_by_size_vs_p_Q_by_type.1.png"],
-    "insulating_drum": ["Q_net_vs_p.png"],
+    "insulating_drum": ["Q_net_grains_vs_p.png"],
     "tribo_drum3d": ["vs_q_max_sigma_mean.png", "collapse_sigma_vs_bond_q.png"],
     "recoater_bond": ["sigma_mean_vs_bond.png"],
     "tube_angle": ["Q_all_vs_angle.png", "Q_cup_vs_angle.png"],

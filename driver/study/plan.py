@@ -44,7 +44,7 @@ def run_rate(run: Run, ranks: int, cases: dict) -> tuple[float, str]:
     params = run.resolved
     dim = int(params.get("dimension", 3))
     case = f"drum{dim}d_{'cohesion' if params.get('bond', 0) > 0 else 'plain'}"
-    tribo_case = TRIBO_CASES.get((bool(params.get("coulomb")), int(params.get("coulomb_every", 1)) > 1))
+    tribo_case = TRIBO_CASES[(bool(params.get("coulomb")), int(params.get("coulomb_every", 1)) > 1)]
     if params.get("tribo") and tribo_case in cases:  # the benchmarked tribocharged drum (800 grains)
         case = tribo_case
     measured = cases.get(case, {})
