@@ -58,10 +58,9 @@ plots:
   results: [theta_top, theta_bottom, delta_theta, sigma_mean]
   against: []                 # drawn by `figures`, each sweep at the others' reference values
   figures:
-    - {x: p, y: [theta_top, theta_bottom, delta_theta, sigma_mean], name: vs_p, series: [q_max],
-       at: {radius: 0.00138}}
-    - {x: q_max, y: [theta_top, theta_bottom, delta_theta, sigma_mean], name: vs_q_max,
-       at: {p: 0.5, radius: 0.00138}}
+    - {x: p, y: [theta_top, theta_bottom, delta_theta, sigma_mean], name: vs_p, series: [q_max, radius]}
+    - {x: q_max, y: [theta_top, theta_bottom, delta_theta, sigma_mean], name: vs_q_max, series: [radius],
+       at: {p: 0.5}}
     - {x: radius, y: [theta_top, theta_bottom, delta_theta, sigma_mean], name: vs_radius,
        at: {p: 0.5, q_max: 1.8e-10}}
     - {x: bond_q, y: [sigma_mean], name: collapse_sigma_vs_bond_q, logx: true}

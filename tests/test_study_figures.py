@@ -112,3 +112,21 @@ def test_bidisperse_run_stays_within_the_counting_bounds(finished_run):
     assert lo - tol <= log["Q_net_type1"] <= hi + tol
     # small grains' net charge: their patches' sum (the per-type log and the final patches agree)
     assert np.nansum(patches.charges[patches.types == 1]) == pytest.approx(log["Q_net_type1"], abs=1e-20)
+
+
+def test_points_whose_bed_does_not_flow_are_marked_on_angle_plots():
+    from analysis.study_plots import result_figure
+
+    rows = []
+    for k, (omega, theta, valid, regime) in enumerate([(10, 30.0, True, "rolling"), (30, 33.0, True, "rolling"),
+                                                       (50, 6.9, False, "aggregate")]):
+        for rep in range(2):
+            rows.append({"point_id": f"p{k}", "omega_rpm": omega, "theta": theta + rep, "Q_net": 1e-9,
+                         "theta_valid": valid if rep == 0 else True, "flow_regime": regime if rep == 0 else "rolling"})
+    table = pd.DataFrame(rows)
+    fig = result_figure(table, "omega_rpm", "theta", [], {}, title="t")
+    crosses = [c for c in fig.axes[0].collections if c.get_label().startswith("bed not flowing")]
+    assert len(crosses) == 1 and crosses[0].get_offsets().tolist() == [[50.0, 7.4]]
+    assert "aggregate" in crosses[0].get_label()
+    other = result_figure(table, "omega_rpm", "Q_net", [], {}, title="t")  # not an angle: nothing marked
+    assert not [c for c in other.axes[0].collections if c.get_label().startswith("bed not flowing")]
