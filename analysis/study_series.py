@@ -69,13 +69,15 @@ def add_samples(table: pd.DataFrame, results: Path, specs) -> tuple[pd.DataFrame
     notes: list[str] = []
     table = table.copy()
     for spec in specs:
-        values = []
+        values, missing = [], []
         for run_id in table["run_id"]:
             try:
                 values.append(sample(read_run_file(run_dir(results, run_id), spec.file), spec.x, spec.y, spec.at))
-            except (FileNotFoundError, KeyError) as exc:
+            except (FileNotFoundError, KeyError):  # e.g. Q_abs_type2 of a mono-disperse run
                 values.append(np.nan)
-                notes.append(f"sample {spec.name}: run {run_id}: {exc}")
+                missing.append(run_id)
+        if missing:
+            notes.append(f"sample {spec.name}: no {spec.y} in {spec.file} of {len(missing)} run(s), e.g. {missing[0]}")
         table[spec.name] = values
     return table, notes
 
