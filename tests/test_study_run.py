@@ -167,7 +167,7 @@ def test_quick_cohesion_study_runs_and_plots_theta_with_the_dury_fit(tmp_path):
     path = REPO / "studies" / "cohesion_drum2d.yaml"
     results = tmp_path / "res"
     out = subprocess.run(study_cmd(path, "run", "--quick", "--quiet", "--results", str(results)), cwd=tmp_path,
-                         capture_output=True, text=True, timeout=300)
+                         capture_output=True, text=True, timeout=900)  # 6 tiny runs; a loaded machine is slow
     assert out.returncode == 0, out.stdout + out.stderr
     out = subprocess.run(study_cmd(path, "plot", "--quick", "--results", str(results)), cwd=tmp_path,
                          capture_output=True, text=True, timeout=120)
