@@ -77,6 +77,8 @@ def _figure(width: float = 6.4, height: float = 4.6) -> Figure:
 def axis_label(name: str, units: dict[str, str]) -> str:
     if name in RESULT_LABELS:
         return RESULT_LABELS[name]
+    if name.startswith("Q_abs_at_"):  # a sampled column, e.g. Q_abs_at_4s
+        return f"|Q| at t = {name.removeprefix('Q_abs_at_')} (nC)"
     unit = units.get(name, "-")
     if name in SCALE and unit == "C":
         unit = "nC"
