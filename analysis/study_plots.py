@@ -309,7 +309,7 @@ def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path) -> tu
                 notes.append(f"figure {spec.name or y}: no complete run at {spec.at}")
             elif present(spec.x) and present(y):
                 save(result_figure(rows, spec.x, y, spec.series or [], units, title=title, logx=spec.logx,
-                                   theory=settings.theory), _figure_name(spec, y))
+                                   theory=settings.theory, fits=fits), _figure_name(spec, y))
     for spec in settings.profiles:
         fig = profile_figure(table, results, spec, study, units, title)
         if fig is None:
