@@ -118,3 +118,42 @@ def saturation_charge(p, q_max: float, patches: int):
     """|Q|_inf = q_max N_patches 2 min(p, 1 - p) (C), docs/model.md, "Saturation charge"; p scalar or array."""
     p = np.asarray(p, float)
     return q_max * patches * 2 * np.minimum(p, 1 - p)
+
+
+# ---------------------------------------------------------------------------- bi-disperse size classes
+
+def class_patches(params: dict) -> tuple[int, int]:
+    """(P_S, P_L): patches of the small (type 1) and the large (type 2) grains, as total_patches counts them."""
+    n, count = int(params["n_patches"]), int(params["n_grains"])
+    large = count // 2
+    return (count - large) * n, large * int(round(n * float(params["size_ratio"]) ** 2))
+
+
+def class_saturation(p, q_max: float, class_patch_count: int):
+    """|Q|_inf of one size class, q_max P_i 2 min(p, 1 - p): docs/model.md, "Bi-disperse net charge"."""
+    return saturation_charge(p, q_max, class_patch_count)
+
+
+def small_net_bounds_from_counts(positive, q_max: float, d_s, a_s, d_l, a_l):
+    """Counting bounds (lower, upper) on the net charge Q_S of the small grains (C) when the donors
+    hold `positive` in all (= |Q| / 2) and the acceptors -positive: the small donors hold
+    Pos_S in [max(0, positive - q_max D_L), min(q_max D_S, positive)], the small acceptors
+    Neg_S in [max(0, positive - q_max A_L), min(q_max A_S, positive)], Q_S = Pos_S - Neg_S.
+    Holds at every time; docs/model.md, "Bi-disperse net charge"."""
+    lower = np.maximum(0, positive - q_max * d_l) - np.minimum(q_max * a_s, positive)
+    upper = np.minimum(q_max * d_s, positive) - np.maximum(0, positive - q_max * a_l)
+    return lower, upper
+
+
+def small_net_bounds(p, q_max: float, small: int, large: int) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds at saturation (donors hold q_max min(D, A)) with the expected counts D_i = p P_i,
+    A_i = (1 - p) P_i; Q_L = -Q_S."""
+    p = np.asarray(p, float)
+    positive = q_max * np.minimum(p, 1 - p) * (small + large)
+    return small_net_bounds_from_counts(positive, q_max, p * small, (1 - p) * small, p * large, (1 - p) * large)
+
+
+def small_net_sd(p, q_max: float, small: int, large: int):
+    """Standard deviation of Q_S from the binomial donor draws, q_max sqrt(m/(1-m) P_S P_L / P), m = min(p, 1-p)."""
+    m = np.minimum(np.asarray(p, float), 1 - np.asarray(p, float))
+    return q_max * np.sqrt(m / (1 - m) * small * large / (small + large))
