@@ -58,12 +58,10 @@ using namespace TriboDEM;
 
 namespace {
 constexpr int MAX_TRIES = 1000;      // candidates per generator before d_0 is declared infeasible
-constexpr double NO_KEY = 1.0e300;   // "no proposal" in the conflict-resolution keys
 constexpr int MAXCONTACT_STACK = 64;
-constexpr double MAX_KEYED_ID = 9.0e7;
 constexpr double ELEMENTARY_CHARGE_SI = 1.602176634e-19;
 constexpr double DEFAULT_DQ_COULOMB = 4.0e-11;    // docs/fix_tribo_patch.md, "Default"
-constexpr double RESTART_FORMAT = -2.0;           // global restart entry 0 (see write_restart)
+constexpr double RESTART_FORMAT = -3.0;           // global restart entry 0 (see write_restart)
 constexpr int RESTART_GLOBAL = 6;
 enum { COMM_STATE, COMM_BEST };
 
@@ -84,10 +82,11 @@ constexpr int MEMORY_AHEAD = 4;      // grains ahead (contact memory rows)
 /* ---------------------------------------------------------------------- */
 
 FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), npartner(nullptr),
-    pmem(nullptr), pkey(nullptr), npat(nullptr), genkey(nullptr), gen(nullptr),
-    donor(nullptr), best(nullptr), out(nullptr), positions_step(-1), counts_stale(1),
-    comm_counts(1), nmax_best(0), candidates_built(-1), candidates_every_grain(0), comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0), charge_at_creation(0.0)
+    Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), contact_memory(0), pkey(nullptr),
+    npat(nullptr), genkey(nullptr), gen(nullptr), donor(nullptr), out(nullptr), positions_step(-1),
+    counts_stale(1), comm_counts(1), candidates_built(-1), candidates_every_grain(0), round(1),
+    comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0),
+    charge_at_creation(0.0)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
     error->all(FLERR, "Fix tribo/patch requires atom style sphere (or a hybrid with sphere): "
@@ -95,8 +94,9 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
 
   parse_args(narg, arg);
   check_feasible();
+  contact_memory = ContactMemory(settings.maxcontact);
+  round = TransferRound(maxpatch);
 
-  ncontacts = 0;
   ncol = OUT_PATCH0 + maxpatch;
   restart_global = 1;
   restart_peratom = 1;
@@ -144,14 +144,11 @@ FixTriboPatch::~FixTriboPatch()
   atom->delete_callback(id, Atom::BORDER);
   memory->destroy(quat);
   memory->destroy(count);
-  memory->destroy(npartner);
-  memory->destroy(pmem);
   memory->destroy(npat);
   memory->destroy(pkey);
   memory->destroy(genkey);
   memory->destroy(gen);
   memory->destroy(donor);
-  memory->destroy(best);
   memory->destroy(out);
   if (logfp) fclose(logfp);
 }
@@ -176,10 +173,6 @@ void FixTriboPatch::parse_args(int narg, char **arg)
   const std::string cap_error = resolve_cap(settings, warning);
   if (!cap_error.empty()) error->all(FLERR, "Fix tribo/patch: {}", cap_error);
   if (!warning.empty() && comm->me == 0) error->warning(FLERR, "Fix tribo/patch: {}", warning);
-  dq = settings.dq;
-  cap = settings.cap;
-  rule = settings.rule;
-  seed = settings.seed;
   maxpatch = settings.max_patches();
   if (!settings.logfile.empty()) {
     std::string logfile = settings.logfile;
@@ -204,7 +197,7 @@ void FixTriboPatch::check_feasible()
   for (int n : counts) {
     const double angle = settings.d0 * ideal_angular_spacing(n, dim);
     for (int tag = 1; tag <= 4; tag++)
-      if (generate_patches(seed, tag, n, dim, angle, settings.p, MAX_TRIES, PatchSet{g.data(), d.data()}) !=
+      if (generate_patches(settings.seed, tag, n, dim, angle, settings.p, MAX_TRIES, PatchSet{g.data(), d.data()}) !=
           GENERATE_OK)
         error->all(FLERR, "Fix tribo/patch: d0 factor {} is infeasible for {} patches per grain "
                    "(no placement after {} restarts of {} tries per generator); use a smaller d0", settings.d0, n,
@@ -416,7 +409,7 @@ void FixTriboPatch::update_open_sides()
   int opened = nall > nkept;
   open.resize(nall);
   for (int i = 0; i < nall; i++) {
-    const int sides = open_sides(donor[i], count[i], npat[i], cap);
+    const int sides = open_sides(donor[i], count[i], npat[i], settings.cap);
     if (i < nkept) opened |= (sides & ~open[i]) != 0;
     open[i] = sides;
   }
@@ -454,7 +447,7 @@ void FixTriboPatch::build_patch_cache()
       cp_x[m] = x[i][0] + radius[i] * v[0];
       cp_y[m] = x[i][1] + radius[i] * v[1];
       cp_z[m] = x[i][2] + radius[i] * v[2];
-      cp_q[m] = ci[k] * dq;
+      cp_q[m] = ci[k] * settings.dq;
       m++;
     }
   }
@@ -471,17 +464,11 @@ void FixTriboPatch::post_force(int)
 
   // one reduction per step: are there proposals anywhere, and the largest ID (key base);
   // the contact count is reduced only when output asks for it (compute_vector)
-  tagint maxtag = 0;
-  for (int i = 0; i < atom->nlocal; i++) maxtag = std::max(maxtag, atom->tag[i]);
-  double local[2] = {static_cast<double>(attempts.size()), static_cast<double>(maxtag)};
-  double global[2];
-  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_MAX, world);
-  // keys (ID_lo, ID_hi) are encoded in one double: exact while (max ID + 1)^2 < 2^53
-  if (global[1] > MAX_KEYED_ID)
-    error->all(FLERR, "Fix tribo/patch supports atom IDs up to {:.0f}, found {:.0f}", MAX_KEYED_ID,
-               global[1]);
+  std::string id_error;
+  const double keybase = round.key_base(world, atom->nlocal, atom->tag, id_error);
+  if (!id_error.empty()) error->all(FLERR, "Fix tribo/patch {}", id_error);
   changed.clear();
-  const bigint nwon_all = global[0] > 0.0 ? resolve_and_apply(global[1] + 1.0) : 0;
+  const bigint nwon_all = keybase > 0.0 ? resolve_and_apply(keybase) : 0;
   if (nwon_all > 0) counts_stale = 1;    // global count: every rank agrees
 
   // outputs: all rows after reneighbouring (grains that arrived carry no output row),
@@ -494,52 +481,10 @@ void FixTriboPatch::post_force(int)
   }
 }
 
-/* ----------------------------------------------------------------------
-   the listed pairs that touch. STORE: keep, in contacts[], those whose grains
-   can still transfer to each other (open_sides; the contact log wants all),
-   lower-ID grain first, and return their number; else return the number of
-   touching pairs whose lower-ID grain is owned (each contact once globally).
-------------------------------------------------------------------------- */
-
-template <bool STORE> bigint FixTriboPatch::scan_contacts()
+// the grains as the contact scan sees them (tribo_contact_set.h)
+ContactGrains<tagint> FixTriboPatch::contact_grains() const
 {
-  const double *radius = atom->radius;
-  const tagint *tag = atom->tag;
-  const int *mask = atom->mask;
-  const int nlocal = atom->nlocal;
-  ensure_candidates(!STORE || settings.log_contacts);
-  const int *partner = candidates.partners();
-  // rows of atom->x are contiguous: index the block directly (no row-pointer loads)
-  const double *x = atom->x[0];
-  const int *op = open.data();
-  const int all_open = OPEN_DONOR | OPEN_ACCEPTOR;
-  Contact *store = contacts.data();
-  bigint n = 0;
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit) || npat[i] == 0) continue;
-    const int oi = settings.log_contacts ? all_open : op[i];
-    if (STORE && oi == 0) continue;    // a closed grain transfers with nobody
-    const int k1 = candidates.end(i);
-    const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
-    const tagint ti = tag[i];
-    for (int k = candidates.begin(i); k < k1; k++) {
-      const int j = partner[k];
-      const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
-      const double radsum = ri + radius[j];
-      const bool touch = (dx * dx + dy * dy + dz * dz < radsum * radsum) & ((mask[j] & groupbit) != 0) &
-          (npat[j] != 0) & (tag[j] != ti);
-      // lower ID first, selected by mask (the ID order of a pair is unpredictable)
-      const int lower_i = -static_cast<int>(ti < tag[j]);
-      const int lo = (i & lower_i) | (j & ~lower_i);
-      if (STORE) {
-        store[n] = {lo, (j & lower_i) | (i & ~lower_i)};
-        n += touch & can_transfer(oi, settings.log_contacts ? all_open : op[j]);
-      } else {
-        n += touch & (lo < nlocal);
-      }
-    }
-  }
-  return n;
+  return {atom->x[0], atom->radius, atom->tag, atom->mask, groupbit, npat, atom->nlocal};
 }
 
 /* ----------------------------------------------------------------------
@@ -553,45 +498,25 @@ template <bool STORE> bigint FixTriboPatch::scan_contacts()
 void FixTriboPatch::detect_contacts()
 {
   const int nlocal = atom->nlocal;
-  attempts.clear();
+  round.attempts.clear();
   ensure_candidates(settings.log_contacts);
-  // room for every candidate, so the scan stores without a branch per pair (whether a
-  // candidate pair touches is unpredictable)
-  if (static_cast<int>(contacts.size()) < candidates.size()) contacts.resize(candidates.size());
-  ncontacts = static_cast<int>(scan_contacts<true>());
-  if (ncontacts == 0) {    // e.g. a saturated bed: no contact memory left anywhere
-    std::fill(npartner, npartner + nlocal, 0);
+  if (contacts.detect(candidates, contact_grains(), open_or_all()) == 0) {
+    // e.g. a saturated bed: no contact memory left anywhere
+    for (int i = 0; i < nlocal; i++) contact_memory.forget(i);
     return;
   }
-  group_contacts();
+  contacts.group(nlocal);
   find_touching_patches();
   for (int i = 0; i < nlocal; i++) {
     // the memory rows are read in grain order but are too large for the caches
     if (i + MEMORY_AHEAD < nlocal) {
-      prefetch(pmem[i + MEMORY_AHEAD]);
-      prefetch(pmem[i + MEMORY_AHEAD] + 64 / sizeof(tagint));
+      prefetch(contact_memory.row(i + MEMORY_AHEAD));
+      prefetch(contact_memory.row(i + MEMORY_AHEAD) + 8);
     }
-    if (first[i + 1] > first[i]) settle_grain_contacts(i, first[i], first[i + 1]);
-    else npartner[i] = 0;    // all its contacts ended
+    if (contacts.end(i) > contacts.begin(i)) settle_grain_contacts(i, contacts.begin(i), contacts.end(i));
+    else contact_memory.forget(i);    // all its contacts ended
   }
 }
-
-// decided contacts grouped by their lower-ID grain, whose contact memory is rebuilt
-// (counting sort: linear in the number of contacts; the order within a grain does not
-// matter, memory is looked up by partner ID and proposals are resolved by key)
-void FixTriboPatch::group_contacts()
-{
-  const int nlocal = atom->nlocal;
-  first.assign(nlocal + 1, 0);
-  for (int c = 0; c < ncontacts; c++)
-    if (contacts[c].lo < nlocal) first[contacts[c].lo + 1]++;
-  for (int i = 0; i < nlocal; i++) first[i + 1] += first[i];
-  grouped.resize(first[nlocal]);
-  fill.assign(first.begin(), first.end() - 1);
-  for (int c = 0; c < ncontacts; c++)
-    if (contacts[c].lo < nlocal) grouped[fill[contacts[c].lo]++] = contacts[c];
-}
-
 /* ----------------------------------------------------------------------
    touching patch pair of every decided contact: the generator nearest to the
    line of centres on each side, in body frames. One flat loop over all
@@ -601,7 +526,7 @@ void FixTriboPatch::group_contacts()
 
 void FixTriboPatch::find_touching_patches()
 {
-  const int ntotal = static_cast<int>(grouped.size());
+  const int ntotal = contacts.ngrouped();
   touching.resize(ntotal);
   if (ntotal == 0) return;
   // per-atom rows are contiguous blocks: index them directly (partners are scattered
@@ -612,7 +537,7 @@ void FixTriboPatch::find_touching_patches()
   const size_t gstride = 3 * maxpatch;
   for (int c = 0; c < ntotal; c++) {
     if (c + PREFETCH_AHEAD < ntotal) {
-      const int jn = grouped[c + PREFETCH_AHEAD].hi;
+      const int jn = contacts.grouped(c + PREFETCH_AHEAD).hi;
       const double *gn = &g0[gstride * jn];
       prefetch(gn);
       prefetch(gn + 8);
@@ -620,7 +545,7 @@ void FixTriboPatch::find_touching_patches()
       prefetch(&q0[4 * jn]);
       prefetch(&x[3 * jn]);
     }
-    const int i = grouped[c].lo, j = grouped[c].hi;
+    const int i = contacts.grouped(c).lo, j = contacts.grouped(c).hi;
     // contact point on the line of centres: direction n from i, -n from j
     const double *xi = &x[3 * i], *xj = &x[3 * j];
     const double d[3] = {xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]};
@@ -648,52 +573,33 @@ void FixTriboPatch::settle_grain_contacts(int i, int c0, int c1)
   if (nnew > settings.maxcontact)
     error->one(FLERR, "Fix tribo/patch: grain {} has {} contacts, more than maxcontact = {}; "
                "increase maxcontact", tag[i], nnew, settings.maxcontact);
-  tagint newtag[MAXCONTACT_STACK];
-  int newcode[MAXCONTACT_STACK];
-  tagint *ntag = nnew <= MAXCONTACT_STACK ? newtag : new tagint[nnew];
-  int *ncode = nnew <= MAXCONTACT_STACK ? newcode : new int[nnew];
+  double newkey[MAXCONTACT_STACK], newcode[MAXCONTACT_STACK];
+  std::vector<double> heap;
+  if (nnew > MAXCONTACT_STACK) heap.resize(2 * nnew);
+  double *nkey = nnew <= MAXCONTACT_STACK ? newkey : heap.data();
+  double *ncode = nnew <= MAXCONTACT_STACK ? newcode : heap.data() + nnew;
 
-  tagint *mem = pmem[i];
-  const int nold = npartner[i];
   for (int c = c0; c < c1; c++) {
-    const int j = grouped[c].hi;
+    const int j = contacts.grouped(c).hi;
     const int slot = c - c0;
     const int code = touching[c];
-
-    // memory of this contact: its first entry with the partner's ID (a scan without an
-    // early exit: the exit would be unpredictable)
-    int remembered = NO_PAIR;
-    bool found = false;
-    const tagint tj = pkey[j];    // memory by patch key: unchanged by ID renumbering
-    for (int k = 0; k < nold; k++) {
-      const bool hit = !found && mem[2 * k] == tj;
-      remembered = hit ? static_cast<int>(mem[2 * k + 1]) : remembered;
-      found = found || hit;
-    }
-    ntag[slot] = tj;
+    const double tj = static_cast<double>(pkey[j]);    // memory by patch key: unchanged by ID renumbering
+    const int remembered = static_cast<int>(contact_memory.recall(i, tj, NO_PAIR));
+    nkey[slot] = tj;
     ncode[slot] = remembered;
     if (logfp && settings.log_contacts)
       fprintf(logfp, "C " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d\n",
               update->ntimestep, tag[i], tag[j], code / maxpatch, code % maxpatch);
     const int a = code / maxpatch, b = code % maxpatch;
     int dir;
-    if (contact_attempt(rule, remembered != NO_PAIR, remembered, code, {donor[i][a], count[i][a]},
-                        {donor[j][b], count[j][b]}, cap, dir)) {
-      if (dir != 0) attempts.push_back({i, a, j, b, slot, 0.0, dir});
+    if (contact_attempt(settings.rule, remembered != NO_PAIR, remembered, code, {donor[i][a], count[i][a]},
+                        {donor[j][b], count[j][b]}, settings.cap, dir)) {
+      if (dir != 0) round.attempts.push_back({i, a, j, b, slot, 0.0, dir});
       else ncode[slot] = code;    // settled without transfer
     }
   }
-  npartner[i] = nnew;
-  for (int k = 0; k < nnew; k++) {
-    mem[2 * k] = ntag[k];
-    mem[2 * k + 1] = ncode[k];
-  }
-  if (ntag != newtag) {
-    delete[] ntag;
-    delete[] ncode;
-  }
+  contact_memory.store(i, nnew, nkey, ncode);
 }
-
 /* ----------------------------------------------------------------------
    phases 2 and 3: at most one transfer per patch and step, smallest key wins;
    returns the number of transfers (global)
@@ -703,24 +609,14 @@ bigint FixTriboPatch::resolve_and_apply(double keybase)
 {
   const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
-  // best[][] holds no key outside this function (see clear_keys): only the rows of
-  // proposals get keys here, the comms below mark the rows they fill
-  for (auto &t : attempts) {
-    t.key = pair_key(tag[t.i], tag[t.j], keybase);
-    best[t.i][t.a] = std::min(best[t.i][t.a], t.key);
-    best[t.j][t.b] = std::min(best[t.j][t.b], t.key);
-    keyed.push_back(t.i);
-    keyed.push_back(t.j);
-  }
-  comm_mode = COMM_BEST;
-  comm->reverse_comm(this);    // comm_reverse = maxpatch (CommTiled takes no variable size)
-  comm->forward_comm(this, maxpatch);
+  const double dq = settings.dq;
+  round.post_keys(tag, keybase, *this);
 
   // the deciding rank settles the memory and logs its winning proposals
   bigint nwon = 0;
-  for (const auto &t : attempts) {
-    if (best[t.i][t.a] != t.key || best[t.j][t.b] != t.key) continue;    // retry next step
-    pmem[t.i][2 * t.slot + 1] = patch_pair_code(t.a, t.b, maxpatch);
+  for (const auto &t : round.attempts) {
+    if (!round.won(t)) continue;    // retry next step
+    contact_memory.set_value(t.i, t.slot, patch_pair_code(t.a, t.b, maxpatch));
     nwon++;
     if (logfp)
       fprintf(logfp, "T " BIGINT_FORMAT " " TAGINT_FORMAT " " TAGINT_FORMAT " %d %d %.17g %.17g\n",
@@ -731,50 +627,38 @@ bigint FixTriboPatch::resolve_and_apply(double keybase)
   MPI_Allreduce(&nwon, &nwon_all, 1, MPI_LMP_BIGINT, MPI_SUM, world);
   ntransfer_total += nwon_all;
 
-  // every rank applies the winning transfers to the patches of its own grains: a contact
-  // won when both its grains carry its key on one patch each (each owned side of a
-  // contact is listed exactly once on its rank)
+  // every rank applies the winning transfers to the patches of its own grains
   if (nwon_all > 0) {
-    // only contacts between two keyed grains can have won (most contacts proposed nothing)
-    keyed_flag.assign(atom->nlocal + atom->nghost, 0);
-    for (int i : keyed) keyed_flag[i] = 1;
-    for (int c = 0; c < ncontacts; c++) {
-      const Contact &ct = contacts[c];
-      if (!(keyed_flag[ct.lo] & keyed_flag[ct.hi])) continue;
-      const bool own_lo = ct.lo < nlocal, own_hi = ct.hi < nlocal;
-      const double key = pair_key(tag[ct.lo], tag[ct.hi], keybase);
-      const int a = patch_with_key(ct.lo, key), b = patch_with_key(ct.hi, key);
-      if (a < 0 || b < 0) continue;
-      if (own_lo) {
+    round.set_slots(npat);
+    round.for_each_won(contacts, nlocal + atom->nghost, tag, keybase, [&](const Contact &ct, int a, int b) {
+      if (ct.lo < nlocal) {
         count[ct.lo][a] += donor[ct.lo][a] ? 1 : -1;
         changed.push_back(ct.lo);
       }
-      if (own_hi) {
+      if (ct.hi < nlocal) {
         count[ct.hi][b] += donor[ct.hi][b] ? 1 : -1;
         changed.push_back(ct.hi);
       }
-    }
+    });
   }
   if (logfp) fflush(logfp);
-  clear_keys();
+  round.clear_keys();
   return nwon_all;
 }
 
-// back to "no key" on every row that received one (cheaper than clearing all rows)
-void FixTriboPatch::clear_keys()
+// the round's ghost exchange (tribo_transfer_round.h): comm_reverse = maxpatch
+// (CommTiled takes no variable size)
+void FixTriboPatch::reverse_min_keys()
 {
-  for (int i : keyed)
-    for (int k = 0; k < maxpatch; k++) best[i][k] = NO_KEY;
-  keyed.clear();
+  comm_mode = COMM_BEST;
+  comm->reverse_comm(this);
 }
 
-int FixTriboPatch::patch_with_key(int i, double key) const
+void FixTriboPatch::forward_keys()
 {
-  for (int k = 0; k < npat[i]; k++)
-    if (best[i][k] == key) return k;
-  return -1;
+  comm_mode = COMM_BEST;
+  comm->forward_comm(this, maxpatch);
 }
-
 /* ----------------------------------------------------------------------
    patch count of grain i: per type, or from its area (npatch/area)
 ------------------------------------------------------------------------- */
@@ -808,7 +692,7 @@ void FixTriboPatch::ensure_patches(int i)
   genkey[i] = key;
   if (n == 0) return;
   const double angle = settings.d0 * ideal_angular_spacing(n, domain->dimension);
-  if (generate_patches(seed, key, n, domain->dimension, angle, settings.p, MAX_TRIES,
+  if (generate_patches(settings.seed, key, n, domain->dimension, angle, settings.p, MAX_TRIES,
                        PatchSet{gen[i], donor[i]}) != GENERATE_OK)
     error->one(FLERR, "Fix tribo/patch: d0 factor {} is infeasible for {} patches (grain {})",
                settings.d0, n, atom->tag[i]);
@@ -819,7 +703,7 @@ void FixTriboPatch::init_atom_state(int i)
   quat[i][0] = 1.0;
   quat[i][1] = quat[i][2] = quat[i][3] = 0.0;
   for (int k = 0; k < maxpatch; k++) count[i][k] = 0;
-  npartner[i] = 0;
+  contact_memory.forget(i);
   pkey[i] = 0;
   genkey[i] = 0;
   npat[i] = 0;
@@ -828,7 +712,7 @@ void FixTriboPatch::init_atom_state(int i)
 void FixTriboPatch::presaturate_atom(int i)
 {
   ensure_patches(i);
-  for (int k = 0; k < npat[i]; k++) count[i][k] = donor[i][k] ? cap : -cap;
+  for (int k = 0; k < npat[i]; k++) count[i][k] = donor[i][k] ? settings.cap : -settings.cap;
 }
 
 /* ----------------------------------------------------------------------
@@ -856,6 +740,7 @@ void FixTriboPatch::update_full_row(int i, double *q)
 // the columns of owned grain i that follow its counts: net charge, patch charges, atom->q
 void FixTriboPatch::update_output_row(int i, double *q)
 {
+  const double dq = settings.dq;
   long long sum = 0;
   for (int k = 0; k < maxpatch; k++) {
     sum += count[i][k];
@@ -880,13 +765,15 @@ void FixTriboPatch::post_run()
 double FixTriboPatch::compute_vector(int n)
 {
   if (vector_step != update->ntimestep) {
-    const int ntypes = atom->ntypes;
-    std::vector<double> local(3 + 2 * ntypes, 0.0);
     // contacts at the current positions (those of the last transfer step), counted only when
     // asked for (the transfer step skips the contacts of closed grains); between runs the
     // list may be stale: the count taken at the end of the run (post_run) stands
     const bool in_run = update->whichflag != 0;
-    local[2 + 2 * ntypes] = in_run ? static_cast<double>(scan_contacts<false>()) : 0.0;
+    totals.begin(atom->ntypes);
+    if (in_run) {
+      ensure_candidates(true);
+      totals.set_contacts(static_cast<double>(scan_touching<false>(candidates, contact_grains(), nullptr, nullptr)));
+    }
     const int *type = atom->type;
     for (int i = 0; i < atom->nlocal; i++) {
       if (!(atom->mask[i] & groupbit)) continue;
@@ -897,25 +784,13 @@ double FixTriboPatch::compute_vector(int n)
         net += count[i][k];
         mag += std::abs(count[i][k]);
       }
-      local[0] += mag;
-      local[1] += net;
-      local[2 + type[i] - 1] += net;
-      local[2 + ntypes + type[i] - 1] += mag;
+      totals.add(type[i], net, mag);
     }
-    std::vector<double> global(local.size());
-    MPI_Allreduce(local.data(), global.data(), (int) local.size(), MPI_DOUBLE, MPI_SUM, world);
-    vector_cache.assign(size_vector, 0.0);
-    vector_cache[0] = global[0] * dq;
-    vector_cache[1] = global[1] * dq;
-    vector_cache[2] = static_cast<double>(ntransfer_total);
-    if (in_run) ncontact_last = static_cast<bigint>(global[2 + 2 * ntypes]);
-    vector_cache[3] = static_cast<double>(ncontact_last);
-    for (int t = 0; t < 2 * ntypes; t++) vector_cache[4 + t] = global[2 + t] * dq;
+    totals.reduce(world, settings.dq, ntransfer_total, in_run, ncontact_last);
     vector_step = update->ntimestep;
   }
-  return vector_cache[n];
+  return totals[n];
 }
-
 /* ----------------------------------------------------------------------
    per-atom arrays
 ------------------------------------------------------------------------- */
@@ -924,18 +799,13 @@ void FixTriboPatch::grow_arrays(int nmax)
 {
   memory->grow(quat, nmax, 4, "tribo/patch:quat");
   memory->grow(count, nmax, maxpatch, "tribo/patch:count");
-  memory->grow(npartner, nmax, "tribo/patch:npartner");
-  memory->grow(pmem, nmax, 2 * settings.maxcontact, "tribo/patch:pmem");
+  contact_memory.grow(nmax);
   memory->grow(npat, nmax, "tribo/patch:npat");
   memory->grow(pkey, nmax, "tribo/patch:pkey");
   memory->grow(genkey, nmax, "tribo/patch:genkey");
   memory->grow(gen, nmax, 3 * maxpatch, "tribo/patch:gen");
   memory->grow(donor, nmax, maxpatch, "tribo/patch:donor");
-  memory->grow(best, nmax, maxpatch, "tribo/patch:best");
-  // new rows of best[][] hold no key (resolve_and_apply clears only the rows it keyed)
-  for (int i = nmax_best; i < nmax; i++)
-    for (int k = 0; k < maxpatch; k++) best[i][k] = NO_KEY;
-  nmax_best = std::max(nmax_best, nmax);
+  round.grow(nmax);
   memory->grow(out, nmax, ncol, "tribo/patch:out");
   array_atom = out;
 }
@@ -947,8 +817,7 @@ void FixTriboPatch::copy_arrays(int i, int j, int)
     count[j][k] = count[i][k];
     donor[j][k] = donor[i][k];
   }
-  npartner[j] = npartner[i];
-  for (int k = 0; k < 2 * npartner[i]; k++) pmem[j][k] = pmem[i][k];
+  contact_memory.copy(i, j);
   npat[j] = npat[i];
   pkey[j] = pkey[i];
   genkey[j] = genkey[i];
@@ -973,11 +842,7 @@ int FixTriboPatch::pack_state(int i, double *buf) const
   for (int k = 0; k < 4; k++) buf[m++] = quat[i][k];
   buf[m++] = ubuf(pkey[i]).d;
   for (int k = 0; k < maxpatch; k++) buf[m++] = ubuf(count[i][k]).d;
-  buf[m++] = ubuf(npartner[i]).d;
-  for (int k = 0; k < npartner[i]; k++) {
-    buf[m++] = ubuf(pmem[i][2 * k]).d;
-    buf[m++] = ubuf(static_cast<int>(pmem[i][2 * k + 1])).d;
-  }
+  m += contact_memory.pack(i, &buf[m]);
   return m;
 }
 
@@ -987,11 +852,7 @@ int FixTriboPatch::unpack_state(int i, const double *buf)
   for (int k = 0; k < 4; k++) quat[i][k] = buf[m++];
   pkey[i] = (tagint) ubuf(buf[m++]).i;
   for (int k = 0; k < maxpatch; k++) count[i][k] = (int) ubuf(buf[m++]).i;
-  npartner[i] = (int) ubuf(buf[m++]).i;
-  for (int k = 0; k < npartner[i]; k++) {
-    pmem[i][2 * k] = (tagint) ubuf(buf[m++]).i;
-    pmem[i][2 * k + 1] = (int) ubuf(buf[m++]).i;
-  }
+  m += contact_memory.unpack(i, &buf[m]);
   genkey[i] = 0;    // regenerate the derived cache where the atom lands
   return m;
 }
@@ -1033,12 +894,12 @@ void FixTriboPatch::unpack_restart(int nlocal, int nth)
 
 int FixTriboPatch::size_restart(int i)
 {
-  return 7 + maxpatch + 2 * npartner[i];
+  return 6 + maxpatch + 1 + 2 * contact_memory.size(i);
 }
 
 int FixTriboPatch::maxsize_restart()
 {
-  return 7 + maxpatch + 2 * settings.maxcontact;
+  return 6 + maxpatch + contact_memory.packed_max();
 }
 
 /* ----------------------------------------------------------------------
@@ -1076,7 +937,7 @@ int FixTriboPatch::unpack_border(int n, int first, double *buf)
       donor[i][k] = (int) ubuf(buf[m++]).i;
     }
     genkey[i] = pkey[i];
-    npartner[i] = 0;
+    contact_memory.forget(i);
   }
   return m;
 }
@@ -1095,7 +956,7 @@ int FixTriboPatch::pack_forward_comm(int n, int *list_send, double *buf, int, in
       if (comm_counts)
         for (int k = 0; k < maxpatch; k++) buf[m++] = count[i][k];
     } else {
-      for (int k = 0; k < maxpatch; k++) buf[m++] = best[i][k];
+      m += round.pack_keys(i, &buf[m]);
     }
   }
   return m;
@@ -1110,12 +971,8 @@ void FixTriboPatch::unpack_forward_comm(int n, int first, double *buf)
       if (comm_counts)
         for (int k = 0; k < maxpatch; k++) count[i][k] = static_cast<int>(buf[m++]);
     } else {
-      bool has_key = false;
-      for (int k = 0; k < maxpatch; k++) {
-        best[i][k] = buf[m++];
-        has_key = has_key || best[i][k] != NO_KEY;
-      }
-      if (has_key) keyed.push_back(i);
+      round.unpack_keys(i, &buf[m]);
+      m += maxpatch;
     }
   }
 }
@@ -1127,8 +984,7 @@ void FixTriboPatch::unpack_forward_comm(int n, int first, double *buf)
 int FixTriboPatch::pack_reverse_comm(int n, int first, double *buf)
 {
   int m = 0;
-  for (int i = first; i < first + n; i++)
-    for (int k = 0; k < maxpatch; k++) buf[m++] = best[i][k];
+  for (int i = first; i < first + n; i++) m += round.pack_keys(i, &buf[m]);
   return m;
 }
 
@@ -1136,16 +992,8 @@ void FixTriboPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
 {
   int m = 0;
   for (int ii = 0; ii < n; ii++) {
-    const int i = list_recv[ii];
-    bool has_key = false;
-    for (int k = 0; k < maxpatch; k++) {
-      if (buf[m] < best[i][k]) {
-        best[i][k] = buf[m];
-        has_key = true;
-      }
-      m++;
-    }
-    if (has_key) keyed.push_back(i);
+    round.unpack_keys_min(list_recv[ii], &buf[m]);
+    m += maxpatch;
   }
 }
 
@@ -1158,7 +1006,7 @@ void FixTriboPatch::write_restart(FILE *fp)
   if (comm->me != 0) return;
   // first entry: the format (negative, where files before patch keys held the transfer count)
   double list[RESTART_GLOBAL] = {RESTART_FORMAT, static_cast<double>(ntransfer_total),
-                                 static_cast<double>(maxpatch), static_cast<double>(seed),
+                                 static_cast<double>(maxpatch), static_cast<double>(settings.seed),
                                  static_cast<double>(settings.maxcontact), static_cast<double>(keymax)};
   int size = RESTART_GLOBAL * sizeof(double);
   fwrite(&size, sizeof(int), 1, fp);
@@ -1178,7 +1026,7 @@ void FixTriboPatch::restart(char *buf)
     error->all(FLERR, "Fix tribo/patch: restart file has {} patches and maxcontact {} per "
                "grain, this fix {} and {}: use the same npatch and maxcontact settings",
                static_cast<int>(list_in[1]), static_cast<int>(list_in[3]), maxpatch, settings.maxcontact);
-  if (static_cast<bigint>(list_in[2]) != seed && comm->me == 0)
+  if (static_cast<bigint>(list_in[2]) != settings.seed && comm->me == 0)
     error->warning(FLERR, "Fix tribo/patch: seed differs from the restart file; patches change");
 }
 
@@ -1188,9 +1036,9 @@ double FixTriboPatch::memory_usage()
 {
   const double nmax = atom->nmax;
   double bytes = nmax * 4 * sizeof(double);                          // quat
-  bytes += nmax * maxpatch * (2 * sizeof(int) + 5 * sizeof(double));  // count, donor, gen, best
-  bytes += nmax * (2 * sizeof(int) + 2 * sizeof(tagint));             // npartner, npat, pkey, genkey
-  bytes += nmax * settings.maxcontact * 2 * sizeof(tagint);                     // contact memory
+  bytes += nmax * maxpatch * (2 * sizeof(int) + 5 * sizeof(double));  // count, donor, gen, round keys
+  bytes += nmax * (sizeof(int) + 2 * sizeof(tagint));                 // npat, pkey, genkey
+  bytes += contact_memory.bytes();                                            // contact memory
   bytes += nmax * ncol * sizeof(double);                              // output
   bytes += cp_x.capacity() * 4 * sizeof(double) + cp_start.capacity() * sizeof(int);
   return bytes;

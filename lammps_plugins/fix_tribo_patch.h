@@ -7,16 +7,20 @@
 #define LMP_FIX_TRIBO_PATCH_H
 
 #include "fix.h"
+#include "tribo_charge_totals.h"
 #include "tribo_contact_list.h"
+#include "tribo_contact_memory.h"
+#include "tribo_contact_set.h"
 #include "tribo_patch_settings.h"
 #include "tribo_patch_view.h"
+#include "tribo_transfer_round.h"
 
 #include <cstdio>
 #include <vector>
 
 namespace LAMMPS_NS {
 
-class FixTriboPatch : public Fix, public TriboDEM::PatchSource {
+class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM::GhostKeys {
  public:
   FixTriboPatch(class LAMMPS *, int, char **);
   ~FixTriboPatch() override;
@@ -55,7 +59,7 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource {
   {
     return {npat[i], gen[i], donor[i], count[i], quat[i]};
   }
-  TriboDEM::ChargingRule charging_rule() const override { return {cap, dq, rule}; }
+  TriboDEM::ChargingRule charging_rule() const override { return {settings.cap, settings.dq, settings.rule}; }
   void apply_wall_transfer(int i, int patch, int dir) override { count[i][patch] += dir; }
   // ghosts get the new counts at the next pre_force
   void wall_transfers_done() override
@@ -64,22 +68,23 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource {
     counts_stale = 1;
   }
 
+  // ---- GhostKeys: the transfer round's ghost exchange (tribo_transfer_round.h) ----
+  void reverse_min_keys() override;
+  void forward_keys() override;
+
  private:
-  // ---- parameters (tribo_patch_settings.h), and what follows from them in this deck ----
+  // ---- parameters (tribo_patch_settings.h; dq, cap, rule, seed resolved there), and what
+  // follows from them in this deck ----
   TriboDEM::PatchSettings settings;
   int maxpatch;              // width of the per-patch arrays
-  double dq;                 // charge quantum (the default converted to the deck's charge unit)
-  int cap;                   // q_max / dq (count cap)
-  int rule;                  // TriboDEM::TransferRule
-  bigint seed;
   FILE *logfp;
 
   // ---- per-atom state that migrates and is saved in restarts ----
   double **quat;      // orientation (w,x,y,z), body -> world
   int **count;        // signed transfer counts per patch
-  int *npartner;      // contacts with higher-ID partners remembered by this grain
-  tagint **pmem;      // per remembered contact k: [2k] partner ID, [2k+1] touching patch
-                      // pair code of the last settled attempt (one row: few cache lines)
+  // contacts with higher-ID partners remembered by each grain: (partner patch key, the
+  // touching patch pair code of the last settled attempt)
+  TriboDEM::ContactMemory contact_memory;
 
   tagint *pkey;       // patch key: patches are generated from (seed, key); given once, never
                       // changed (0: not given yet), see assign_patch_keys()
@@ -89,7 +94,6 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource {
   tagint *genkey;     // key the cache was generated for (0: not generated)
   double **gen;       // unit generators, body frame, 3 per patch
   int **donor;        // donor flag per patch
-  double **best;      // scratch: best attempt key per patch during conflict resolution
   double **out;       // per-atom output array
   int ncol;
 
@@ -109,38 +113,21 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource {
   std::vector<int> open;
   int comm_counts;            // the current COMM_STATE forward comm carries the counts
   std::vector<int> changed;   // owned grains whose counts changed in this step's transfers
-  std::vector<int> keyed;     // rows of best[][] that hold a key (reset after resolution)
-  std::vector<char> keyed_flag;    // per owned and ghost grain: its row is in keyed
-  int nmax_best;              // rows of best[][] initialised to "no key"
 
   TriboDEM::ContactCandidates candidates;    // possible grain-grain contacts (tribo_contact_list.h)
   bigint candidates_built;    // neighbor->ncalls when they were built (-1: never)
   int candidates_every_grain; // built for every grain (else only for grains with open sides)
+  TriboDEM::ContactSet contacts;     // this step's contacts (tribo_contact_set.h)
+  std::vector<int> touching;         // touching patch pair (patch_pair_code) per grouped contact
+  TriboDEM::TransferRound round;     // conflicts between attempts (tribo_transfer_round.h)
+  TriboDEM::ChargeTotals totals;     // the global vector (tribo_charge_totals.h)
   int comm_mode;
   bigint ntransfer_total;     // transfers since the fix was defined (global)
-  bigint ncontact_last;       // grain-grain contacts when last counted (global)
+  long long ncontact_last;    // grain-grain contacts when last counted (global)
   bigint vector_step;         // step of the cached global vector
-  std::vector<double> vector_cache;
   tagint keymax;              // largest patch key given so far (global)
   tagint key_shift;           // keys of grains inserted during a run: ID + key_shift
   double charge_at_creation;  // sum |q| of the group when the fix was defined (checked at init)
-
-  struct Attempt {
-    int i, a, j, b, slot;     // lower-ID grain i (owned) patch a, partner j patch b
-    double key;
-    int dir;                  // +1: i donates, -1: j donates
-  };
-  std::vector<Attempt> attempts;
-  struct Contact {
-    int lo, hi;               // local indices, lo = lower ID
-  };
-  std::vector<Contact> contacts;    // grain-grain contacts in this rank's list this step:
-  int ncontacts;                    // the first ncontacts entries (the rest is scratch)
-  // the contacts decided here, grouped by their owned lower-ID grain i: entries
-  // [first[i], first[i+1]) of grouped (counting sort; fill is its scratch), and the
-  // touching patch pair (patch_pair_code) of each
-  std::vector<int> first, fill, touching;
-  std::vector<Contact> grouped;
 
   void update_open_sides();
   void assign_patch_keys();
@@ -156,21 +143,18 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource {
   void init_atom_state(int i);
   void presaturate_atom(int i);
   void ensure_candidates(bool every_grain);
-  template <bool STORE> bigint scan_contacts();
+  TriboDEM::ContactGrains<tagint> contact_grains() const;
+  const int *open_or_all() const { return settings.log_contacts ? nullptr : open.data(); }
   void detect_contacts();
-  void group_contacts();
   void find_touching_patches();
   void settle_grain_contacts(int i, int c0, int c1);
   bigint resolve_and_apply(double keybase);
-  void clear_keys();
-  int patch_with_key(int i, double key) const;
   void build_patch_cache();
   void update_outputs();
   void update_output_row(int i, double *q);
   void forward_state(int with_counts);
   int pack_state(int i, double *buf) const;
   int unpack_state(int i, const double *buf);
-  double pair_key(tagint lo, tagint hi, double keybase) const { return lo * keybase + hi; }
 };
 
 }    // namespace LAMMPS_NS
