@@ -28,6 +28,11 @@ def physics() -> ctypes.CDLL:
     """The physics library beside the plugin, with typed signatures."""
     lib = ctypes.CDLL(str(Path(plugin_dir()) / PHYSICS_FILE))
     sig = {
+        "tribodem_condenser_area": (ctypes.c_double, [ctypes.c_double] * 3),
+        "tribodem_condenser_transfer": (ctypes.c_double, [ctypes.c_double] * 8),
+        "tribodem_condenser_wall_saturation": (ctypes.c_double, [ctypes.c_double] * 3),
+        "tribodem_trapped_reservoir": (ctypes.c_longlong, [ctypes.c_double] * 2),
+        "tribodem_trapped_onset": (None, [ctypes.c_longlong, ctypes.c_longlong, INT_P, INT_P]),
         "tribodem_generate_patches": (ctypes.c_int, [ctypes.c_int64, ctypes.c_int64, ctypes.c_int, ctypes.c_int,
                                                      ctypes.c_double, ctypes.c_double, ctypes.c_int, DBL_P, INT_P]),
         "tribodem_output_columns": (None, [INT_P]),
@@ -118,3 +123,31 @@ def contact_attempt(rule: int, remembered: tuple[int, int] | None, now: tuple[in
                                              side_a[0], side_a[1], side_b[0], side_b[1], cap,
                                              ctypes.byref(direction))
     return bool(due), direction.value
+
+
+def condenser_area(ri: float, rj: float, overlap: float) -> float:
+    """Contact area pi R* delta of the condenser model (rj <= 0: a wall, R* = ri)."""
+    return physics().tribodem_condenser_area(ri, rj, overlap)
+
+
+def condenser_transfer(ds: float, z0: float, ke: float, dphi: float, qi: float, ri: float, qj: float = 0.0,
+                       rj: float = 0.0) -> float:
+    """Charge moved to body i while the contact area grows by ds (tribo_condenser.h; rj <= 0: a wall)."""
+    return physics().tribodem_condenser_transfer(ds, z0, ke, dphi, qi, ri, qj, rj)
+
+
+def condenser_wall_saturation(r: float, dphi: float, ke: float) -> float:
+    """The charge a sphere tends to against a grounded wall, q = R dphi / k_e (dphi in volts)."""
+    return physics().tribodem_condenser_wall_saturation(r, dphi, ke)
+
+
+def trapped_reservoir(rho_h: float, r: float) -> int:
+    """High-energy electrons of a grain: round(rho_H 4 pi R^2) (tribo_trapped.h)."""
+    return int(physics().tribodem_trapped_reservoir(rho_h, r))
+
+
+def trapped_onset(nh_a: int, nh_b: int) -> tuple[int, int]:
+    """Packets given by each grain at a contact onset (tribo_trapped.h)."""
+    a, b = ctypes.c_int(0), ctypes.c_int(0)
+    physics().tribodem_trapped_onset(nh_a, nh_b, ctypes.byref(a), ctypes.byref(b))
+    return a.value, b.value

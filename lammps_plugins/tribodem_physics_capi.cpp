@@ -5,6 +5,7 @@
    plugin as well (the plugin's CMake target globs every .cpp file here).
 ------------------------------------------------------------------------- */
 
+#include "tribo_condenser.h"
 #include "tribo_contact_list.h"
 #include "tribo_contact_model.h"
 #include "tribo_coulomb.h"
@@ -12,6 +13,7 @@
 #include "tribo_outputs.h"
 #include "tribo_patch_geometry.h"
 #include "tribo_transfer.h"
+#include "tribo_trapped.h"
 #include "tribo_wall_geometry.h"
 
 #include <algorithm>
@@ -22,6 +24,36 @@
 using namespace TriboDEM;
 
 extern "C" {
+
+// the condenser law (tribo_condenser.h)
+double tribodem_condenser_area(double ri, double rj, double overlap)
+{
+  return condenser_area(ri, rj, overlap);
+}
+
+double tribodem_condenser_transfer(double ds, double z0, double ke, double dphi, double qi, double ri, double qj,
+                                   double rj)
+{
+  return condenser_transfer(ds, z0, ke, dphi, qi, ri, qj, rj);
+}
+
+double tribodem_condenser_wall_saturation(double r, double dphi, double ke)
+{
+  return condenser_wall_saturation(r, dphi, ke);
+}
+
+// the trapped-electron law (tribo_trapped.h)
+long long tribodem_trapped_reservoir(double rho_h, double r)
+{
+  return trapped_reservoir(rho_h, r);
+}
+
+void tribodem_trapped_onset(long long nh_a, long long nh_b, int *give_a, int *give_b)
+{
+  const TrappedOnset o = trapped_onset(nh_a, nh_b);
+  *give_a = o.give_a;
+  *give_b = o.give_b;
+}
 
 // the contact rule for any contact type (tribo_contact_model.h): touching pair (now_a, now_b),
 // remembered pair (mem_a, mem_b) if has_memory; returns whether an attempt is due, its direction

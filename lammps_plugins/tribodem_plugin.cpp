@@ -11,7 +11,9 @@
 #include "pair.h"
 
 #include "fix_coul_patch_hold.h"
+#include "fix_tribo_condenser.h"
 #include "fix_tribo_patch.h"
+#include "fix_tribo_trapped.h"
 #include "fix_tribo_wall.h"
 #include "pair_cohesion_bond.h"
 #include "pair_coul_patch.h"
@@ -51,6 +53,10 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   add("fix", "tribo/patch", "Patch-model triboelectric charging of grains (tribodem)");
   plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixCoulPatchHold>;
   add("fix", "COUL/PATCH/HOLD", "internal: held forces of pair coul/patch's multi-rate update (tribodem)");
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboCondenser>;
+  add("fix", "tribo/condenser", "Condenser (work-function) charging of grains and walls, charges in q (tribodem)");
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboTrapped>;
+  add("fix", "tribo/trapped", "Trapped-electron charging of grains, charges in q (tribodem)");
   plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix<FixTriboWall>;
   add("fix", "tribo/wall", "Charged container walls (wall patches, image charges) for tribo/patch grains (tribodem)");
 }
