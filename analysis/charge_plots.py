@@ -99,3 +99,52 @@ def patch_snapshot(patches, params: dict):
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     return fig
+
+
+MODEL_NAMES = {"condenser": "condenser (work functions)", "trapped": "trapped electrons"}
+
+
+def model_charge_vs_time(log, params: dict, summary: dict):
+    """|Q| and the net charge per type against time for a one-charge-per-grain model, with the
+    model's saturation value (or its bound) where it has one (analysis/charge_models.py)."""
+    fig = Figure(figsize=(7, 6.5))
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    t = log["time"].to_numpy()
+    top.plot(t, log["Q_abs"] * NANO, color="k", label="|Q| = sum of |q| over all grains")
+    if summary.get("Q_transferred_theory") is not None:
+        label = (r"theory: every grain at $q = R\,(\phi_w-\phi)/(e\,k_e)$" if params["charging"] == "condenser"
+                 and params.get("wall", "none") != "none" else "theory: one material never charges")
+        top.axhline(summary["Q_transferred_theory"] * NANO, color="tab:red", ls="--", label=label)
+    if summary.get("Q_transferred_bound") is not None:
+        top.axhline(summary["Q_transferred_bound"] * NANO, color="tab:red", ls=":",
+                    label=r"bound: $|q_i| \leq e_q N_{H,i}(0)$")
+    top.set_ylabel("transferred charge |Q| (nC)")
+    top.set_title(f"Charging model: {MODEL_NAMES[params['charging']]}, {params['n_grains']} grains")
+    top.legend(fontsize=8, loc="lower right")
+    for k in range(1, 3) if params.get("bidisperse") else ():
+        bottom.plot(t, log[f"Q_net_type{k}"] * NANO, label=f"net charge, {_type_label(k, params)}")
+    bottom.plot(t, log["Q_net"] * NANO, color="k", lw=0.8, label="net charge, all grains")
+    if params.get("wall", "none") == "none" or params["charging"] == "trapped":
+        bottom.axhline(0.0, color="tab:red", ls="--", lw=1, label="theory: total stays 0 (grain-grain transfers)")
+    bottom.set_xlabel("time t (s)")
+    bottom.set_ylabel("net charge Q (nC)")
+    bottom.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def model_charge_histogram(grains: dict, params: dict):
+    fig = Figure(figsize=(6.5, 4.2))
+    ax = fig.subplots()
+    q = grains["q"] * NANO
+    span = max(np.abs(q).max(), 1e-12)
+    bins = np.linspace(-span, span, 31)
+    for t in np.unique(grains["types"]):
+        ax.hist(q[grains["types"] == t], bins=bins, alpha=0.6, label=_type_label(int(t), params))
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("grain charge q_i (nC)")
+    ax.set_ylabel("number of grains")
+    ax.set_title(f"Grain charges at the end ({MODEL_NAMES[params['charging']]})")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig

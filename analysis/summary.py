@@ -102,10 +102,13 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     results = summarize(params, interface, profile)
     if params.get("tribo"):  # charge statistics of a tribocharged run (README.md "Analysis")
         from .charge import analyze_charge
+        from .charge_models import analyze_model_charge
 
-        charge_results, charge_figures = analyze_charge(run_dir, params)
-        results.update(charge_results)
-        if params.get("wall", "none") != "none":  # charged drum wall (fix tribo/wall)
+        charging = params.get("charging", "patch")
+        analyze = analyze_charge if charging == "patch" else analyze_model_charge
+        charge_results, charge_figures = analyze(run_dir, params)
+        results.update({"charging": charging, **charge_results})
+        if params.get("wall", "none") != "none" and charging == "patch":  # charged drum wall (fix tribo/wall)
             from .wall import wall_summary
 
             results.update(wall_summary(run_dir))

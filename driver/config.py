@@ -142,6 +142,30 @@ class TriboParameters(Bounded):
         1, "steps", "multi-rate: patch forces recomputed every K steps and held in between (1 = exact; "
         "its error is in summary.json, docs/pair_coul_patch.md)", ge=1, le=1000)
 
+    # the charging model (docs/model.md, "Condenser model", "Trapped-electron model"); its parameters
+    charging: Literal["patch", "condenser", "trapped"] = field(
+        "patch", "-", "charging model (needs tribo): patch (fix tribo/patch), condenser = work functions "
+        "(fix tribo/condenser) or trapped electrons (fix tribo/trapped); the last two keep one charge per grain "
+        "and use pair coul/cut, coul/debye (screened) or coul/dsf (shifted)")
+    work_function: float = field(4.5, "eV", "condenser: work function of the (small) grains, type 1", ge=0, le=20)
+    work_function_2: float | None = field(
+        None, "eV", "condenser: work function of the large grains, type 2 (null = work_function)", ge=0, le=20)
+    wall_work_function: float = field(5.0, "eV", "condenser: work function of the charged wall (wall != none)",
+                                      ge=0, le=20)
+    z0: float = field(5e-7, "m", "condenser: tunnelling gap z0", gt=0, le=1e-3)
+    rho_H: float = field(1e6, "1/m^2", "trapped: high-energy electrons per area of the (small) grains, type 1",
+                         ge=0, le=1e12)
+    rho_H_2: float | None = field(None, "1/m^2", "trapped: rho_H of the large grains, type 2 (null = rho_H)",
+                                  ge=0, le=1e12)
+    e_q: float = field(4e-11, "C", "trapped: charge of one transferred packet", gt=0, le=1e-6)
+
+    @model_validator(mode="after")
+    def _charging(self) -> "TriboParameters":
+        if self.charging != "patch" and self.coulomb_every > 1:
+            raise ValueError(f"coulomb_every = {self.coulomb_every}: the multi-rate update is pair coul/patch's "
+                             f"(charging = patch); with charging = {self.charging} use coulomb_every = 1")
+        return self
+
     @model_validator(mode="after")
     def _quantum(self) -> "TriboParameters":
         ratio = self.q_max / self.dq

@@ -48,7 +48,7 @@ def context(params: DrumParameters) -> dict:
     p = params
     axis_3d = p.dimension == 3
     half = p.drum_radius * 1.02
-    tribo = tribo_context(p)
+    tribo = tribo_context(p, wall_region="drum")
     return {
         **d,
         **tribo,

@@ -112,6 +112,13 @@ DRUM_PRESETS: dict[str, dict[str, Any]] = {
 # tribo-mono's drum with a charged wall (docs/model.md, "Charged walls"): grains p = 0.3, wall patches p_D = 0.7,
 # insulating (--set wall=grounded for a metal drum): the grains end negative, the wall positive
 DRUM_PRESETS["tribo-wall"] = dict(DRUM_PRESETS["tribo-mono"], p=0.3, p_D=0.7, wall="insulating")
+# the same drum with the condenser model (docs/model.md, "Condenser model"): glass-like grains of work function
+# 4.5 eV against an insulating wall of 5.0 eV: each grain tends to q = R (phi_w - phi) / (e k_e) > 0
+DRUM_PRESETS["condenser-wall"] = dict(DRUM_PRESETS["tribo-mono"], charging="condenser", work_function=4.5,
+                                      wall_work_function=5.0, wall="insulating")
+# tribo-bi's bed with the trapped-electron model (docs/model.md, "Trapped-electron model"): one material,
+# rho_H = 1e6 per m^2; once the small grains' reservoirs are empty the small end negative, the large positive
+DRUM_PRESETS["trapped-bi"] = dict(DRUM_PRESETS["tribo-bi"], charging="trapped", rho_H=1e6, e_q=4e-11)
 
 RECOATER_PRESETS: dict[str, dict[str, Any]] = {
     # docs/recoater.md, "Geometry": L = 300 d, h = 15 d, gap L/10, L/4 per second, layers of 3 d;

@@ -37,14 +37,18 @@ def coulomb_law(params) -> str:
     return f"cutoff {params.screening}"
 
 
-def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
+def tribo_context(params, absolute_cutoff: bool = False, wall_region: str | None = None) -> dict[str, Any]:
     """Variables of the `tribo` parts of templates/base.lmp.j2 (tribo False for plain decks).
 
     absolute_cutoff: give coul/patch one r_cut (coulomb_cutoff mean diameters) instead of
     `rcut/diameter`, for decks whose atom types have no grains when the run starts (the
-    recoater's top-up type): LAMMPS cannot size their neighbour cut-off from the grains."""
+    recoater's top-up type): LAMMPS cannot size their neighbour cut-off from the grains.
+    wall_region: the region of the scenario's container wall, charged by the condenser model
+    (wall != none) and, when grounded, the image of the grain charges for both charge models."""
     if not getattr(params, "tribo", False):
-        return {"tribo": False, "coulomb": False, "atom_style": "sphere"}
+        return {"tribo": False, "coulomb": False, "atom_style": "sphere", "charging": "patch"}
+    if params.charging != "patch":
+        return charge_model_context(params, wall_region)
     counts = patch_counts(params)
     # the counts are deck variables (n_patches, n_patches_2: base.lmp.j2)
     spec = "npatch ${n_patches}" if len(counts) == 1 else "npatch/type 1 ${n_patches} npatch/type 2 ${n_patches_2}"
@@ -57,6 +61,7 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
     coulomb_style += " every ${coulomb_every}"  # the deck variable coulomb_every (base.lmp.j2)
     return {
         "tribo": True,
+        "charging": "patch",
         "coulomb": params.coulomb,
         "atom_style": "hybrid sphere charge",
         "tribo_fix": {
@@ -74,6 +79,56 @@ def tribo_context(params, absolute_cutoff: bool = False) -> dict[str, Any]:
         "charge_file": CHARGE_FILE,
         "multirate_file": MULTIRATE_FILE,
         "patch_file": PATCH_FILE,
+    }
+
+
+def _g(value: float) -> str:
+    return f"{value:.12g}"
+
+
+def per_type(params, first: float, second: float | None) -> list[float]:
+    """A per-type value: type 1, and type 2 of a bidisperse bed (None: the same as type 1)."""
+    if getattr(params, "bidisperse", False):
+        return [first, first if second is None else second]
+    return [first]
+
+
+def coulomb_pair(params) -> str:
+    """LAMMPS' own pair style for the centre charges of the charge models (docs/model.md,
+    "Electrostatics"): coul/cut (hard), coul/debye (screened, kappa = 1 / debye_length) or
+    coul/dsf with alpha 0 (shifted: force and energy go to zero at the cut-off)."""
+    rc = _g(params.coulomb_cutoff * 2 * params.radius)
+    if params.screening in ("yukawa", "screened"):
+        return f"coul/debye {_g(1.0 / (params.debye_length * 2 * params.radius))} {rc}"
+    if params.screening == "shifted":
+        return f"coul/dsf 0 {rc}"
+    return f"coul/cut {rc}"
+
+
+def charge_model_context(params, wall_region: str | None) -> dict[str, Any]:
+    """Variables of the charge-model block of templates/base.lmp.j2 (fix tribo/condenser or
+    fix tribo/trapped, charges in q, forces by coul_pair)."""
+    wall = getattr(params, "wall", "none")
+    words = []
+    if params.charging == "condenser":
+        phis = per_type(params, params.work_function, params.work_function_2)
+        words += ["work_function", *map(_g, phis), "z0", _g(params.z0)]
+    else:
+        rhos = per_type(params, params.rho_H, params.rho_H_2)
+        words += ["rho_H", *map(_g, rhos), "e_q", _g(params.e_q)]
+    if wall_region and wall != "none" and (params.charging == "condenser" or wall == "grounded"):
+        words += ["wall", wall_region, wall]
+        if params.charging == "condenser":
+            words += ["wall_work_function", _g(params.wall_work_function)]
+    return {
+        "tribo": True,
+        "charging": params.charging,
+        "coulomb": params.coulomb,
+        "atom_style": "hybrid sphere charge",
+        "charge_fix": f"tribo/{params.charging} " + " ".join(words),
+        "coulomb_pair": coulomb_pair(params),
+        "charge_file": CHARGE_FILE,
+        "coulomb_every": 1,
     }
 
 

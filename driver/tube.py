@@ -72,7 +72,7 @@ def gravity_direction(angle_deg: float) -> tuple[float, float, float]:
 def context(params: TubeParameters) -> dict:
     d = derived(params)
     p = params
-    tribo = tribo_context(p)
+    tribo = tribo_context(p, wall_region="tube")
     margin = 2 * p.radius
     return {
         **d,

@@ -29,7 +29,9 @@ def wall_coulomb_style(params, softening: str | None = None) -> str:
 
 def wall_context(params) -> dict[str, Any]:
     """Variables of templates/wall.j2 (wall_charged False: no charged wall)."""
-    charged = bool(getattr(params, "tribo", False)) and params.wall != "none"
+    # patch walls (fix tribo/wall) belong to the patch model; the condenser charges its walls itself
+    charged = (bool(getattr(params, "tribo", False)) and params.wall != "none"
+               and getattr(params, "charging", "patch") == "patch")
     if not charged:
         return {"wall_charged": False}
     return {
