@@ -76,6 +76,19 @@ def summarize(params: dict, interface: InterfaceAnalysis, profile: VelocityProfi
     }
 
 
+def charging_parameter(params: dict) -> float:
+    """The parameter that sets the sign of the charge in each charging model (studies/charging_models.yaml):
+    patch p; condenser the work-function difference large - small grains (bi-disperse bed) or wall - grains
+    (charged wall); trapped rho_H."""
+    charging = params.get("charging", "patch")
+    if charging == "patch":
+        return float(params["p"])
+    if charging == "condenser":
+        other = params.get("work_function_2") if params.get("bidisperse") else params.get("wall_work_function")
+        return float((other if other is not None else params["work_function"]) - params["work_function"])
+    return float(params["rho_H"])
+
+
 def analyze_run(run_dir: str | os.PathLike) -> dict:
     """Analyse DIR, write its tables, plots and summary.json (last); return the summary dict.
 
@@ -107,7 +120,9 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
         charging = params.get("charging", "patch")
         analyze = analyze_charge if charging == "patch" else analyze_model_charge
         charge_results, charge_figures = analyze(run_dir, params)
-        results.update({"charging": charging, **charge_results})
+        results.update({"charging": charging, "charging_parameter": charging_parameter(params), **charge_results})
+        # the net charge per type as flat keys too (the study table reads numeric columns)
+        results.update({f"Q_net_type{t}": q for t, q in charge_results["Q_by_type"].items()})
         if params.get("wall", "none") != "none" and charging == "patch":  # charged drum wall (fix tribo/wall)
             from .wall import wall_summary
 

@@ -286,3 +286,78 @@ def test_bad_parameters(lmp, fix, message):
     with pytest.raises(Exception, match=message):
         lmp.command(fix)
         lmp.command("run 0")    # a wall region is looked up at init
+
+
+# ------------------------------------------------------------------ the driver
+
+@pytest.mark.parametrize("setting, message", [
+    ("charging=foo", "charging = 'foo'"),
+    ("z0=-1", "z0 = -1"),
+    ("rho_H=-5", "rho_H = -5"),
+    ("e_q=0", "e_q = 0"),
+    ("work_function=30", "work_function = 30"),
+    ("coulomb_every=4", "coulomb_every = 4"),
+])
+def test_driver_rejects_bad_charge_parameters(tmp_path, setting, message):
+    from conftest import run_driver
+
+    out = run_driver(["drum", "--preset", "condenser-wall", "--set", setting, "--out", str(tmp_path / "run")], tmp_path)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], out.stderr
+    assert not (tmp_path / "run").exists()      # rejected before anything was written
+
+
+@pytest.mark.parametrize("preset, fix, pair", [
+    ("condenser-wall", "tribo/condenser work_function 4.5 z0 5e-07 wall drum insulating wall_work_function 5", "coul/cut"),
+    ("trapped-bi", "tribo/trapped rho_H 1000000 1000000 e_q 4e-11", "coul/cut"),
+])
+def test_presets_render_the_charge_model_decks(tmp_path, preset, fix, pair):
+    from conftest import run_driver
+
+    out = run_driver(["drum", "--preset", preset, "--render-only", "--out", str(tmp_path / "run")], tmp_path)
+    assert out.returncode == 0, out.stderr
+    deck = (tmp_path / "run" / "in.drum.lmp").read_text()
+    assert f"fix             tribo all {fix}" in deck
+    assert f"granular {pair}" in deck and "coul/patch" not in deck and "tribo/wall" not in deck
+    assert "write_dump" not in deck.split("run ")[-1] or "f_tribo[*]" not in deck.split("write_dump")[-1]
+
+
+def test_condenser_wall_drum_runs_to_its_saturation(tmp_path):
+    from conftest import run_driver
+
+    run = tmp_path / "run"
+    out = run_driver(["drum", "--preset", "condenser-wall", "--quiet", "--out", str(run), "--set", "n_grains=30",
+                      "--set", "settle_time=0.1", "--set", "run_time=0.3", "--set", "transient_time=0.05",
+                      "--set", "dump_interval=0.05"], tmp_path, nprocs=2)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["charging"] == "condenser" and summary["charging_parameter"] == pytest.approx(0.5)
+    # every grain settles on the wall during the settling: |Q| = sum R (phi_w - phi) / (e k_e)
+    assert summary["Q_transferred_over_theory"] == pytest.approx(1.0, abs=0.05)
+    assert summary["Q_net"] > 0 and (run / "charge_time.png").stat().st_size > 5000
+
+
+def test_quick_charging_models_study_runs_and_plots(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import pandas as pd
+
+    study = Path(__file__).resolve().parents[1] / "studies" / "charging_models.yaml"
+    results = tmp_path / "res"
+    for verb in ("run", "plot"):
+        args = [sys.executable, "-P", "-m", "driver", "study", str(study), verb, "--quick", "--results", str(results)]
+        out = subprocess.run(args + (["--quiet"] if verb == "run" else []), cwd=tmp_path, capture_output=True,
+                             text=True, timeout=900)
+        assert out.returncode == 0, out.stdout + out.stderr
+    table = pd.read_csv(results / "results.csv")
+    assert len(table) == 6 and set(table["state"]) == {"complete"}
+    assert set(table["charging"]) == {"patch", "condenser", "trapped"}
+    trapped = table[table["charging"] == "trapped"]
+    assert (trapped["Q_net"] == 0).all()                                  # whole packets: exactly 0
+    wall = table[(table["charging"] == "condenser") & (table["wall"] == "insulating")]
+    assert (wall["Q_net_type1"] > 0).all()                                # phi_wall > phi: grains positive
+    for name in ("net_charge_by_model_Q_net_type1.png", "net_charge_by_model_Q_net_type2.png"):
+        assert (results / "plots" / name).stat().st_size > 5000
