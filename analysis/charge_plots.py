@@ -47,17 +47,23 @@ def charge_vs_time(log, params: dict, summary: dict):
 
 
 def grain_charge_histogram(patches, params: dict):
+    q = patches.net * NANO
+    return charge_histogram(q, patches.types, params, "grain net charge Q_i (nC)",
+                            f"Grain charges at the end of the run (mean {q.mean():.3g} nC, std {q.std():.3g} nC)")
+
+
+def charge_histogram(q, types, params: dict, xlabel: str, title: str):
+    """Histogram of grain charges q (nC), one colour per atom type."""
     fig = Figure(figsize=(6.5, 4.2))
     ax = fig.subplots()
-    q = patches.net * NANO
     span = max(np.abs(q).max(), 1e-12)
     bins = np.linspace(-span, span, 31)
-    for t in np.unique(patches.types):
-        ax.hist(q[patches.types == t], bins=bins, alpha=0.6, label=_type_label(int(t), params))
+    for t in np.unique(types):
+        ax.hist(q[types == t], bins=bins, alpha=0.6, label=_type_label(int(t), params))
     ax.axvline(0, color="k", lw=0.8)
-    ax.set_xlabel("grain net charge Q_i (nC)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("number of grains")
-    ax.set_title(f"Grain charges at the end of the run (mean {q.mean():.3g} nC, std {q.std():.3g} nC)")
+    ax.set_title(title)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
@@ -134,17 +140,5 @@ def model_charge_vs_time(log, params: dict, summary: dict):
 
 
 def model_charge_histogram(grains: dict, params: dict):
-    fig = Figure(figsize=(6.5, 4.2))
-    ax = fig.subplots()
-    q = grains["q"] * NANO
-    span = max(np.abs(q).max(), 1e-12)
-    bins = np.linspace(-span, span, 31)
-    for t in np.unique(grains["types"]):
-        ax.hist(q[grains["types"] == t], bins=bins, alpha=0.6, label=_type_label(int(t), params))
-    ax.axvline(0, color="k", lw=0.8)
-    ax.set_xlabel("grain charge q_i (nC)")
-    ax.set_ylabel("number of grains")
-    ax.set_title(f"Grain charges at the end ({MODEL_NAMES[params['charging']]})")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
+    return charge_histogram(grains["q"] * NANO, grains["types"], params, "grain charge q_i (nC)",
+                            f"Grain charges at the end ({MODEL_NAMES[params['charging']]})")
