@@ -579,6 +579,14 @@ class TubeParameters(WallParameters, TriboParameters, GrainParameters):
     thermo_interval: float = field(0.01, "s", "time between thermo lines and charge records (<= time_limit)",
                                    gt=0, le=1e5)
 
+    @model_validator(mode="after")
+    def _patch_only(self) -> "TubeParameters":
+        # the tube's analysis reads the patch state and fix tribo/wall's records (analysis/tube.py)
+        if self.charging != "patch":
+            raise ValueError(f"charging = {self.charging!r}: the tube runs the patch model only so far "
+                             "(its analysis reads the patch state); use charging = 'patch'")
+        return self
+
     @property
     def length(self) -> float:
         """L = length_factor * L_0, L_0 = 10 R_d (m)."""
