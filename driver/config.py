@@ -161,6 +161,8 @@ class TriboParameters(Bounded):
 
     @model_validator(mode="after")
     def _charging(self) -> "TriboParameters":
+        if self.charging != "patch" and not self.tribo:
+            raise ValueError(f"charging = {self.charging!r}: needs tribo = true (charging on); or charging = 'patch'")
         if self.charging != "patch" and self.coulomb_every > 1:
             raise ValueError(f"coulomb_every = {self.coulomb_every}: the multi-rate update is pair coul/patch's "
                              f"(charging = patch); with charging = {self.charging} use coulomb_every = 1")
