@@ -128,6 +128,12 @@ OPTION_CASES = [
     Case("drum-ends-frictionless-bidisperse-timebalance", "drum", "granular3d",
          ("ends=frictionless", "bidisperse=true", "load_balance=time")),
     Case("drum-2d-tribo-bidisperse", "drum", "granular2d", ("tribo=true", "bidisperse=true")),
+    # the charge models with LAMMPS' screened and shifted pair styles, a grounded wall (images),
+    # per-type parameters of a bi-disperse bed
+    Case("drum-condenser-grounded-screened", "drum", "condenser-wall", ("wall=grounded", "screening=screened", "z0=1e-7")),
+    Case("drum-condenser-bidisperse-shifted", "drum", "tribo-bi", ("charging=condenser", "work_function_2=4.8",
+                                                                  "screening=shifted")),
+    Case("drum-trapped-grounded-per-type", "drum", "trapped-bi", ("wall=grounded", "rho_H_2=5e5", "e_q=2e-11")),
     # the charged tube wall with the screened law (fix tribo/wall), multi-rate patch forces, cohesion
     Case("tube-screened-cohesion-multirate", "tube", "grounded", ("screening=yukawa", "bond=1", "coulomb_every=3")),
     Case("tube-insulating-without-coulomb-everystep", "tube", "insulating",
@@ -221,6 +227,9 @@ def check_drum(folder: Path, summary: dict, params: dict) -> None:
         assert key in summary, key
     assert summary["n_frames"] >= 3 and summary["omega_rpm"] == params["omega_rpm"]
     assert summary["last_step"] == params["settle_steps"] + params["run_steps"]
+    if params["tribo"] and params.get("charging", "patch") != "patch":
+        check_charge_model(summary, params)
+        return
     if params["tribo"]:
         for key in ("Q_transferred", "Q_net", "Q_by_type", "Q_transferred_theory", "n_transfers"):
             assert key in summary, key
@@ -237,6 +246,19 @@ def check_drum(folder: Path, summary: dict, params: dict) -> None:
                 assert summary["Q_net_wall"] + summary["Q_net_grains"] == pytest.approx(0.0, abs=1e-6 * params["dq"])
             else:  # grounded: the wall keeps no charge
                 assert summary["Q_net_wall"] == 0.0
+
+
+def check_charge_model(summary: dict, params: dict) -> None:
+    """fix tribo/condenser or tribo/trapped (docs/model.md, "Condenser model", "Trapped-electron model")."""
+    for key in ("charging", "charging_parameter", "Q_transferred", "Q_net", "Q_by_type", "n_transfers"):
+        assert key in summary, key
+    assert summary["charging"] == params["charging"]
+    if params["charging"] == "trapped":  # whole packets, grain-grain only: exactly 0, within the reservoirs
+        assert summary["Q_net"] == 0.0 and summary["Q_transferred"] <= summary["Q_transferred_bound"]
+    elif summary["Q_transferred_theory"] is not None:  # no grain beyond its wall equilibrium
+        assert summary["Q_transferred"] <= summary["Q_transferred_theory"] * (1 + 1e-6)
+        if params["wall"] == "none":  # one material without a charged wall: no charge at all
+            assert summary["Q_transferred"] == 0.0
 
 
 def check_tube(folder: Path, summary: dict, params: dict) -> None:
