@@ -1018,7 +1018,7 @@ void FixTriboPatch::restart(char *buf)
   auto *list_in = reinterpret_cast<double *>(buf);
   if (list_in[0] != RESTART_FORMAT)
     error->all(FLERR, "Fix tribo/patch: the restart file was written by an earlier version of the "
-               "fix (without patch keys) and cannot be read by this one");
+               "fix (restart format {:g}, this one {:g}) and cannot be read by this one", list_in[0], RESTART_FORMAT);
   list_in++;
   ntransfer_total = static_cast<bigint>(list_in[0]);
   keymax = std::max(keymax, static_cast<tagint>(list_in[4]));
