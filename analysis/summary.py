@@ -100,6 +100,19 @@ def analyze_stars(universe, params: dict, frames, fit: dict) -> tuple[dict, dict
     return results, figures
 
 
+def charging_parameter(params: dict) -> float:
+    """The parameter that sets the sign of the charge in each charging model (studies/charging_models.yaml):
+    patch p; condenser the work-function difference large - small grains (bi-disperse bed) or wall - grains
+    (charged wall); trapped rho_H."""
+    charging = params.get("charging", "patch")
+    if charging == "patch":
+        return float(params["p"])
+    if charging == "condenser":
+        other = params.get("work_function_2") if params.get("bidisperse") else params.get("wall_work_function")
+        return float((other if other is not None else params["work_function"]) - params["work_function"])
+    return float(params["rho_H"])
+
+
 def analyze_run(run_dir: str | os.PathLike) -> dict:
     """Analyse DIR, write its tables, plots and summary.json (last); return the summary dict.
 
@@ -137,10 +150,15 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     results.update(regime)
     if params.get("tribo"):  # charge statistics of a tribocharged run (README.md "Analysis")
         from .charge import analyze_charge
+        from .charge_models import analyze_model_charge
 
-        charge_results, charge_figures = analyze_charge(run_dir, params)
-        results.update(charge_results)
-        if params.get("wall", "none") != "none":  # charged drum wall (fix tribo/wall)
+        charging = params.get("charging", "patch")
+        analyze = analyze_charge if charging == "patch" else analyze_model_charge
+        charge_results, charge_figures = analyze(run_dir, params)
+        results.update({"charging": charging, "charging_parameter": charging_parameter(params), **charge_results})
+        # the net charge per type as flat keys too (the study table reads numeric columns)
+        results.update({f"Q_net_type{t}": q for t, q in charge_results["Q_by_type"].items()})
+        if params.get("wall", "none") != "none" and charging == "patch":  # charged drum wall (fix tribo/wall)
             from .wall import wall_summary
 
             results.update(wall_summary(run_dir))
