@@ -88,7 +88,7 @@ def test_an_unedited_deck_runs_with_the_request(lmp, tmp_path, scenario, preset,
     if scenario == "drum":
         for key in ("omega", "omega_rpm", "settle_steps", "run_steps", "analysis_start_step", "drum_radius"):
             assert values[key] == request[key] if "steps" in key else values[key] == pytest.approx(request[key]), key
-    if request.get("tribo"):
+    if request.get("tribo") and request.get("charging", "patch") == "patch":  # the patch model's deck variables
         assert values["q_max"] == pytest.approx(request["q_max"]) and values["p"] == request["p"]
         if request.get("bidisperse"):
             from driver.tribo import patch_counts
