@@ -49,6 +49,8 @@ RESULT_LABELS = {
     "Q_cup": "net charge of the cup grains (nC)",
     "Q_net": "net charge of the grains (nC)",
     "Q_net_grains": "net charge of the grains (nC)",
+    "Q_net_type1": "net charge of the type-1 (small) grains (nC)",
+    "Q_net_type2": "net charge of the type-2 (large) grains (nC)",
 }
 # results that need a flowing layer (marked where theta_valid is false)
 FLOW_RESULTS = ("theta", "theta_top", "theta_bottom", "delta_theta", "sigma_mean")
@@ -56,7 +58,8 @@ BIDISPERSE_NET = {"Q_by_type.1": 1, "Q_by_type.2": -1}     # Q_S and Q_L = -Q_S
 BIDISPERSE_ABS = {"Q_abs_type1": 0, "Q_abs_type2": 1}      # index in class_patches
 # charges are stored in C and drawn in nC
 SCALE = {"Q_transferred": 1e9, "q_max": 1e9, "dq": 1e9, **{k: 1e9 for k in (
-    "Q_by_type.1", "Q_by_type.2", "Q_abs_type1", "Q_abs_type2", "Q_all", "Q_cup", "Q_net", "Q_net_grains")}}
+    "Q_by_type.1", "Q_by_type.2", "Q_abs_type1", "Q_abs_type2", "Q_all", "Q_cup", "Q_net", "Q_net_grains",
+    "Q_net_type1", "Q_net_type2")}}
 SATURATION_RESULT = "Q_transferred"  # summary key of the total |q| over all grain patches (C)
 
 
@@ -262,6 +265,54 @@ def profile_figure(table: pd.DataFrame, results: Path, spec, study, units: dict[
     return fig
 
 
+def _numeric(rows: pd.DataFrame, column: str) -> bool:
+    return column in rows and pd.to_numeric(rows[column], errors="coerce").notna().any()
+
+
+def panel_figure(rows: pd.DataFrame, spec, units: dict[str, str], title: str) -> Figure:
+    """One panel per value of spec.panels_by, side by side, each with its own x range: every y of
+    spec (mean +- std over repeats) against spec.x, one curve per (y, series) combination."""
+    levels = sorted(rows[spec.panels_by].dropna().unique(), key=str)
+    fig = _figure(4.2 * len(levels) + 0.8, 4.4)
+    axes = np.atleast_1d(fig.subplots(1, len(levels), sharey=True))
+    series = spec.series or []
+    sx = _scale_of(spec.x)
+    for ax, level in zip(axes, levels):
+        panel = study_series.filter_at(rows, {spec.panels_by: level})
+        for y in spec.y:
+            if not _numeric(panel, y):
+                continue  # e.g. the net charge of type 2 in a mono-disperse bed
+            sy = _scale_of(y)
+            for key, group in _groups(point_means(panel, spec.x, y, series), series):
+                label = ", ".join([y, _series_label(key, series)]) if series else y
+                ax.errorbar(group[spec.x].to_numpy(float) * sx, group["mean"] * sy,
+                            yerr=np.nan_to_num(group["std"].to_numpy()) * sy, marker="o", markersize=4,
+                            capsize=3, linestyle="-", linewidth=1, label=label)
+        ax.axhline(0.0, color="0.6", linewidth=0.6)
+        ax.set_title(f"{spec.panels_by} = {_fmt(level)}", fontsize="medium")
+        ax.set_xlabel(axis_label(spec.x, units))
+        if ax.get_lines():
+            ax.legend(fontsize="x-small")
+    axes[0].set_ylabel(", ".join(axis_label(y, units) for y in spec.y))
+    fixed = ", ".join(f"{k} = {_fmt(v)}" for k, v in spec.at.items())
+    fig.suptitle(f"{title}: {', '.join(spec.y)} vs {spec.x}, one panel per {spec.panels_by}"
+                 + (f" ({fixed})" if fixed else ""), fontsize="medium")
+    return fig
+
+
+def panel_figures(rows: pd.DataFrame, spec, units: dict[str, str], title: str):
+    """(figure, file name) per value of spec.by (one figure when by is not given), panels by panels_by."""
+    name = spec.name or f"{'_'.join(spec.y)}_vs_{spec.x}_by_{spec.panels_by}"
+    if rows.empty:
+        return
+    if spec.by is None:
+        yield panel_figure(rows, spec, units, title), f"{name}.png"
+        return
+    for level in sorted(rows[spec.by].dropna().unique(), key=str):
+        part = study_series.filter_at(rows, {spec.by: level})
+        yield panel_figure(part, spec, units, f"{title}, {spec.by} = {_fmt(level)}"), f"{name}_{spec.by}_{_fmt(level)}.png"
+
+
 def _figure_name(spec, y: str) -> str:
     if spec.name is None:
         return f"{y}_vs_{spec.x}.png"
@@ -304,6 +355,12 @@ def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path) -> tu
                  f"{y}_vs_{x}.png")
     for spec in settings.figures:
         rows = study_series.filter_at(table, spec.at)
+        if spec.panels_by is not None:
+            if rows.empty:
+                notes.append(f"figure {spec.name or spec.x}: no complete run at {spec.at}")
+            for fig, name in panel_figures(rows, spec, units, title):
+                save(fig, name)
+            continue
         for y in spec.y:
             if rows.empty:
                 notes.append(f"figure {spec.name or y}: no complete run at {spec.at}")

@@ -6,7 +6,8 @@
 #   grains negative, large positive, condenser -> no charge (equal work functions at the middle point);
 # - insulating-wall drum (mono-disperse, wall p_D = 0.5, work function phi_wall): patch -> sign of p - p_D,
 #   condenser -> sign of phi_wall - phi, trapped -> no net charge (grain-grain only).
-# One figure per type's net charge with a curve per (model, scenario).
+# One figure per drum (by: wall) with the three models side by side (panels_by: charging), each
+# panel the net charge per type against that model's own parameter (their units and scales differ).
 study: charging_models
 description: net charge per type against each model's parameter, patch / condenser / trapped, two drums
 scenario: drum
@@ -48,7 +49,7 @@ plots:
   results: [Q_transferred]
   against: [wall_work_function]      # the condenser's parameter in the wall drum
   figures:
-    - {x: charging_parameter, y: [Q_net_type1, Q_net_type2], series: [charging, bidisperse], name: net_charge_by_model}
+    - {x: charging_parameter, y: [Q_net_type1, Q_net_type2], panels_by: charging, by: wall, name: net_charge_by_model}
 quick:
   base: {n_grains: 20, settle_time: 0.05, run_time: 0.12, transient_time: 0.02, dump_interval: 0.02}
   sweep:

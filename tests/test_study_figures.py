@@ -130,3 +130,34 @@ def test_points_whose_bed_does_not_flow_are_marked_on_angle_plots():
     assert "aggregate" in crosses[0].get_label()
     other = result_figure(table, "omega_rpm", "Q_net", [], {}, title="t")  # not an angle: nothing marked
     assert not [c for c in other.axes[0].collections if c.get_label().startswith("bed not flowing")]
+
+
+def test_panels_by_draws_one_panel_per_value_with_its_own_x():
+    """figures: panels_by (one panel per value, its own x) and by (one figure per value), e.g. the
+    three charging models side by side (studies/charging_models.yaml)."""
+    from analysis.study_plots import panel_figures
+    from driver.study.spec import FigureSpec
+
+    rows = []
+    for wall, types in (("none", 2), ("insulating", 1)):
+        for model, xs in (("patch", [0.3, 0.7]), ("condenser", [-0.2, 0.2]), ("trapped", [3e5, 3e6])):
+            for k, x in enumerate(xs):
+                for rep in range(2):
+                    rows.append({"point_id": f"{wall}{model}{k}", "wall": wall, "charging": model,
+                                 "charging_parameter": x, "Q_net_type1": (k - 0.5 + rep) * 1e-9,
+                                 "Q_net_type2": -(k - 0.5) * 1e-9 if types == 2 else np.nan})
+    spec = FigureSpec(x="charging_parameter", y=["Q_net_type1", "Q_net_type2"], panels_by="charging", by="wall",
+                      name="net")
+    out = dict((name, fig) for fig, name in panel_figures(pd.DataFrame(rows), spec, {}, "t"))
+    assert sorted(out) == ["net_wall_insulating.png", "net_wall_none.png"]
+    axes = out["net_wall_none.png"].axes
+    assert [ax.get_title() for ax in axes] == ["charging = condenser", "charging = patch", "charging = trapped"]
+    patch = axes[1].get_lines()
+    means = [line.get_ydata() for line in patch if line.get_marker() == "o"]
+    assert len(means) == 2 and np.allclose(means[0], [0.0, 1.0]) and np.allclose(means[1], [0.5, -0.5])  # nC
+    assert np.allclose(axes[2].get_lines()[0].get_xdata(), [3e5, 3e6])    # each panel its own parameter
+    # the mono-disperse drum has no type 2: one curve per panel
+    assert all(len([ln for ln in ax.get_lines() if ln.get_marker() == "o"]) == 1
+               for ax in out["net_wall_insulating.png"].axes)
+    with pytest.raises(ValueError, match="needs panels_by"):
+        FigureSpec(x="a", y=["b"], by="wall")

@@ -359,5 +359,10 @@ def test_quick_charging_models_study_runs_and_plots(tmp_path):
     assert (trapped["Q_net"] == 0).all()                                  # whole packets: exactly 0
     wall = table[(table["charging"] == "condenser") & (table["wall"] == "insulating")]
     assert (wall["Q_net_type1"] > 0).all()                                # phi_wall > phi: grains positive
-    for name in ("net_charge_by_model_Q_net_type1.png", "net_charge_by_model_Q_net_type2.png"):
+    # one figure per drum, the three models side by side
+    for name in ("net_charge_by_model_wall_none.png", "net_charge_by_model_wall_insulating.png"):
         assert (results / "plots" / name).stat().st_size > 5000
+    from matplotlib.image import imread
+
+    height, width = imread(results / "plots" / "net_charge_by_model_wall_none.png").shape[:2]
+    assert width > 2.5 * height                                           # three panels in a row

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..config import ConfigError
 from ..limits import MAX_STUDY_RUNS
@@ -244,6 +244,16 @@ class FigureSpec(_Strict):
     logx: bool = False
     series: list[str] | None = Field(None, description="columns that separate curves (default: none)")
     at: dict[str, Any] = Field(default_factory=dict, description="only the runs with these values of swept parameters")
+    panels_by: str | None = Field(None, description="a column: one panel per value, side by side, each with its own "
+                                                    "x range (e.g. charging: each model against its own parameter)")
+    by: str | None = Field(None, description="a column: one figure per value (with panels_by)")
+
+    @model_validator(mode="after")
+    def _by_needs_panels(self) -> "FigureSpec":
+        if self.by is not None and self.panels_by is None:
+            raise ValueError(f"figure by = {self.by!r}: needs panels_by (one figure per value of by, "
+                             "its panels one per value of panels_by)")
+        return self
 
 
 class ProfileSpec(_Strict):
