@@ -3,7 +3,11 @@
 Reads DIR/params.json, DIR/final.lammpstrj (positions at the end), DIR/patches.lammpstrj (net
 charge per grain, f_tribo[1]), DIR/charge.dat (grain charge vs time, fix tribo/patch) and
 DIR/wall_charge.dat (fix tribo/wall: wall charge, grain-wall transfers ...) and
-DIR/wall_final.json (the charge bookkeeping at the last step).
+DIR/wall_final.json (the charge bookkeeping at the last step). With charging = condenser or
+trapped (one charge per grain, docs/fix_tribo_condenser.md, docs/fix_tribo_trapped.md) the grain
+charges are the column q of final.lammpstrj, charge.dat is that fix's log and there is no wall
+log: the wall holds minus the grains' net charge (grains start neutral), the summary adds the
+model's own entries (analysis/charge_models.py).
 
 Definitions (docs/tube.md): the "Faraday cup" holds the grains whose centre is within
 cup_length R of the lower end cap (x < cup_x); a grain is stuck to the wall when it is outside
@@ -68,7 +72,9 @@ def grain_table(run_dir: Path, params: dict) -> pd.DataFrame:
     R, Rd, L = float(params["radius"]), float(params["tube_radius"]), float(params["tube_length"])
     table = final[["id", "x", "y", "z"]].copy()
     table["rho"] = np.hypot(table["y"], table["z"])
-    if params.get("tribo", True):
+    if params.get("tribo", True) and charging(params) != "patch":  # one charge per grain, in q
+        table["q"] = final["q"].to_numpy()
+    elif params.get("tribo", True):
         patches = read_last_frame(run_dir / PATCH_FILE)
         if not np.array_equal(final["id"].to_numpy(), patches["id"].to_numpy()):
             raise ValueError(f"{run_dir}: {FINAL_FILE} and {PATCH_FILE} hold different grains")
@@ -79,6 +85,26 @@ def grain_table(run_dir: Path, params: dict) -> pd.DataFrame:
     touches = (table["rho"] >= Rd - TOUCH * R) | (table["x"] >= L - TOUCH * R)
     table["stuck"] = ~table["in_cup"] & touches
     return table
+
+
+def charging(params: dict) -> str:
+    return params.get("charging", "patch")
+
+
+def model_bookkeeping(run_dir: Path) -> dict:
+    """The bookkeeping of a condenser or trapped run at its last step (tube.lmp.j2): the charge the
+    grains took from the wall is minus their net charge; the fix does not count grain-wall and
+    grain-grain transfers apart (None)."""
+    path = run_dir / "wall_final.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"no {path.name} in {run_dir}")
+    book = json.loads(path.read_text())
+    return {"step": int(book["step"]), "Q_wall": -float(book["Q_grains"]), "Q_grains": float(book["Q_grains"]),
+            "transfers_grain_wall": None, "transfers_grain_grain": None, "transfers": int(book["transfers"])}
+
+
+def _count(value) -> int | None:
+    return None if value is None else int(value)
 
 
 def read_table(path: Path, names: list[str], dt: float) -> pd.DataFrame:
@@ -110,8 +136,8 @@ def summarize(params: dict, grains: pd.DataFrame, book: dict, end_step: int, wal
         "n_elsewhere": int(len(grains) - len(cup) - grains["stuck"].sum()),
         "Q_mean_per_grain": float(grains["q"].mean()),
         "Q_wall": float(book["Q_wall"]),
-        "transfers_grain_wall": int(book["transfers_grain_wall"]),
-        "transfers_grain_grain": int(book["transfers_grain_grain"]),
+        "transfers_grain_wall": _count(book["transfers_grain_wall"]),
+        "transfers_grain_grain": _count(book["transfers_grain_grain"]),
         "run_time": end_step * dt,
         "halted": bool(end_step < int(params["run_steps"])),
         "wall_time": wall_time,
@@ -133,20 +159,32 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     wall_time = None
     if status.is_file():
         wall_time = json.loads(status.read_text()).get("wall_time")
-    if tribo:
+    model_summary, model_figures = {}, {}
+    if tribo and charging(params) != "patch":
+        from .charge_models import analyze_model_charge
+
+        book = model_bookkeeping(run_dir)
+        model_summary, model_figures = analyze_model_charge(run_dir, params)
+    elif tribo:
         charge = read_table(run_dir / CHARGE_FILE, PATCH_COLUMNS, dt)
         wall = read_table(run_dir / WALL_FILE, WALL_COLUMNS, dt)
         book = read_bookkeeping(run_dir)
-        if int(book["step"]) != end_step:
-            raise ValueError(f"{run_dir}: the wall bookkeeping is at step {book['step']}, {FINAL_FILE} at {end_step}")
     else:  # an uncharged tube (tribo = false): no charge files, nothing transferred
         book = {"step": end_step, "Q_wall": 0.0, "Q_grains": 0.0, "transfers_grain_wall": 0, "transfers_grain_grain": 0}
+    if tribo and int(book["step"]) != end_step:
+        raise ValueError(f"{run_dir}: the wall bookkeeping is at step {book['step']}, {FINAL_FILE} at {end_step}")
     summary = summarize(params, grains, book, end_step, wall_time)
     summary["tribo"] = tribo
+    if tribo:  # the model and its parameter (analysis/summary.py charging_parameter)
+        from .summary import charging_parameter
+
+        summary.update({**model_summary, "charging": charging(params), "charging_parameter": charging_parameter(params)})
     summary.update(multirate_summary(run_dir, params))  # coulomb_every > 1: the error of the held forces
     write_csv_atomic(run_dir / "grains.csv", grains)
     save_figure_atomic(tube_plots.final_state(grains, params), run_dir / "final.png")
-    if tribo:
+    for name, figure in model_figures.items():
+        save_figure_atomic(figure, run_dir / name)
+    if tribo and not model_figures:
         save_figure_atomic(tube_plots.charge_vs_time(charge, wall, params), run_dir / "charge_time.png")
         from .patch_dump import has_patch_state, write_patch_dump
 

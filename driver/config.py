@@ -601,7 +601,7 @@ class TubeParameters(WallParameters, TriboParameters, GrainParameters):
 
     scenario: ClassVar[str] = "tube"
 
-    tribo: bool = field(True, "-", "patch tribocharging of the grains (fix tribo/patch + pair coul/patch)")
+    tribo: bool = field(True, "-", "tribocharging of the grains (the model of `charging`)")
     p: float = field(0.0, "-", "donor density of the grain patches", ge=0, le=1)
     p_D: float = field(1.0, "-", "donor density of the tube wall patches", ge=0, le=1)
     wall: Literal["grounded", "insulating"] = field(
@@ -621,14 +621,6 @@ class TubeParameters(WallParameters, TriboParameters, GrainParameters):
     dump_interval: float = field(0.02, "s", "time between saved frames (<= time_limit)", gt=0, le=1e5)
     thermo_interval: float = field(0.01, "s", "time between thermo lines and charge records (<= time_limit)",
                                    gt=0, le=1e5)
-
-    @model_validator(mode="after")
-    def _patch_only(self) -> "TubeParameters":
-        # the tube's analysis reads the patch state and fix tribo/wall's records (analysis/tube.py)
-        if self.charging != "patch":
-            raise ValueError(f"charging = {self.charging!r}: the tube runs the patch model only so far "
-                             "(its analysis reads the patch state); use charging = 'patch'")
-        return self
 
     @property
     def length(self) -> float:

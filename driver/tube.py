@@ -4,8 +4,9 @@ tilted tube slide and roll down, charging against the tube wall (docs/model.md, 
 Geometry (m): tube axis along x, lower end cap at x = 0, upper end cap at x = L = length_factor
 * 10 R_d, radius R_d about the x axis. The tilt is applied to GRAVITY, not to the geometry:
 g = g (-sin alpha, 0, -cos alpha), so the upper end (x = L) is "up". Mechanics: fix
-wall/gran/region on a closed `region cylinder` (side and both caps); charging: fix tribo/wall on
-the same cylinder (grounded: image charges; insulating: wall patch charges).
+wall/gran/region on a closed `region cylinder` (side and both caps); charging (patch model): fix
+tribo/wall on the same cylinder (grounded: image charges; insulating: wall patch charges); with
+charging = condenser or trapped the charging fix itself takes the cylinder as its wall.
 
 The run ends when the grains rest (RMS speed averaged over rest_window below rest_speed, after
 at least the time to fall the tube length twice) or stick, via LAMMPS `fix halt`, or at
@@ -25,6 +26,7 @@ from .datafile import write_sphere_data
 from .timing import steps
 from .tribo import tribo_context
 from .tube_geometry import drop_positions
+from .wall import FINAL_FILE as WALL_FINAL_FILE
 from .wall import wall_context
 
 TEMPLATE = "tube.lmp.j2"
@@ -97,6 +99,7 @@ def context(params: TubeParameters) -> dict:
         "tube_radius": p.tube_radius,
         "angle": p.angle,
         **wall_context(p),
+        "final_file": WALL_FINAL_FILE,  # the charge bookkeeping at the last step (either charging)
         "rest_speed": p.rest_speed,
         "rest_window": p.rest_window,
         "rest_samples": REST_SAMPLES,

@@ -113,6 +113,59 @@ def test_short_insulating_tube_conserves_charge(driver_cli, tmp_path):
     assert s["Q_all"] < 0
 
 
+# ------------------------------------------------------- the charge models (docs/fix_tribo_condenser.md, ..._trapped.md)
+
+@pytest.mark.parametrize("charging, wall, words", [
+    ("condenser", "grounded", "wall tube grounded wall_work_function 5"),
+    ("condenser", "insulating", "wall tube insulating wall_work_function 5"),
+    ("trapped", "grounded", "wall tube grounded"),
+    ("trapped", "insulating", None)])        # the trapped model charges no wall: nothing to name
+def test_charge_model_decks_take_the_tube_as_their_wall(charging, wall, words):
+    deck = render(tube.TEMPLATE, tube.context(params(charging=charging, wall=wall)))
+    commands = deck_commands(deck)
+    fix = next(c for c in commands if c.startswith("fix") and f"tribo/{charging}" in c)
+    assert (words in fix) if words else " wall " not in fix
+    assert not any("tribo/wall" in c or "coul/patch" in c or "tribo/patch" in c for c in commands)
+    final = next(c for c in commands if c.startswith("write_dump") and "final.lammpstrj" in c)
+    assert final.endswith(" q")
+
+
+def test_short_condenser_tube_charges_grains_up_to_the_wall_potential(driver_cli, tmp_path):
+    """Grains of work function 4.5 eV against a grounded tube of 5 eV: each grain's charge has the
+    sign of the difference and at most q = R (phi_w - phi) / (e k_e) (docs/model.md, "Condenser
+    model"); what the grains gained came from the wall."""
+    from lammps_plugins.patch_physics import condenser_wall_saturation
+
+    out, s, prm = run_short(driver_cli, tmp_path, "--set", "charging=condenser")
+    assert (s["charging"], s["charging_parameter"]) == ("condenser", pytest.approx(0.5))
+    assert s["n_grains"] == 30 and s["n_cup"] + s["n_stuck"] + s["n_elsewhere"] == 30
+    q = np.genfromtxt(out / "grains.csv", delimiter=",", names=True)["q"]
+    q_sat = condenser_wall_saturation(prm["radius"], 0.5, 8.9875517923e9)
+    assert q_sat > 0 and q.max() <= q_sat * (1 + 1e-9) and q.min() >= 0
+    assert s["Q_all"] > 0.3 * 30 * q_sat                          # most grains touched the wall
+    assert s["Q_all"] == pytest.approx(q.sum(), rel=1e-12)
+    assert s["Q_wall"] == pytest.approx(-s["Q_all"], rel=1e-9)    # the fix's own total (wall_final.json)
+    assert s["Q_transferred_theory"] == pytest.approx(30 * q_sat, rel=1e-9)
+    for name in ("final.png", "charge_time.png", "charge_histogram.png"):
+        assert (out / name).stat().st_size > 5000
+
+
+def test_short_trapped_tube_moves_no_net_charge(driver_cli, tmp_path):
+    """Trapped electrons move between grains only (the grounded tube gives the image force): the
+    grains' total stays 0, each grain holds whole packets, at most e_q N_H(0) (docs/model.md,
+    "Trapped-electron model"). rho_H = 3e5 / m^2: N_H = 4 per grain, emptied by a few contacts."""
+    from lammps_plugins.patch_physics import trapped_reservoir
+
+    out, s, prm = run_short(driver_cli, tmp_path, "--set", "charging=trapped", "--set", "rho_H=3e5")
+    assert (s["charging"], s["charging_parameter"]) == ("trapped", 3e5)
+    grains = np.genfromtxt(out / "grains.csv", delimiter=",", names=True)
+    q, e_q = grains["q"], 4e-11
+    assert s["n_transfers"] > 0 and np.abs(q).max() > 0               # reservoirs emptied: charges
+    assert np.abs(q).max() <= e_q * trapped_reservoir(3e5, prm["radius"]) * (1 + 1e-12)
+    assert np.allclose(q / e_q, np.round(q / e_q), atol=1e-6)        # whole packets
+    assert abs(s["Q_all"]) < 1e-3 * e_q and s["Q_wall"] == pytest.approx(-s["Q_all"], abs=1e-25)
+
+
 # ----------------------------------------------------------------------------- the study
 
 @pytest.mark.parametrize("name, axis, values", [("tube_angle", "angle", [5, 15, 30, 45, 60, 80]),
