@@ -139,6 +139,8 @@ OPTION_CASES = [
     Case("tube-insulating-without-coulomb-everystep", "tube", "insulating",
          ("coulomb=false", "transfer_rule=every-step")),
     Case("tube-uncharged", "tube", "grounded", ("tribo=false",)),
+    # the charge models in the tube: the condenser against the insulating tube, shifted point charges
+    Case("tube-condenser-insulating-shifted", "tube", "insulating", ("charging=condenser", "screening=shifted")),
     Case("recoater-tribo-shifted", "recoater", "free", ("tribo=true", "screening=shifted")),
     # the grounded machine: blades, floor and banks of grounded metal (image charges)
     Case("recoater-tribo-grounded", "recoater", "tribo", ("wall=grounded",)),
@@ -268,6 +270,9 @@ def check_tube(folder: Path, summary: dict, params: dict) -> None:
     assert summary["n_cup"] + summary["n_stuck"] + summary["n_elsewhere"] == params["n_grains"]
     if not params["tribo"]:  # the mechanics alone
         assert summary["Q_all"] == summary["Q_wall"] == 0 and summary["transfers_grain_wall"] == 0
+    elif params["charging"] != "patch":  # the tube as the charge model's wall: what the grains took came from it
+        check_charge_model(summary, params)
+        assert summary["Q_wall"] == pytest.approx(-summary["Q_all"], abs=1e-30, rel=1e-9)
     elif params["wall"] == "insulating":
         assert summary["Q_wall"] == pytest.approx(-summary["Q_all"], abs=1e-6 * params["dq"])
     else:

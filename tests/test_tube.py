@@ -152,7 +152,7 @@ def test_short_condenser_tube_charges_grains_up_to_the_wall_potential(driver_cli
 
 def test_short_trapped_tube_moves_no_net_charge(driver_cli, tmp_path):
     """Trapped electrons move between grains only (the grounded tube gives the image force): the
-    grains' total stays 0, each grain holds whole packets, at most e_q N_H(0) (docs/model.md,
+    grains' total stays 0, each grain holds whole packets, q_i <= e_q N_H,i(0) (docs/model.md,
     "Trapped-electron model"). rho_H = 3e5 / m^2: N_H = 4 per grain, emptied by a few contacts."""
     from lammps_plugins.patch_physics import trapped_reservoir
 
@@ -161,7 +161,8 @@ def test_short_trapped_tube_moves_no_net_charge(driver_cli, tmp_path):
     grains = np.genfromtxt(out / "grains.csv", delimiter=",", names=True)
     q, e_q = grains["q"], 4e-11
     assert s["n_transfers"] > 0 and np.abs(q).max() > 0               # reservoirs emptied: charges
-    assert np.abs(q).max() <= e_q * trapped_reservoir(3e5, prm["radius"]) * (1 + 1e-12)
+    # a grain gives at most its reservoir (a negative charge is bounded by what its partners gave)
+    assert q.max() <= e_q * trapped_reservoir(3e5, prm["radius"]) * (1 + 1e-12) and q.min() < 0
     assert np.allclose(q / e_q, np.round(q / e_q), atol=1e-6)        # whole packets
     assert abs(s["Q_all"]) < 1e-3 * e_q and s["Q_wall"] == pytest.approx(-s["Q_all"], abs=1e-25)
 
