@@ -44,10 +44,13 @@ def patch_rows(patches) -> np.ndarray:
 
 
 def has_patch_state(dump: str | os.PathLike) -> bool:
-    """The grain dump carries fix tribo/patch's per-atom columns (tribo runs of this driver)."""
+    """The grain dump carries fix tribo/patch's per-atom columns (tribo runs of this driver; fix
+    tribo/trapped's three per-atom columns are f_tribo[1..3] too, without the patch charges)."""
+    from lammps_plugins.patch_physics import output_columns
+
     with open(dump) as handle:
         header = [handle.readline() for _ in range(9)][-1]
-    return "f_tribo[1]" in header.split()
+    return f"f_tribo[{output_columns().patch0 + 1}]" in header.split()
 
 
 def write_patch_dump(run_dir: str | os.PathLike, params: dict, out: str | os.PathLike | None = None) -> Path:
