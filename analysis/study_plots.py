@@ -269,6 +269,15 @@ def _numeric(rows: pd.DataFrame, column: str) -> bool:
     return column in rows and pd.to_numeric(rows[column], errors="coerce").notna().any()
 
 
+def _common_label(names: list[str], units: dict[str, str]) -> str:
+    """One axis label for several columns: the label of one, else the names and their common unit."""
+    labels = [axis_label(name, units) for name in names]
+    if len(labels) == 1:
+        return labels[0]
+    suffixes = {label.rsplit("(", 1)[-1] for label in labels if label.endswith(")")}
+    return ", ".join(names) + (f" ({suffixes.pop()}" if len(suffixes) == 1 else "")
+
+
 def panel_figure(rows: pd.DataFrame, spec, units: dict[str, str], title: str) -> Figure:
     """One panel per value of spec.panels_by, side by side, each with its own x range: every y of
     spec (mean +- std over repeats) against spec.x, one curve per (y, series) combination."""
@@ -284,16 +293,18 @@ def panel_figure(rows: pd.DataFrame, spec, units: dict[str, str], title: str) ->
                 continue  # e.g. the net charge of type 2 in a mono-disperse bed
             sy = _scale_of(y)
             for key, group in _groups(point_means(panel, spec.x, y, series), series):
-                label = ", ".join([y, _series_label(key, series)]) if series else y
+                name = axis_label(y, units).removesuffix(" (nC)")
+                label = ", ".join([name, _series_label(key, series)]) if series else name
                 ax.errorbar(group[spec.x].to_numpy(float) * sx, group["mean"] * sy,
                             yerr=np.nan_to_num(group["std"].to_numpy()) * sy, marker="o", markersize=4,
                             capsize=3, linestyle="-", linewidth=1, label=label)
         ax.axhline(0.0, color="0.6", linewidth=0.6)
+        ax.locator_params(axis="x", nbins=5)
         ax.set_title(f"{spec.panels_by} = {_fmt(level)}", fontsize="medium")
-        ax.set_xlabel(axis_label(spec.x, units))
+        ax.set_xlabel(spec.panel_x_labels.get(str(level), axis_label(spec.x, units)))
         if ax.get_lines():
             ax.legend(fontsize="x-small")
-    axes[0].set_ylabel(", ".join(axis_label(y, units) for y in spec.y))
+    axes[0].set_ylabel(_common_label(spec.y, units))
     fixed = ", ".join(f"{k} = {_fmt(v)}" for k, v in spec.at.items())
     fig.suptitle(f"{title}: {', '.join(spec.y)} vs {spec.x}, one panel per {spec.panels_by}"
                  + (f" ({fixed})" if fixed else ""), fontsize="medium")

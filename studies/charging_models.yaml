@@ -49,7 +49,14 @@ plots:
   results: [Q_transferred]
   against: [wall_work_function]      # the condenser's parameter in the wall drum
   figures:
-    - {x: charging_parameter, y: [Q_net_type1, Q_net_type2], panels_by: charging, by: wall, name: net_charge_by_model}
+    - x: charging_parameter
+      y: [Q_net_type1, Q_net_type2]
+      panels_by: charging
+      by: wall
+      name: net_charge_by_model
+      panel_x_labels: {patch: "p, donor density of the grain patches",
+                       condenser: "work-function difference φ_2 − φ_1 or φ_wall − φ (eV)",
+                       trapped: "ρ_H, high-energy electrons per area (1/m²)"}
 quick:
   base: {n_grains: 20, settle_time: 0.05, run_time: 0.12, transient_time: 0.02, dump_interval: 0.02}
   sweep:

@@ -147,7 +147,7 @@ def test_panels_by_draws_one_panel_per_value_with_its_own_x():
                                  "charging_parameter": x, "Q_net_type1": (k - 0.5 + rep) * 1e-9,
                                  "Q_net_type2": -(k - 0.5) * 1e-9 if types == 2 else np.nan})
     spec = FigureSpec(x="charging_parameter", y=["Q_net_type1", "Q_net_type2"], panels_by="charging", by="wall",
-                      name="net")
+                      name="net", panel_x_labels={"trapped": "rho_H (1/m^2)"})
     out = dict((name, fig) for fig, name in panel_figures(pd.DataFrame(rows), spec, {}, "t"))
     assert sorted(out) == ["net_wall_insulating.png", "net_wall_none.png"]
     axes = out["net_wall_none.png"].axes
@@ -156,6 +156,7 @@ def test_panels_by_draws_one_panel_per_value_with_its_own_x():
     means = [line.get_ydata() for line in patch if line.get_marker() == "o"]
     assert len(means) == 2 and np.allclose(means[0], [0.0, 1.0]) and np.allclose(means[1], [0.5, -0.5])  # nC
     assert np.allclose(axes[2].get_lines()[0].get_xdata(), [3e5, 3e6])    # each panel its own parameter
+    assert [ax.get_xlabel() for ax in axes] == ["charging_parameter", "charging_parameter", "rho_H (1/m^2)"]
     # the mono-disperse drum has no type 2: one curve per panel
     assert all(len([ln for ln in ax.get_lines() if ln.get_marker() == "o"]) == 1
                for ax in out["net_wall_insulating.png"].axes)

@@ -365,4 +365,4 @@ def test_quick_charging_models_study_runs_and_plots(tmp_path):
     from matplotlib.image import imread
 
     height, width = imread(results / "plots" / "net_charge_by_model_wall_none.png").shape[:2]
-    assert width > 2.5 * height                                           # three panels in a row
+    assert width > 1.8 * height                          # three panels in a row (one panel: 6.4 x 4.6 in)

@@ -247,6 +247,8 @@ class FigureSpec(_Strict):
     panels_by: str | None = Field(None, description="a column: one panel per value, side by side, each with its own "
                                                     "x range (e.g. charging: each model against its own parameter)")
     by: str | None = Field(None, description="a column: one figure per value (with panels_by)")
+    panel_x_labels: dict[str, str] = Field(default_factory=dict,
+                                           description="x label of the panel of a panels_by value (default: x's own)")
 
     @model_validator(mode="after")
     def _by_needs_panels(self) -> "FigureSpec":
