@@ -127,7 +127,7 @@ def test_charge_model_decks_take_the_tube_as_their_wall(charging, wall, words):
     assert (words in fix) if words else " wall " not in fix
     assert not any("tribo/wall" in c or "coul/patch" in c or "tribo/patch" in c for c in commands)
     final = next(c for c in commands if c.startswith("write_dump") and "final.lammpstrj" in c)
-    assert final.endswith(" q")
+    assert " vx vy vz q modify format float %.17g" in final
 
 
 def test_short_condenser_tube_charges_grains_up_to_the_wall_potential(driver_cli, tmp_path):
