@@ -95,6 +95,7 @@ class Patches:
     positions: np.ndarray  # (N, n_max, 3) patch generator points on the surfaces (nan-padded)
     charges: np.ndarray    # (N, n_max) (nan-padded)
     donor: np.ndarray      # (N, n_max) bool
+    bodies: np.ndarray | None = None  # (N,) molecule ID of each sphere's clump (star runs), else None
 
 
 def rotate(quaternions: np.ndarray, vectors: np.ndarray) -> np.ndarray:
@@ -173,8 +174,25 @@ def patches_of_frame(columns, params: dict, cache: dict | None = None) -> Patche
     centres = np.column_stack([np.asarray(columns[c], dtype=float) for c in ("x", "y", "z")])
     positions = centres[:, None, :] + radii[:, None, None] * rotate(quats, np.nan_to_num(gens))
     positions[np.isnan(gens)] = np.nan
+    bodies = np.asarray(columns["mol"]).astype(np.int64) if "mol" in columns else None
     return Patches(ids=ids, types=types, centres=centres, radii=radii, net=col(layout.net_charge),
-                   positions=positions, charges=charges, donor=donor)
+                   positions=positions, charges=charges, donor=donor, bodies=bodies)
+
+
+def body_charges(patches: Patches) -> np.ndarray:
+    """The net charge of each clump (the sum over its spheres), bodies in ascending molecule ID."""
+    _, index = np.unique(patches.bodies, return_inverse=True)
+    return np.bincount(index, weights=patches.net)
+
+
+def body_summary(patches: Patches) -> dict:
+    """Per-body charge statistics of a star run (docs/grain_shape.md, "Tribocharging"); empty
+    without clumps."""
+    if patches.bodies is None:
+        return {}
+    q = body_charges(patches)
+    return {"n_bodies": int(len(q)), "body_charge_mean": float(np.mean(q)), "body_charge_std": float(np.std(q)),
+            "body_charge_max_abs": float(np.max(np.abs(q))), "body_charge_sum": float(np.sum(q))}
 
 
 def open_patches(run_dir: Path, params: dict) -> mda.Universe:
@@ -214,6 +232,7 @@ def charge_summary(params: dict, log: pd.DataFrame, state: PatchState) -> dict:
         "grain_charge_max_abs": float(np.max(np.abs(patches.net))),
         "patch_sign_violations": state.results.sign_violations,
         "patch_charge_max_abs": float(np.nanmax(np.abs(patches.charges))),
+        **body_summary(patches),
     }
 
 

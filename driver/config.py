@@ -334,16 +334,13 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
 
 
 def _check_star(p: "DrumParameters") -> None:
-    """shape = star: a 2D drum of one kind of grain, no charges (not yet for clumps)."""
+    """shape = star: a 2D drum of one kind of grain (tribo: patches on the clumps' spheres)."""
     if p.dimension != 2:
         raise ValueError(f"shape = 'star': needs dimension = 2 (a monolayer), got dimension = {p.dimension}; "
                          "or shape = 'disk'")
     if p.bidisperse:
         raise ValueError("shape = 'star': bidisperse = true is not allowed (one star shape, radii R (1 +- "
                          "polydispersity)); or shape = 'disk'")
-    if p.tribo:
-        raise ValueError("shape = 'star': tribo = true is not supported yet (patches on clumps, "
-                         "docs/grain_shape.md); or shape = 'disk'")
 
 
 def parse_value(text: str) -> Any:

@@ -18,24 +18,28 @@ def write_sphere_data(path: Path, *, box, types: np.ndarray, radii: np.ndarray, 
     for (lo, hi), name in zip(box, "xyz"):
         lines.append(f"{lo:.12g} {hi:.12g} {name}lo {name}hi")
     lines += ["", "Atoms # " + ("hybrid" if charge else "sphere"), ""]
-    for i in range(n):
-        x, y, z = positions[i]
-        if charge:
-            lines.append(f"{ids[i]} {types[i]} {x:.12g} {y:.12g} {z:.12g} {2 * radii[i]:.12g} {density:.12g} 0")
-        else:
-            lines.append(f"{ids[i]} {types[i]} {2 * radii[i]:.12g} {density:.12g} {x:.12g} {y:.12g} {z:.12g}")
+    lines += [_atom_line(ids[i], types[i], positions[i], radii[i], density, charge) for i in range(n)]
     from .folders import write_text_atomic
 
     write_text_atomic(path, "\n".join(lines) + "\n")  # no temporary file is left if writing fails
     return path
 
 
+def _atom_line(atom_id: int, atom_type: int, x, radius: float, density: float, charge: bool) -> str:
+    """One Atoms line of atom_style sphere, or hybrid sphere charge (q = 0) when charge."""
+    if charge:
+        return f"{atom_id} {atom_type} {x[0]:.12g} {x[1]:.12g} {x[2]:.12g} {2 * radius:.12g} {density:.12g} 0"
+    return f"{atom_id} {atom_type} {2 * radius:.12g} {density:.12g} {x[0]:.12g} {x[1]:.12g} {x[2]:.12g}"
+
+
 def write_clump_data(path: Path, *, box, positions: np.ndarray, angles: np.ndarray, radii: np.ndarray,
-                     offsets: np.ndarray, sphere_radii: np.ndarray, density: float, title: str) -> Path:
+                     offsets: np.ndarray, sphere_radii: np.ndarray, density: float, title: str,
+                     charge: bool = False) -> Path:
     """Star clumps (driver/star.py) as atom_style sphere atoms plus a Molecules section (the
     `fix property/atom mol` of the deck): grain g, of equivalent radius radii[g], centred at
     positions[g] and turned by angles[g], is molecule g + 1 of K spheres (offsets, sphere_radii of
-    R_eq = 1). `density` is the spheres' own, chosen by the caller so that they weigh the body."""
+    R_eq = 1). `density` is the spheres' own, chosen by the caller so that they weigh the body;
+    charge: atom_style hybrid sphere charge (tribocharging, a patch model on every sphere)."""
     from .folders import write_text_atomic
     from .star import rotated
 
@@ -44,13 +48,13 @@ def write_clump_data(path: Path, *, box, positions: np.ndarray, angles: np.ndarr
     lines = [title, "", f"{n * k} atoms", "1 atom types", ""]
     for (lo, hi), name in zip(box, "xyz"):
         lines.append(f"{lo:.12g} {hi:.12g} {name}lo {name}hi")
-    lines += ["", "Atoms # sphere", ""]
+    lines += ["", "Atoms # " + ("hybrid" if charge else "sphere"), ""]
     atom = 0
     for g in range(n):
         centres = positions[g, :2] + radii[g] * rotated(offsets, angles[g])
         for (x, y), r in zip(centres, sphere_radii * radii[g]):
             atom += 1
-            lines.append(f"{atom} 1 {2 * r:.12g} {density:.12g} {x:.12g} {y:.12g} 0")
+            lines.append(_atom_line(atom, 1, (x, y, 0.0), r, density, charge))
     lines += ["", "Molecules", ""]
     lines += [f"{a + 1} {a // k + 1}" for a in range(n * k)]
     write_text_atomic(path, "\n".join(lines) + "\n")

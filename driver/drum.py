@@ -144,7 +144,7 @@ def _write_stars(params: DrumParameters, folder: Path, box, radii: np.ndarray, p
     angles = rng.uniform(0.0, 2 * math.pi / params.star_spikes, len(radii))
     write_body_file(Path(folder) / BODY_FILE, positions=positions, bodies=bodies)
     return write_clump_data(Path(folder) / DATA_FILE, box=box, positions=positions, angles=angles, radii=radii,
-                            offsets=clump.offsets, sphere_radii=clump.radii, density=density,
+                            offsets=clump.offsets, sphere_radii=clump.radii, density=density, charge=params.tribo,
                             title=f"tribodem drum: {params.n_grains} stars R/R_0 = {params.star_ratio:g}, "
                                   f"{clump.n_spheres} spheres each, seed {params.seed}")
 

@@ -29,6 +29,7 @@
 
 #include "fix_tribo_patch.h"
 
+#include "tribo_clump_ids.h"
 #include "tribo_contact_list.h"
 #include "tribo_contact_model.h"
 #include "tribo_outputs.h"
@@ -327,7 +328,7 @@ void FixTriboPatch::ensure_candidates(bool every_grain)
 {
   if (candidates_built == neighbor->ncalls && (candidates_every_grain || !every_grain)) return;
   candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin,
-                   every_grain ? nullptr : open.data());
+                   every_grain ? nullptr : open.data(), TriboDEM::clump_ids(atom, clump));
   candidates_built = neighbor->ncalls;
   candidates_every_grain = every_grain;
 }

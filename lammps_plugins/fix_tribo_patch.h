@@ -115,6 +115,7 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   std::vector<int> changed;   // owned grains whose counts changed in this step's transfers
 
   TriboDEM::ContactCandidates candidates;    // possible grain-grain contacts (tribo_contact_list.h)
+  std::vector<long long> clump;              // molecule ID per grain for them (tribo_clump_ids.h)
   bigint candidates_built;    // neighbor->ncalls when they were built (-1: never)
   int candidates_every_grain; // built for every grain (else only for grains with open sides)
   TriboDEM::ContactSet contacts;     // this step's contacts (tribo_contact_set.h)

@@ -18,6 +18,8 @@
 
 #include "tribo_charge_fix.h"
 
+#include "tribo_clump_ids.h"
+
 #include "atom.h"
 #include "comm.h"
 #include "domain.h"
@@ -168,7 +170,8 @@ ContactGrains<tagint> FixTriboCharge::contact_grains()
 void FixTriboCharge::ensure_candidates()
 {
   if (candidates_built == neighbor->ncalls) return;
-  candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin);
+  candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin,
+                   nullptr, TriboDEM::clump_ids(atom, clump));
   candidates_built = neighbor->ncalls;
 }
 

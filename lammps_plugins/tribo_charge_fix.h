@@ -106,6 +106,7 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
 
  private:
   TriboDEM::ContactCandidates candidates;
+  std::vector<long long> clump;    // molecule ID per grain for them (tribo_clump_ids.h)
   bigint candidates_built;
   TriboDEM::ContactSet contacts;
   TriboDEM::ContactMemory contact_memory;

@@ -6,7 +6,7 @@
 namespace TriboDEM {
 
 void ContactCandidates::build(const double *x, const double *radius, int nlocal, int nall, double skin,
-                              const int *wanted)
+                              const int *wanted, const long long *body)
 {
   start.assign(nlocal + 1, 0);
   partner.clear();
@@ -69,6 +69,7 @@ void ContactCandidates::build(const double *x, const double *radius, int nlocal,
           for (int k = cell_start[c]; k < cell_start[c + 1]; k++) {
             const int j = cell_atoms[k];
             if (j < nlocal && j <= i) continue;    // owned pairs once
+            if (body && body[i] != 0 && body[j] == body[i]) continue;    // one clump
             const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
             const double cut = ri + radius[j];
             if (dx * dx + dy * dy + dz * dz <= cut * cut) partner.push_back(j);

@@ -24,9 +24,11 @@ class ContactCandidates {
   // owned-ghost pair (j >= nlocal), as a LAMMPS half list with newton off.
   // x holds nall rows of 3 coordinates, contiguous. With `wanted` (nall flags), only pairs
   // of two wanted grains: the others are neither binned nor listed (fix tribo/patch passes
-  // open_sides, so a saturated bed lists nothing).
+  // open_sides, so a saturated bed lists nothing). With `body` (nall body IDs, e.g. LAMMPS
+  // molecule IDs), no pair of two grains with the same nonzero ID: the spheres of one rigid
+  // clump never touch each other (docs/fix_tribo_patch.md, "Clumps").
   void build(const double *x, const double *radius, int nlocal, int nall, double skin,
-             const int *wanted = nullptr);
+             const int *wanted = nullptr, const long long *body = nullptr);
 
   // partners of owned grain i: partners()[begin(i) .. end(i))
   int begin(int i) const { return start[i]; }

@@ -176,13 +176,13 @@ int tribodem_can_transfer(int open_a, int open_b)
   return can_transfer(open_a, open_b) ? 1 : 0;
 }
 
-// candidate contact pairs (ContactCandidates; wanted may be NULL: every grain); returns their
-// number, the first `room` of them written to pairs as (i, j)
+// candidate contact pairs (ContactCandidates; wanted, body may be NULL: every grain, no
+// bodies); returns their number, the first `room` of them written to pairs as (i, j)
 int tribodem_contact_candidates(const double *x, const double *radius, int nlocal, int nall, double skin,
-                                const int *wanted, int *pairs, int room)
+                                const int *wanted, const long long *body, int *pairs, int room)
 {
   ContactCandidates candidates;
-  candidates.build(x, radius, nlocal, nall, skin, wanted);
+  candidates.build(x, radius, nlocal, nall, skin, wanted, body);
   int m = 0;
   for (int i = 0; i < nlocal; i++)
     for (int k = candidates.begin(i); k < candidates.end(i); k++, m++)

@@ -190,7 +190,7 @@ def test_attempt_rules():
 
 # ---------------------------------------------------------------- contact candidates
 
-def contact_candidates(x, radius, nlocal, skin, wanted=None):
+def contact_candidates(x, radius, nlocal, skin, wanted=None, body=None):
     lib = physics()
     x = np.ascontiguousarray(x, dtype=float)
     radius = np.ascontiguousarray(radius, dtype=float)
@@ -198,8 +198,10 @@ def contact_candidates(x, radius, nlocal, skin, wanted=None):
     pairs = np.zeros(2 * room, dtype=np.intc)
     int_p = ctypes.POINTER(ctypes.c_int)
     flags = None if wanted is None else np.ascontiguousarray(wanted, dtype=np.intc)
+    ids = None if body is None else np.ascontiguousarray(body, dtype=np.longlong)
     n = lib.tribodem_contact_candidates(dptr(x), dptr(radius), nlocal, len(x), skin,
                                         None if flags is None else flags.ctypes.data_as(int_p),
+                                        None if ids is None else ids.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
                                         pairs.ctypes.data_as(int_p), room)
     assert n <= room
     return [tuple(p) for p in pairs[:2 * n].reshape(-1, 2)]
@@ -236,6 +238,23 @@ def test_contact_candidates_match_brute_force(dim, box, n, masked):
     assert box > 10.0 or len(expected) > (n // 2 if masked else n)
     if masked:    # nothing wanted: nothing listed
         assert contact_candidates(x, radius, nlocal, skin, np.zeros(n, bool)) == []
+
+
+def test_contact_candidates_skip_pairs_of_one_clump():
+    """With body IDs (molecule IDs of rigid clumps), exactly the pairs of different bodies, or of
+    grains without a body (ID 0), are listed: spheres of one star never charge each other."""
+    rng = np.random.default_rng(17)
+    n = 500
+    x = rng.uniform(0.0, 1.0, size=(n, 3))
+    x[:, 2] = 0.0
+    radius = rng.uniform(0.04, 0.07, size=n)
+    nlocal, skin = 300, 0.01
+    body = rng.integers(0, 40, size=n)    # 0: no body
+    found = contact_candidates(x, radius, nlocal, skin, body=body)
+    everything = brute_force_candidates(x, radius, nlocal, skin)
+    expected = {(i, j) for i, j in everything if body[i] == 0 or body[i] != body[j]}
+    assert set(found) == expected and len(found) == len(expected)
+    assert len(everything) - len(expected) > 50    # many same-body pairs were dropped
 
 
 # ---------------------------------------------------------------- Coulomb kernels
