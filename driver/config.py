@@ -334,13 +334,20 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
 
 
 def _check_star(p: "DrumParameters") -> None:
-    """shape = star: a 2D drum of one kind of grain (tribo: patches on the clumps' spheres)."""
+    """shape = star: a 2D drum of one kind of grain (tribo: patches on the clumps' spheres, charging
+    only: docs/grain_shape.md, "Tribocharging")."""
     if p.dimension != 2:
         raise ValueError(f"shape = 'star': needs dimension = 2 (a monolayer), got dimension = {p.dimension}; "
                          "or shape = 'disk'")
     if p.bidisperse:
         raise ValueError("shape = 'star': bidisperse = true is not allowed (one star shape, radii R (1 +- "
                          "polydispersity)); or shape = 'disk'")
+    if p.tribo and p.charging != "patch":
+        raise ValueError(f"shape = 'star': charging = {p.charging!r} is not available for stars; use charging = "
+                         "'patch' or shape = 'disk'")
+    if p.tribo and p.coulomb:
+        raise ValueError("shape = 'star': tribo = true needs coulomb = false (patch forces on the clumps' small "
+                         "spheres blow the bed up, docs/grain_shape.md); or shape = 'disk'")
 
 
 def parse_value(text: str) -> Any:

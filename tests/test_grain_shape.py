@@ -120,7 +120,8 @@ def test_no_forces_between_the_spheres_of_one_clump(tmp_path):
 
 @pytest.mark.parametrize("setting, word", [
     ("shape=cube", "shape"), ("star_ratio=0.5", "star_ratio"), ("star_spikes=2", "star_spikes"),
-    ("dimension=3", "shape = 'star'"), ("bidisperse=true", "shape = 'star'")])
+    ("dimension=3", "shape = 'star'"), ("bidisperse=true", "shape = 'star'"),
+    ("tribo=true", "coulomb = false")])    # stars charge, but without patch forces (docs/grain_shape.md)
 def test_bad_shape_parameters_are_refused_before_the_run(driver_cli, tmp_path, setting, word):
     args = ["drum", "--preset", "granular2d", "--set", "shape=star", "--set", setting, "--out", "bad"]
     out = driver_cli(*args)

@@ -159,7 +159,7 @@ def test_two_colliding_stars_charge_each_other_only_and_keep_their_patch_frames(
 STAR_TRIBO_BED = ["drum", "--preset", "granular2d", "--set", "shape=star", "--set", "star_ratio=1.5",
                   "--set", "n_grains=24", "--set", "drum_radius=0.01", "--set", "settle_time=0.08",
                   "--set", "run_time=0.1", "--set", "transient_time=0.04", "--set", "dump_interval=0.01",
-                  "--set", "tribo=true", "--set", "p=0.5", "--set", "n_patches=8"]
+                  "--set", "tribo=true", "--set", "coulomb=false", "--set", "p=0.5", "--set", "n_patches=8"]
 
 
 @pytest.fixture(scope="module")
