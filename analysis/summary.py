@@ -14,7 +14,8 @@ writes, each atomically (io.py):
 - DIR/snapshot.png, DIR/interface.png, DIR/sigma.png, DIR/velocity_profile.png;
 - for tribocharged runs also the charge statistics (charge.py): DIR/charge_time.png,
   DIR/charge_histogram.png, DIR/patches.png and the summary keys Q_transferred, Q_net,
-  Q_by_type, saturation_time, Q_transferred_theory, ...;
+  Q_by_type, saturation_time, Q_transferred_theory, ...; star runs also the net charge per star
+  (n_bodies, body_charge_mean/std/max_abs/sum);
 - for 2D runs the bed's area and dilatancy (shape.py): the summary keys dilatancy, packing_fraction_rest,
   circularity (1 for disks); star runs (shape = star) also theta_centres, clump_circularity, and a
   snapshot.png of the star outlines (docs/grain_shape.md);
