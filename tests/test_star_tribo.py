@@ -188,7 +188,7 @@ def test_a_charged_star_bed_conserves_charge_and_reports_the_charge_per_star(sta
 @pytest.mark.mpi
 def test_the_charged_star_bed_transfers_alike_on_1_and_2_ranks(star_tribo_beds):
     """The same bed on 1 and 2 ranks: the charge log agrees exactly until the trajectories part
-    (the ranks sum contact forces in another order), and the saturated totals agree within 20 %."""
+    (the ranks sum contact forces in another order), and the final totals agree within 20 %."""
     import pandas as pd
 
     logs = [pd.read_csv(star_tribo_beds[r] / "charge.dat", sep=r"\s+", comment="#", header=None) for r in (1, 2)]
