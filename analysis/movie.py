@@ -82,7 +82,11 @@ def check_options(params: dict, first: DumpFrame, options: MovieOptions) -> str:
     if colour == "layer" and params["scenario"] != "recoater":
         raise MovieError(f"--color layer: only for recoater runs (this is a {params['scenario']} run); "
                          "allowed: charge, speed, type")
-    if options.patches and "f_tribo[1]" not in columns:
+    if options.patches and params.get("charging", "patch") != "patch":
+        raise MovieError(f"--patches: a {params['charging']} run has no patches (one charge per grain: use --color charge)")
+    from lammps_plugins.patch_physics import output_columns
+
+    if options.patches and f"f_tribo[{output_columns().patch0 + 1}]" not in columns:  # the patch charges
         raise MovieError("--patches: the dump has no fix tribo/patch columns (a tribo = true run is needed, made "
                          "by this version of the driver)")
     if options.slice_d is not None:
