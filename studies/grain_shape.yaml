@@ -39,6 +39,7 @@ plots:
   figures:
     - {x: omega_rpm, y: [theta], series: [circularity], name: theta_by_circularity}
     - {x: omega_rpm, y: [dilatancy], series: [circularity], name: dilatancy_by_circularity}
+    - {x: circularity, y: [packing_fraction_rest], name: packing_by_circularity}
 quick:
   base: {n_grains: 30, drum_radius: 0.012, radius: 0.001, settle_time: 0.08, run_time: 0.12, transient_time: 0.04,
          dump_interval: 0.01}
