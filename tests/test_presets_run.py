@@ -32,6 +32,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import traceback
@@ -322,7 +323,10 @@ def test_every_deck_changing_option_runs(batch, cid):
     deck = next(folder.glob("in.*.lmp")).read_text()
     options = _parse(CASES[cid].options)
     if options.get("screening") in ("yukawa", "screened"):  # the screened law reached the styles
-        assert "cutoff screened" in deck and "cutoff yukawa" not in deck
+        if params.get("charging", "patch") == "patch":
+            assert "cutoff screened" in deck and "cutoff yukawa" not in deck
+        else:  # the charge models' centre charges: LAMMPS' own screened Coulomb
+            assert re.search(r"^pair_style\s+hybrid/overlay granular.* coul/debye ", deck, re.M), "coul/debye"
     if "coulomb_every" in options:
         assert "coulomb_force_change_mean" in summary
 
