@@ -14,12 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import EllipseCollection
+from matplotlib.collections import EllipseCollection, PolyCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, FancyArrowPatch
 
-from .dump import cross_section
 from .views import MM, draw_outline, extent, view_of
 
 NANO = 1e9  # C -> nC
@@ -47,15 +46,6 @@ def _drum_axes(ax, drum_radius: float, omega: float) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("y (mm), horizontal")
     ax.set_ylabel("z (mm), vertical")
-
-
-def _finish_snapshot(fig, ax, mappable, label: str, params: dict, fit: dict | None) -> None:
-    """Colour bar, drum wall and sense of rotation, and the interface fit of a snapshot."""
-    fig.colorbar(mappable, ax=ax, label=label, shrink=0.85)
-    _drum_axes(ax, float(params["drum_radius"]), float(params["omega"]))
-    if fit is not None:
-        _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
-        ax.legend(loc="upper left", fontsize="small")
 
 
 @dataclass
@@ -102,12 +92,16 @@ def picture_size(params: dict, width: float = 7.0) -> tuple[float, float]:
 
 
 def grain_picture(positions: np.ndarray, radii: np.ndarray, colouring: Colouring, params: dict, step: int,
-                  title: str, *, patches=None, limits: tuple[float, float, float, float] | None = None,
+                  title: str, *, patches=None, outlines: list[np.ndarray] | None = None,
+                  limits: tuple[float, float, float, float] | None = None,
                   size: tuple[float, float] | None = None) -> tuple[Figure, object]:
     """The one drawing of grains of the toolkit (snapshot.png, patches.png, movie frames): the
     scenario's view (views.py) with its outline, the grains as circles to scale, drawn far to near,
     coloured by `colouring` with a colour bar, and the donor (red) / acceptor (blue) patches facing
-    the viewer as dots (size growing with |q| / q_max) when `patches` (charge.Patches) is given."""
+    the viewer as dots (size growing with |q| / q_max) when `patches` (charge.Patches) is given.
+    With `outlines` (one (K, 2) polygon per clump in the view's coordinates, analysis/shape.py) the
+    clumps are drawn as those outlines coloured by `colouring` (one value per outline) over their
+    spheres in grey: the grain shape the user asked for beside what LAMMPS integrates."""
     view = view_of(params)
     fig = _figure(*(size or picture_size(params)))
     ax = fig.add_subplot()
@@ -115,11 +109,19 @@ def grain_picture(positions: np.ndarray, radii: np.ndarray, colouring: Colouring
     u, v = view.project(positions[order])
     diameter = 2 * radii[order] * MM
     grains = EllipseCollection(diameter, diameter, np.zeros_like(diameter), units="xy",
-                               offsets=np.column_stack([u, v]) * MM, offset_transform=ax.transData,
-                               cmap=colouring.cmap, norm=colouring.norm, edgecolors="none")
-    grains.set_array(colouring.values[order])
+                               offsets=np.column_stack([u, v]) * MM, offset_transform=ax.transData)
     ax.add_collection(grains)
-    bar = fig.colorbar(grains, ax=ax, label=colouring.label, shrink=0.85)
+    if outlines is None:
+        coloured = grains
+        grains.set(cmap=colouring.cmap, norm=colouring.norm, edgecolors="none")
+        grains.set_array(colouring.values[order])
+    else:
+        grains.set(facecolors="none", edgecolors="0.6", linewidths=0.3)
+        coloured = PolyCollection([o * MM for o in outlines], edgecolors="black", linewidths=0.4, alpha=0.85,
+                                  cmap=colouring.cmap, norm=colouring.norm)
+        coloured.set_array(colouring.values)
+        ax.add_collection(coloured)
+    bar = fig.colorbar(coloured, ax=ax, label=colouring.label, shrink=0.85)
     if colouring.ticks is not None:
         bar.set_ticks(colouring.ticks)
     if patches is not None:
@@ -165,39 +167,35 @@ def snapshot(universe, params: dict, frame: int, fit: dict | None = None) -> Fig
     positions = universe.atoms.positions.astype(np.float64)
     fig, ax = grain_picture(positions, np.asarray(ts.data["radius"], dtype=float), speed_colouring(speed), params,
                             int(ts.data["step"]), frame_title(params, int(ts.data["step"]), universe.atoms.n_atoms))
-    if fit is not None:
-        _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
-        ax.legend(loc="upper left", fontsize="small")
+    _draw_fit(ax, fit, params)
     return fig
 
 
 def star_snapshot(universe, params: dict, frame: int, outlines: list, fit: dict | None = None) -> Figure:
     """The stars of `frame` drawn as their real outlines (star polygons, analysis/shape.py), filled by
     the speed of their centres, over the clumps' spheres (grey): what LAMMPS integrates."""
-    from matplotlib.collections import PolyCollection
-
     ts = universe.trajectory[frame]
-    y, z = cross_section(universe.atoms.positions, int(params["dimension"]))
-    diameter = 2 * ts.data["radius"] * MM
-    fig = _figure(7.0, 5.8)
-    ax = fig.add_subplot()
-    spheres = EllipseCollection(diameter, diameter, np.zeros_like(diameter), units="xy",
-                                offsets=np.column_stack([y, z]) * MM, offset_transform=ax.transData,
-                                facecolors="none", edgecolors="0.6", linewidths=0.3)
-    ax.add_collection(spheres)
-    stars = PolyCollection([o * MM for o in outlines], edgecolors="black", linewidths=0.4, alpha=0.85,
-                           cmap="viridis")
     order = np.argsort(universe.atoms.ids)
     speed = np.linalg.norm(universe.atoms.velocities[order].astype(np.float64), axis=1)
     k = len(order) // max(len(outlines), 1)
-    stars.set_array(speed[: k * len(outlines)].reshape(len(outlines), k)[:, 0])  # the central sphere: the centre's speed
-    ax.add_collection(stars)
-    _finish_snapshot(fig, ax, stars, "star centre speed |v| (m/s)", params, fit)
-    time = ts.data["step"] * float(params["dt"])
-    ax.set_title(f"Drum at step {ts.data['step']} (t = {time:.3g} s), {len(outlines)} stars R/R_0 = "
-                 f"{float(params['star_ratio']):g}, C = {float(params['circularity']):.2f}\n(star outlines; grey: "
-                 "the clumps' spheres)")
+    centre_speed = speed[: k * len(outlines)].reshape(len(outlines), k)[:, 0]  # the central sphere: the centre's speed
+    colouring = speed_colouring(centre_speed)
+    colouring.label = "star centre speed |v| (m/s)"
+    step = int(ts.data["step"])
+    title = frame_title(params, step, len(outlines),
+                        f"; stars R/R_0 = {float(params['star_ratio']):g}, C = {float(params['circularity']):.2f}, "
+                        "grey: the clumps' spheres").replace(" grains\n", " stars\n")
+    fig, ax = grain_picture(universe.atoms.positions.astype(np.float64), np.asarray(ts.data["radius"], dtype=float),
+                            colouring, params, step, title, outlines=outlines)
+    _draw_fit(ax, fit, params)
     return fig
+
+
+def _draw_fit(ax, fit: dict | None, params: dict) -> None:
+    """The interface fit's chord and its angle in the legend, when there is a fit."""
+    if fit is not None:
+        _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
+        ax.legend(loc="upper left", fontsize="small")
 
 
 def _draw_chord(ax, fit: dict, drum_radius: float, label: str, **style) -> None:

@@ -226,3 +226,23 @@ def test_quick_grain_shape_study_runs_and_plots_theta_and_dilatancy_per_circular
     assert len(table) == 4 and set(table["state"]) == {"complete"}
     assert sorted(table["circularity"].round(2).unique()) == [0.9, 1.0]
     assert table["dilatancy"].between(0.8, 1.4).all() and table["packing_fraction_rest"].between(0.4, 0.95).all()
+
+
+def test_star_outlines_are_drawn_by_the_one_grain_picture_coloured_per_star():
+    """plots.grain_picture with outlines: one polygon per star carrying the star's own colour value,
+    the clumps' spheres drawn unfilled beneath (the snapshot of a star run, analysis/summary.py)."""
+    from matplotlib.collections import EllipseCollection, PolyCollection
+
+    from analysis import plots
+
+    params = {"scenario": "drum", "dimension": 2, "drum_radius": 0.01, "omega": 1.0}
+    outlines = [star.star_vertices(1e-3, 1.5, 8) + centre for centre in ([-3e-3, 0.0], [3e-3, 0.0])]
+    positions = np.array([[-3e-3, 0, 0], [-2.5e-3, 0, 0], [3e-3, 0, 0], [3.5e-3, 0, 0]])
+    colouring = plots.speed_colouring(np.array([0.1, 0.7]))
+    fig, ax = plots.grain_picture(positions, np.full(4, 5e-4), colouring, params, 0, "stars", outlines=outlines)
+    stars = [c for c in ax.collections if isinstance(c, PolyCollection)]
+    spheres = [c for c in ax.collections if isinstance(c, EllipseCollection)]
+    assert len(stars) == 1 and len(stars[0].get_paths()) == 2
+    assert np.allclose(stars[0].get_array(), [0.1, 0.7])
+    assert np.allclose(stars[0].get_paths()[1].vertices[:-1].mean(axis=0), [3.0, 0.0], atol=0.3)  # mm
+    assert len(spheres) == 1 and np.allclose(spheres[0].get_facecolor()[:, 3], 0)
