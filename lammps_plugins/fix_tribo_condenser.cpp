@@ -97,23 +97,24 @@ void FixTriboCondenser::apply(int i, const double *d)
   atom->q[i] += d[0];
 }
 
-bool FixTriboCondenser::wall_contacts(int i, int w, const WallContact *c, int n)
+int FixTriboCondenser::wall_contacts(int i, int w, const WallContact *c, int n, double &gained)
 {
   const double r = atom->radius[i];
   double *area_before = &state[i][w * MAXPART];
   double now[MAXPART] = {0.0};
   for (int k = 0; k < n; k++) now[c[k].part] = condenser_area(r, 0.0, r - c[k].h);
-  bool changed = false;
+  int made = 0;
   const double dphi = (phi_wall - phi[atom->type[i]]) * volt;
   for (int p = 0; p < MAXPART; p++) {
     if (now[p] > area_before[p]) {
       const double dq = condenser_transfer(now[p] - area_before[p], z0, ke, dphi, atom->q[i], r, 0.0, 0.0);
       atom->q[i] += dq;
-      changed = changed || dq != 0.0;
+      gained += dq;
+      made += dq != 0.0;
     }
     area_before[p] = now[p];
   }
-  return changed;
+  return made;
 }
 
 double FixTriboCondenser::grain_charge(int i) const

@@ -18,7 +18,7 @@ class FixTriboCondenser : public FixTriboCharge {
   void init_grain(int i) override;
   bool decide(int i, int j, double remembered, double &keep, double *inc_i, double *inc_j) override;
   void apply(int i, const double *d) override;
-  bool wall_contacts(int i, int w, const TriboDEM::WallContact *c, int n) override;
+  int wall_contacts(int i, int w, const TriboDEM::WallContact *c, int n, double &gained) override;
   double grain_charge(int i) const override;
   double charge_unit() const override { return 1.0; }
   std::vector<double> restart_values() const override;

@@ -62,8 +62,9 @@ constexpr int MAX_TRIES = 1000;      // candidates per generator before d_0 is d
 constexpr int MAXCONTACT_STACK = 64;
 constexpr double ELEMENTARY_CHARGE_SI = 1.602176634e-19;
 constexpr double DEFAULT_DQ_COULOMB = 4.0e-11;    // docs/fix_tribo_patch.md, "Default"
-constexpr double RESTART_FORMAT = -3.0;           // global restart entry 0 (see write_restart)
-constexpr int RESTART_GLOBAL = 6;
+constexpr double RESTART_FORMAT = -4.0;           // global restart entry 0 (see write_restart)
+constexpr double RESTART_FORMAT_V3 = -3.0;        // before grain-wall transfers were counted here
+constexpr int RESTART_GLOBAL = 8;
 enum { COMM_STATE, COMM_BEST };
 
 // hint that data needed a few iterations ahead will be read (no effect on results)
@@ -86,7 +87,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), contact_memory(0), pkey(nullptr),
     npat(nullptr), genkey(nullptr), gen(nullptr), donor(nullptr), out(nullptr), positions_step(-1),
     counts_stale(1), comm_counts(1), candidates_built(-1), candidates_every_grain(0), round(1),
-    comm_mode(COMM_STATE), ntransfer_total(0), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0),
+    comm_mode(COMM_STATE), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0),
     charge_at_creation(0.0)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
@@ -106,7 +107,7 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
   size_peratom_cols = ncol;
   peratom_freq = 1;
   vector_flag = 1;
-  size_vector = 4 + 2 * atom->ntypes;
+  size_vector = ChargeTotals::size(atom->ntypes);
   global_freq = 1;
   extvector = 0;
   comm_forward = 4 + maxpatch;
@@ -626,7 +627,7 @@ bigint FixTriboPatch::resolve_and_apply(double keybase)
   }
   bigint nwon_all = 0;
   MPI_Allreduce(&nwon, &nwon_all, 1, MPI_LMP_BIGINT, MPI_SUM, world);
-  ntransfer_total += nwon_all;
+  transfers.grain_grain += nwon_all;
 
   // every rank applies the winning transfers to the patches of its own grains
   if (nwon_all > 0) {
@@ -752,8 +753,9 @@ void FixTriboPatch::update_output_row(int i, double *q)
 }
 
 /* ----------------------------------------------------------------------
-   global vector: 1 |Q|, 2 net Q, 3 transfers, 4 contacts,
-   5..4+ntypes net Q per type, 5+ntypes..4+2 ntypes |Q| per type
+   global vector (tribo_charge_totals.h): 1 |Q|, 2 net Q, 3 transfers, 4 contacts,
+   5..4+ntypes net Q per type, 5+ntypes..4+2 ntypes |Q| per type, then grain-grain
+   and grain-wall transfers and the charge the walls took
 ------------------------------------------------------------------------- */
 
 // the global vector of the run's last step, while the contact candidates are still current
@@ -787,11 +789,24 @@ double FixTriboPatch::compute_vector(int n)
       }
       totals.add(type[i], net, mag);
     }
-    totals.reduce(world, settings.dq, ntransfer_total, in_run, ncontact_last);
+    totals.reduce(world, settings.dq, transfers, in_run, ncontact_last);
     vector_step = update->ntimestep;
   }
   return totals[n];
 }
+// collective, after a wall's transfers (fix tribo/wall): the global counts, then outputs and q;
+// ghosts get the new counts at the next pre_force
+void FixTriboPatch::wall_transfers_done()
+{
+  double global[2];
+  MPI_Allreduce(wall_step, global, 2, MPI_DOUBLE, MPI_SUM, world);
+  transfers.grain_wall += static_cast<bigint>(global[0]);
+  transfers.wall_charge -= global[1];    // the wall took what the grains gave
+  wall_step[0] = wall_step[1] = 0.0;
+  update_outputs();
+  counts_stale = 1;
+}
+
 /* ----------------------------------------------------------------------
    per-atom arrays
 ------------------------------------------------------------------------- */
@@ -1006,9 +1021,10 @@ void FixTriboPatch::write_restart(FILE *fp)
 {
   if (comm->me != 0) return;
   // first entry: the format (negative, where files before patch keys held the transfer count)
-  double list[RESTART_GLOBAL] = {RESTART_FORMAT, static_cast<double>(ntransfer_total),
+  double list[RESTART_GLOBAL] = {RESTART_FORMAT, static_cast<double>(transfers.grain_grain),
                                  static_cast<double>(maxpatch), static_cast<double>(settings.seed),
-                                 static_cast<double>(settings.maxcontact), static_cast<double>(keymax)};
+                                 static_cast<double>(settings.maxcontact), static_cast<double>(keymax),
+                                 static_cast<double>(transfers.grain_wall), transfers.wall_charge};
   int size = RESTART_GLOBAL * sizeof(double);
   fwrite(&size, sizeof(int), 1, fp);
   fwrite(list, sizeof(double), RESTART_GLOBAL, fp);
@@ -1017,11 +1033,16 @@ void FixTriboPatch::write_restart(FILE *fp)
 void FixTriboPatch::restart(char *buf)
 {
   auto *list_in = reinterpret_cast<double *>(buf);
-  if (list_in[0] != RESTART_FORMAT)
+  const bool v3 = list_in[0] == RESTART_FORMAT_V3;    // its grain-wall counts start at 0
+  if (list_in[0] != RESTART_FORMAT && !v3)
     error->all(FLERR, "Fix tribo/patch: the restart file was written by an earlier version of the "
                "fix (restart format {:g}, this one {:g}) and cannot be read by this one", list_in[0], RESTART_FORMAT);
   list_in++;
-  ntransfer_total = static_cast<bigint>(list_in[0]);
+  transfers.grain_grain = static_cast<bigint>(list_in[0]);
+  if (!v3) {
+    transfers.grain_wall = static_cast<bigint>(list_in[5]);
+    transfers.wall_charge = list_in[6];
+  }
   keymax = std::max(keymax, static_cast<tagint>(list_in[4]));
   if (static_cast<int>(list_in[1]) != maxpatch || static_cast<int>(list_in[3]) != settings.maxcontact)
     error->all(FLERR, "Fix tribo/patch: restart file has {} patches and maxcontact {} per "

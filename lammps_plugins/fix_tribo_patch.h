@@ -60,13 +60,13 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
     return {npat[i], gen[i], donor[i], count[i], quat[i]};
   }
   TriboDEM::ChargingRule charging_rule() const override { return {settings.cap, settings.dq, settings.rule}; }
-  void apply_wall_transfer(int i, int patch, int dir) override { count[i][patch] += dir; }
-  // ghosts get the new counts at the next pre_force
-  void wall_transfers_done() override
+  void apply_wall_transfer(int i, int patch, int dir) override
   {
-    update_outputs();
-    counts_stale = 1;
+    count[i][patch] += dir;
+    wall_step[0] += 1.0;
+    wall_step[1] += dir;
   }
+  void wall_transfers_done() override;
 
   // ---- GhostKeys: the transfer round's ghost exchange (tribo_transfer_round.h) ----
   void reverse_min_keys() override;
@@ -123,7 +123,8 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   TriboDEM::TransferRound round;     // conflicts between attempts (tribo_transfer_round.h)
   TriboDEM::ChargeTotals totals;     // the global vector (tribo_charge_totals.h)
   int comm_mode;
-  bigint ntransfer_total;     // transfers since the fix was defined (global)
+  TriboDEM::TransferCounts transfers;    // since the fix was defined (global): grain-grain, grain-wall, walls' charge
+  double wall_step[2] = {0.0, 0.0};      // this rank's wall transfers and the grains' gain (quanta) since the last done
   long long ncontact_last;    // grain-grain contacts when last counted (global)
   bigint vector_step;         // step of the cached global vector
   tagint keymax;              // largest patch key given so far (global)

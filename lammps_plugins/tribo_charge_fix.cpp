@@ -40,13 +40,14 @@ using namespace TriboDEM;
 
 namespace {
 enum { COMM_STATE, COMM_KEYS, COMM_INC };
-constexpr double RESTART_FORMAT = -1.0;
+constexpr double RESTART_FORMAT = -2.0;        // global restart entry 0 (write_restart)
+constexpr double RESTART_FORMAT_V1 = -1.0;     // before grain-wall transfers were counted
 constexpr int MAXPART = RegionSurface::MAXPART;
 }    // namespace
 
 FixTriboCharge::FixTriboCharge(LAMMPS *lmp, int narg, char **arg, const char *style_, int nstate_, int ninc_) :
     Fix(lmp, narg, arg), style(style_), nstate(nstate_), ninc(ninc_), state(nullptr), inc(nullptr),
-    ke(force->qqr2e), maxcontact(32), ntransfer_total(0), candidates_built(-1), contact_memory(0), round(1),
+    ke(force->qqr2e), maxcontact(32), candidates_built(-1), contact_memory(0), round(1),
     comm_mode(COMM_STATE), stale(1), ncontact_last(0), vector_step(-1)
 {
   if (!atom->radius_flag || !atom->q_flag)
@@ -150,9 +151,7 @@ void FixTriboCharge::pre_force(int)
 void FixTriboCharge::post_force(int)
 {
   const bigint nwon = contact_round();
-  int changed = wall_round() ? 1 : 0, any = 0;
-  MPI_Allreduce(&changed, &any, 1, MPI_INT, MPI_MAX, world);
-  if (nwon > 0 || any) {
+  if (nwon > 0 || wall_round()) {
     stale = 1;
     vector_step = -1;
   }
@@ -233,7 +232,7 @@ bigint FixTriboCharge::contact_round()
   round.clear_keys();
   bigint nwon_all = 0;
   MPI_Allreduce(&nwon, &nwon_all, 1, MPI_LMP_BIGINT, MPI_SUM, world);
-  ntransfer_total += nwon_all;
+  transfers.grain_grain += nwon_all;
   if (nwon_all == 0) return 0;
   comm_mode = COMM_INC;
   comm->reverse_comm(this);
@@ -247,10 +246,11 @@ bigint FixTriboCharge::contact_round()
   return nwon_all;
 }
 
+// grain-wall transfers of this step (collective); returns whether any grain's charge changed
 bool FixTriboCharge::wall_round()
 {
   if (walls.empty()) return false;
-  bool changed = false;
+  double local[2] = {0.0, 0.0}, global[2];    // transfers, the grains' gain
   double **x = atom->x;
   const double *radius = atom->radius;
   WallContact c[MAXPART];
@@ -264,10 +264,13 @@ bool FixTriboCharge::wall_round()
       } catch (const std::exception &e) {
         error->one(FLERR, "Fix {}: wall {}: {}", style, walls[w].region_id, e.what());
       }
-      changed = wall_contacts(i, static_cast<int>(w), c, n) || changed;
+      local[0] += wall_contacts(i, static_cast<int>(w), c, n, local[1]);
     }
   }
-  return changed;
+  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
+  transfers.grain_wall += static_cast<bigint>(global[0]);
+  transfers.wall_charge -= global[1];
+  return global[0] > 0.0;
 }
 
 // a grounded wall: the image -q of the centre charge mirrored in the wall's tangent plane at
@@ -311,7 +314,7 @@ double FixTriboCharge::compute_vector(int n)
       const double qi = grain_charge(i);
       totals.add(atom->type[i], qi, std::fabs(qi));
     }
-    totals.reduce(world, charge_unit(), ntransfer_total, in_run, ncontact_last);
+    totals.reduce(world, charge_unit(), transfers, in_run, ncontact_last);
     vector_step = update->ntimestep;
   }
   return totals[n];
@@ -462,8 +465,9 @@ void FixTriboCharge::forward_keys()
 void FixTriboCharge::write_restart(FILE *fp)
 {
   if (comm->me != 0) return;
-  std::vector<double> list = {RESTART_FORMAT, static_cast<double>(ntransfer_total), static_cast<double>(nstate),
-                              static_cast<double>(maxcontact)};
+  std::vector<double> list = {RESTART_FORMAT, static_cast<double>(transfers.grain_grain), static_cast<double>(nstate),
+                              static_cast<double>(maxcontact), static_cast<double>(transfers.grain_wall),
+                              transfers.wall_charge};
   for (double v : restart_values()) list.push_back(v);
   int size = static_cast<int>(list.size() * sizeof(double));
   fwrite(&size, sizeof(int), 1, fp);
@@ -473,15 +477,22 @@ void FixTriboCharge::write_restart(FILE *fp)
 void FixTriboCharge::restart(char *buf)
 {
   auto *list = reinterpret_cast<double *>(buf);
-  if (list[0] != RESTART_FORMAT) error->all(FLERR, "Fix {}: the restart file is not of this fix's format", style);
-  ntransfer_total = static_cast<bigint>(list[1]);
+  if (list[0] != RESTART_FORMAT && list[0] != RESTART_FORMAT_V1)
+    error->all(FLERR, "Fix {}: the restart file is not of this fix's format", style);
+  transfers.grain_grain = static_cast<bigint>(list[1]);
+  // the first format had no wall counts (its grain-wall transfers were not counted)
+  const int first_model = list[0] == RESTART_FORMAT ? 6 : 4;
+  if (first_model == 6) {
+    transfers.grain_wall = static_cast<bigint>(list[4]);
+    transfers.wall_charge = list[5];
+  }
   if (static_cast<int>(list[2]) != nstate || static_cast<int>(list[3]) != maxcontact)
     error->all(FLERR, "Fix {}: the restart file has {} state values and maxcontact {} per grain, this fix {} "
                "and {}: use the same walls and maxcontact", style, static_cast<int>(list[2]),
                static_cast<int>(list[3]), nstate, maxcontact);
   const std::vector<double> mine = restart_values();
   for (size_t k = 0; k < mine.size(); k++)
-    if (list[4 + k] != mine[k] && comm->me == 0)
+    if (list[first_model + k] != mine[k] && comm->me == 0)
       error->warning(FLERR, "Fix {}: its parameters differ from the restart file's", style);
 }
 

@@ -77,7 +77,7 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   double ke;             // Coulomb's constant of the deck's units
   std::vector<Wall> walls;
   int maxcontact;
-  bigint ntransfer_total;
+  TriboDEM::TransferCounts transfers;    // global: grain-grain, grain-wall, the walls' charge
   bool callbacks = false;    // GROW and RESTART callbacks registered
 
   // keywords common to both models: returns the words used at arg[iarg] (0: not one of them)
@@ -93,9 +93,10 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   virtual bool decide(int i, int j, double remembered, double &keep, double *inc_i, double *inc_j) = 0;
   // the increments of a won transfer added to owned grain i (also updates atom->q)
   virtual void apply(int i, const double *d) = 0;
-  // grain-wall contacts of owned grain i with wall w (touching points c[0..n)); returns
-  // whether its charge changed
-  virtual bool wall_contacts(int i, int w, const TriboDEM::WallContact *c, int n) { return false; }
+  // grain-wall contacts of owned grain i with wall w (touching points c[0..n)); returns the
+  // transfers made (contact parts that moved charge) and adds the grain's gain, in units of
+  // charge_unit(), to `gained`
+  virtual int wall_contacts(int i, int w, const TriboDEM::WallContact *c, int n, double &gained) { return 0; }
   // grain i's state was read from a restart file (after atom->q, which the model may derive)
   virtual void restored(int i) {}
   // the charge of owned grain i in units of charge_unit() (exact sums where it is a count)
