@@ -67,6 +67,22 @@ def read_charge_log(run_dir: Path, params: dict) -> pd.DataFrame:
     return table
 
 
+def grain_grain_transfers(log: pd.DataFrame) -> pd.Series:
+    """The cumulative grain-grain transfers of a charge.dat table (a log of a run made before the
+    fixes counted grain-wall transfers apart has only `transfers`, grain-grain then)."""
+    return log["transfers_grain_grain"] if "transfers_grain_grain" in log else log["transfers"]
+
+
+def transfer_summary(log: pd.DataFrame) -> dict:
+    """summary.json's transfer counts at the last record: n_transfers (all kinds), and apart
+    n_transfers_grain_grain and n_transfers_grain_wall (None for a log without them)."""
+    last = log.iloc[-1]
+    apart = "transfers_grain_wall" in log
+    return {"n_transfers": int(last["transfers"]),
+            "n_transfers_grain_grain": int(last["transfers_grain_grain"]) if apart else None,
+            "n_transfers_grain_wall": int(last["transfers_grain_wall"]) if apart else None}
+
+
 def saturation_time(time: np.ndarray, q_abs: np.ndarray, fraction: float = SATURATED_FRACTION) -> float:
     """First time |Q| reaches `fraction` of its final value (nan when no charge moved)."""
     if q_abs.size == 0 or q_abs[-1] <= 0:
@@ -227,7 +243,7 @@ def charge_summary(params: dict, log: pd.DataFrame, state: PatchState) -> dict:
         "saturated": is_saturated(time, q_abs),
         "Q_transferred_theory": theory,
         "Q_transferred_over_theory": float(q_abs[-1] / theory) if theory > 0 else None,
-        "n_transfers": int(log["transfers"].iloc[-1]),
+        **transfer_summary(log),
         "grain_charge_std": float(np.std(patches.net)),
         "grain_charge_max_abs": float(np.max(np.abs(patches.net))),
         "patch_sign_violations": state.results.sign_violations,

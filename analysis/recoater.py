@@ -294,15 +294,21 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
     save_figure_atomic(recoater_plots.sigma_vs_layer(table), run_dir / "sigma.png")
     summary = summarize(params, table, profile)
     if params.get("tribo"):  # tribocharging: the charge moved while spreading, per layer, on the machine
-        from .charge import multirate_summary, read_charge_log
+        from .charge import multirate_summary, read_charge_log, transfer_summary
+        from .summary import charging_parameter
 
         log = read_charge_log(run_dir, params)
+        charging = params.get("charging", "patch")
         summary.update(Q_transferred=float(log["Q_abs"].iloc[-1]), Q_net=float(log["Q_net"].iloc[-1]),
-                       n_transfers=int(log["transfers"].iloc[-1]))
+                       **transfer_summary(log), charging=charging, charging_parameter=charging_parameter(params))
+        # the net charge per type, as the drum's flat keys (type 2: top-ups while they are sized, 0 after)
+        summary.update({name: float(log[name].iloc[-1]) for name in log.columns if name.startswith("Q_net_type")})
         summary.update(multirate_summary(run_dir, params))  # coulomb_every > 1: the error of the held forces
         summary["wall"] = params.get("wall", "none")
         summary.update(recoater_charge.charge_summary(charge))
-        summary.update(recoater_charge.bookkeeping(recoater_charge.read_final(run_dir), params))
+        book = recoater_charge.read_final(run_dir)
+        summary.update(recoater_charge.bookkeeping(book, params) if charging == "patch"
+                       else recoater_charge.model_bookkeeping(book, params))
         walls = recoater_charge.read_wall_log(run_dir, params)
         save_figure_atomic(recoater_plots.charge_vs_layer(table, params), run_dir / "charge_layers.png")
         save_figure_atomic(recoater_plots.charge_vs_time(log, walls, params), run_dir / "charge_time.png")

@@ -128,6 +128,37 @@ def bookkeeping(book: dict, params: dict) -> dict:
     }
 
 
+def model_bookkeeping(book: dict, params: dict) -> dict:
+    """summary.json entries of the machine's charge at the last step with charging = condenser or
+    trapped: the charging fix counts what its walls took as one total (Q_wall; grounded walls pass it
+    to ground), not per wall. Balance: grains + walls (or ground) + deleted grains = 0 to round-off,
+    charge_balance_C; for trapped electrons also exactly in packets e_q, charge_balance_quanta."""
+    walls_took = float(book["Q_wall"])
+    grounded = params.get("wall") == "grounded"
+    total = float(book["Q_grains"]) + walls_took + float(book["Q_deleted"])
+    out = {
+        "Q_net_grains": float(book["Q_grains"]),
+        "Q_abs_grains": float(book["Q_abs_grains"]),
+        "Q_walls": {},
+        "Q_blades": {},
+        "Q_machine": 0.0 if grounded else walls_took,
+        "Q_net_wall": 0.0 if grounded else walls_took,
+        "Q_ground": walls_took if grounded else 0.0,
+        "transfers_grain_wall": int(book["transfers_grain_wall"]),
+        "transfers_grain_grain": int(book["transfers_grain_grain"]),
+        "Q_deleted": float(book["Q_deleted"]),
+        "n_deleted": int(book["n_deleted"]),
+        "charge_balance_C": total,
+        "charge_balance_quanta": None,
+        "charge_final_step": int(book["step"]),
+    }
+    if params.get("charging") == "trapped":
+        e_q = float(params["e_q"])
+        out["charge_balance_quanta"] = (quanta(book["Q_grains"], e_q) + quanta(walls_took, e_q)
+                                        + quanta(book["Q_deleted"], e_q))
+    return out
+
+
 def read_wall_log(run_dir: str | os.PathLike, params: dict) -> pd.DataFrame | None:
     """DIR/wall_charge.dat as a table: step, Q_<wall>, transfers_<wall> per charged wall,
     Q_deleted, time (s); None when the machine is not charged."""

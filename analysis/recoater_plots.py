@@ -14,6 +14,8 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from .charge import grain_grain_transfers
+
 MM = 1e3
 NC = 1e9   # C -> nC
 UNSPREAD = "#b0b0b0"  # grains not (yet) in the container: heap, grains on the stages
@@ -150,7 +152,9 @@ def charge_vs_time(charge, walls, params: dict) -> Figure:
     grains.plot(charge["time"], charge["Q_abs"] * NC, color="0.3", label="grains |Q|")
     grains.plot(charge["time"], charge["Q_net"] * NC, color="black", ls="--", label="grains, net")
     grains.set_ylabel("grains (nC)")
-    bottom.plot(charge["time"], charge["transfers"], color="black", ls="--", label="grain-grain")
+    bottom.plot(charge["time"], grain_grain_transfers(charge), color="black", ls="--", label="grain-grain")
+    if "transfers_grain_wall" in charge and not params.get("charged_walls"):  # a charge model's walls
+        bottom.plot(charge["time"], charge["transfers_grain_wall"], color="tab:blue", label="grain-wall (all walls)")
     blades = set(params.get("blades", ()))
     if walls is not None:
         machine = axes[1]

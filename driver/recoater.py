@@ -26,6 +26,9 @@ Charging (tribo = true): the grains charge against each other (fix tribo/patch);
 insulating or grounded the machine charges them too: one fix tribo/wall per region of
 CHARGED_WALLS (both blades, the floor, the two banks whose faces are the container's sides and
 whose tops are the stages), all of the same p_D and kind (templates/wall.j2 tribo_region_walls).
+With charging = condenser or trapped the charging fix (fix tribo/condenser, fix tribo/trapped)
+takes every region of CHARGED_WALLS as one of its walls (the condenser's walls of
+wall_work_function charge the grains; grounded walls pull them with the image force).
 The deck counts the charge of the overflow grains it deletes (q_deleted, n_deleted) and prints
 the bookkeeping of the last step to wall_final.json: grains + walls + deleted = 0 exactly for an
 insulating (or uncharged) machine.
@@ -44,7 +47,7 @@ from .config import RecoaterParameters
 from .datafile import write_sphere_data
 from .render import lammps_number
 from .timing import steps
-from .tribo import tribo_context
+from .tribo import charge_wall_words, tribo_context
 from .wall import FINAL_FILE, WALL_FILE, region_walls_context
 
 TEMPLATE = "recoater.lmp.j2"
@@ -184,6 +187,8 @@ def derived(params: RecoaterParameters) -> dict:
         "cohesion_force": p.bond * reference_mass * p.gravity,
         # charging: the walls that carry patches (wall_NAME fixes), the deck's charge files
         "charged_walls": [name for name, _ in CHARGED_WALLS] if charged(p) else [],
+        # charging = condenser | trapped: the walls the charging fix itself charges or images (its `wall`s)
+        "model_walls": [name for name, _ in CHARGED_WALLS] if charge_wall_words(p, ["-"]) else [],
         "blades": list(BLADES),
         "wall_file": WALL_FILE if charged(p) else None,
         "final_file": FINAL_FILE if p.tribo else None,
@@ -191,8 +196,9 @@ def derived(params: RecoaterParameters) -> dict:
 
 
 def charged(p: RecoaterParameters) -> bool:
-    """The machine's walls carry patches (tribo and wall != none; the schema refuses wall without tribo)."""
-    return bool(p.tribo) and p.wall != "none"
+    """The machine's walls carry patches (tribo, the patch model and wall != none; the schema refuses
+    wall without tribo). With charging = condenser or trapped the charging fix takes the walls itself."""
+    return bool(p.tribo) and p.wall != "none" and p.charging == "patch"
 
 
 def context(params: RecoaterParameters) -> dict:
@@ -203,7 +209,8 @@ def context(params: RecoaterParameters) -> dict:
     inset = m.dmax / 2
     return {
         **d,
-        **tribo_context(p, absolute_cutoff=True),  # grain-grain tribocharging (tribo = true)
+        # grain-grain tribocharging (tribo = true); a charge model's fix also takes the machine's walls
+        **tribo_context(p, absolute_cutoff=True, wall_region=[region for _, region in CHARGED_WALLS]),
         **region_walls_context(p, list(CHARGED_WALLS)),  # charged blades, floor, banks (wall != none)
         "final_file": FINAL_FILE,
         "scenario": "recoater",

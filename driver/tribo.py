@@ -4,6 +4,7 @@ scenarios, and the analytic saturation charge of docs/model.md, "Saturation char
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -89,18 +90,35 @@ def check_coulomb(params) -> None:
         check_coulomb_keywords("fix tribo/wall", wall_coulomb_style(params), "wall_softening")
 
 
-def tribo_context(params, absolute_cutoff: bool = False, wall_region: str | None = None) -> dict[str, Any]:
+def deck_atom_types(params) -> int:
+    """Atom types of the scenario's data file: the recoater's two (type 2 marks top-ups while they
+    are sized), a bi-disperse drum's two, else one."""
+    if getattr(params, "scenario", None) == "recoater" or getattr(params, "bidisperse", False):
+        return 2
+    return 1
+
+
+def transfer_columns(n_types: int) -> dict[str, int]:
+    """1-based indices, in the charging fixes' global vector (docs/fix_tribo_patch.md, "Output"), of
+    the grain-grain and grain-wall transfers and the charge the walls took (after the 4 + 2 N values)."""
+    return {"grain_grain": 5 + 2 * n_types, "grain_wall": 6 + 2 * n_types, "wall_charge": 7 + 2 * n_types}
+
+
+def tribo_context(params, absolute_cutoff: bool = False,
+                  wall_region: str | Sequence[str] | None = None) -> dict[str, Any]:
     """Variables of the `tribo` parts of templates/base.lmp.j2 (tribo False for plain decks).
 
     absolute_cutoff: give coul/patch one r_cut (coulomb_cutoff mean diameters) instead of
     `rcut/diameter`, for decks whose atom types have no grains when the run starts (the
     recoater's top-up type): LAMMPS cannot size their neighbour cut-off from the grains.
-    wall_region: the region of the scenario's container wall, charged by the condenser model
-    (wall != none) and, when grounded, the image of the grain charges for both charge models."""
+    wall_region: the region (or regions) of the scenario's container walls, charged by the
+    condenser model (wall != none) and, when grounded, the image of the grain charges for both
+    charge models."""
     if not getattr(params, "tribo", False):
         return {"tribo": False, "coulomb": False, "atom_style": "sphere", "charging": "patch"}
     if params.charging != "patch":
-        return charge_model_context(params, wall_region)
+        regions = [wall_region] if isinstance(wall_region, str) else list(wall_region or [])
+        return {**charge_model_context(params, regions), "transfer_columns": transfer_columns(deck_atom_types(params))}
     counts = patch_counts(params)
     # the counts are deck variables (n_patches, n_patches_2: base.lmp.j2)
     spec = "npatch ${n_patches}" if len(counts) == 1 else "npatch/type 1 ${n_patches} npatch/type 2 ${n_patches_2}"
@@ -129,6 +147,7 @@ def tribo_context(params, absolute_cutoff: bool = False, wall_region: str | None
         "charge_file": CHARGE_FILE,
         "multirate_file": MULTIRATE_FILE,
         "patch_file": PATCH_FILE,
+        "transfer_columns": transfer_columns(deck_atom_types(params)),
     }
 
 
@@ -143,10 +162,11 @@ def _g(value: float) -> str:
 
 
 def per_type(params, first: float, second: float | None) -> list[float]:
-    """A per-type value: type 1, and type 2 of a bidisperse bed (None: the same as type 1)."""
+    """A per-type value for every atom type of the deck: type 1, and type 2 of a bidisperse bed
+    (None: the same as type 1); the recoater's type 2 (top-ups being sized) is type 1's material."""
     if getattr(params, "bidisperse", False):
         return [first, first if second is None else second]
-    return [first]
+    return [first] * deck_atom_types(params)
 
 
 def coulomb_pair(params) -> str:
@@ -161,10 +181,18 @@ def coulomb_pair(params) -> str:
     return f"coul/cut {rc}"
 
 
-def charge_model_context(params, wall_region: str | None) -> dict[str, Any]:
-    """Variables of the charge-model block of templates/base.lmp.j2 (fix tribo/condenser or
-    fix tribo/trapped, charges in q, forces by coul_pair)."""
+def charge_wall_words(params, regions: Sequence[str]) -> list[str]:
+    """The `wall REGION kind` keywords of a charge-model fix: every region when the condenser's
+    walls charge (wall != none), or when they are grounded (the image force, both models)."""
     wall = getattr(params, "wall", "none")
+    if wall == "none" or not (params.charging == "condenser" or wall == "grounded"):
+        return []
+    return [word for region in regions for word in ("wall", region, wall)]
+
+
+def charge_model_context(params, regions: Sequence[str]) -> dict[str, Any]:
+    """Variables of the charge-model block of templates/base.lmp.j2 (fix tribo/condenser or
+    fix tribo/trapped, charges in q, forces by coul_pair); `regions` the container's wall regions."""
     words = []
     if params.charging == "condenser":
         phis = per_type(params, params.work_function, params.work_function_2)
@@ -172,10 +200,10 @@ def charge_model_context(params, wall_region: str | None) -> dict[str, Any]:
     else:
         rhos = per_type(params, params.rho_H, params.rho_H_2)
         words += ["rho_H", *map(_g, rhos), "e_q", _g(params.e_q)]
-    if wall_region and wall != "none" and (params.charging == "condenser" or wall == "grounded"):
-        words += ["wall", wall_region, wall]
-        if params.charging == "condenser":
-            words += ["wall_work_function", _g(params.wall_work_function)]
+    walls = charge_wall_words(params, regions)
+    words += walls
+    if walls and params.charging == "condenser":
+        words += ["wall_work_function", _g(params.wall_work_function)]
     return {
         "tribo": True,
         "charging": params.charging,

@@ -24,6 +24,7 @@ namespace {
 constexpr double ELEMENTARY_CHARGE_SI = 1.602176634e-19;
 constexpr double DEFAULT_EQ_COULOMB = 4.0e-11;
 enum { LEFT, PACKETS, START };
+constexpr double PENDING = -1.0;    // START of a grain whose reservoir is not set yet
 }    // namespace
 
 FixTriboTrapped::FixTriboTrapped(LAMMPS *lmp, int narg, char **arg) :
@@ -64,12 +65,21 @@ FixTriboTrapped::FixTriboTrapped(LAMMPS *lmp, int narg, char **arg) :
   array_atom = state;
 }
 
+// the reservoir waits for the grain's radius and type: create_atoms, fix pour and fix deposit
+// set them after the grain is created (settle_new_grains)
 void FixTriboTrapped::init_grain(int i)
 {
-  const double n = static_cast<double>(trapped_reservoir(rho_h[atom->type[i]], atom->radius[i]));
-  state[i][LEFT] = state[i][START] = n;
+  state[i][LEFT] = state[i][START] = PENDING;
   state[i][PACKETS] = 0.0;
   atom->q[i] = 0.0;
+}
+
+void FixTriboTrapped::settle_new_grains()
+{
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (state[i][START] != PENDING || !(atom->mask[i] & groupbit)) continue;
+    state[i][LEFT] = state[i][START] = static_cast<double>(trapped_reservoir(rho_h[atom->type[i]], atom->radius[i]));
+  }
 }
 
 bool FixTriboTrapped::decide(int i, int j, double remembered, double &keep, double *inc_i, double *inc_j)

@@ -16,6 +16,7 @@ class FixTriboTrapped : public FixTriboCharge {
 
  protected:
   void init_grain(int i) override;
+  void settle_new_grains() override;
   bool decide(int i, int j, double remembered, double &keep, double *inc_i, double *inc_j) override;
   void apply(int i, const double *d) override;
   void restored(int i) override;

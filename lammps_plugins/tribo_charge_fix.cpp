@@ -129,6 +129,7 @@ void FixTriboCharge::init()
 
 void FixTriboCharge::setup_pre_force(int vflag)
 {
+  settle_new_grains();
   stale = 1;
   pre_force(vflag);
 }
@@ -140,8 +141,12 @@ void FixTriboCharge::setup(int)
 
 void FixTriboCharge::pre_force(int)
 {
-  // reneighbouring is decided collectively, so every rank takes the same branch
-  if (neighbor->ago == 0) stale = 1;
+  // reneighbouring is decided collectively, so every rank takes the same branch; grains
+  // inserted during a run (fix pour, deposit) arrive at a reneighbouring step
+  if (neighbor->ago == 0) {
+    settle_new_grains();
+    stale = 1;
+  }
   if (!stale) return;
   comm_mode = COMM_STATE;
   comm->forward_comm(this, 1 + nstate);

@@ -85,8 +85,11 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   void finish_setup();    // after the model's parsing: arrays, callbacks, initial state
 
   // ---- the model ----
-  // a new grain's state (owned grain i, its radius known)
+  // a new grain's state (owned grain i; created grains may get their radius and type later)
   virtual void init_grain(int i) = 0;
+  // owned grains created since the last call take their final state (their radius and type are
+  // set by now): at the start of a run and at reneighbouring steps, before the ghosts are updated
+  virtual void settle_new_grains() {}
   // a decided contact of owned lower-ID grain i with j; remembered: the memory value
   // (NO_MEMORY: a new contact). Returns true to propose a transfer: its increments for i and j
   // (ninc each) and the memory value kept if it wins; else `keep` is the memory value kept.

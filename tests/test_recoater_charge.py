@@ -154,12 +154,12 @@ def test_charge_per_layer_and_bookkeeping_of_synthetic_frames(tmp_path):
 
 # ----------------------------------------------------------------------------- real runs, 2 ranks
 
-def _run(driver_cli, out: Path, *extra: str) -> tuple[dict, dict]:
+def _run(driver_cli, out: Path, *extra: str, nprocs: int = 2) -> tuple[dict, dict]:
     proc = driver_cli("recoater", "--preset", "tribo", *sets(*TINY, *extra), "--out", str(out), "--quiet",
-                      nprocs=2, timeout=300)
+                      nprocs=nprocs, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     status = json.loads((out / "status.json").read_text())
-    assert status["state"] == "complete" and status["ranks"] == 2
+    assert status["state"] == "complete" and status["ranks"] == nprocs
     return json.loads((out / "summary.json").read_text()), json.loads((out / "params.json").read_text())
 
 
@@ -198,3 +198,116 @@ def test_the_charged_recoater_end_to_end_on_two_ranks(driver_cli, tmp_path):
     # the log's last row is the wall charges of the last thermo step (each wall's charge and transfers)
     last = [float(v) for v in (out / "wall_charge.dat").read_text().splitlines()[-1].split()]
     assert len(last) == 2 + 2 * len(params["charged_walls"])
+    # fix tribo/patch counts the grain-wall transfers apart from the grain-grain ones: at the last
+    # thermo step they add up to its `transfers`, and its grain-wall count is the walls' own
+    charge = [float(v) for v in (out / "charge.dat").read_text().splitlines()[-1].split()]
+    assert charge[0] == last[0] and charge[3] == charge[-3] + charge[-2] and charge[-2] > 0 and charge[-3] > 0
+    assert charge[-2] == sum(last[2:-1:2])
+    assert summary["n_transfers"] == summary["n_transfers_grain_grain"] + summary["n_transfers_grain_wall"]
+
+
+# ----------------------------------------------------------------------------- charging models
+
+@pytest.mark.parametrize("extra, name", [
+    (["charging=condenser", "work_function=-1"], "work_function"),
+    (["charging=condenser", "wall_work_function=30"], "wall_work_function"),
+    (["charging=condenser", "z0=0"], "z0"),
+    (["charging=trapped", "rho_H=-1"], "rho_H"),
+    (["charging=trapped", "e_q=0"], "e_q"),
+    (["charging=trapped", "coulomb_every=2"], "coulomb_every"),
+    (["charging=trapped", "tribo=false", "wall=none"], "charging"),
+])
+def test_bad_charge_model_parameters_exit_2_before_the_run(driver_cli, rejected, tmp_path, extra, name):
+    out = tmp_path / "run"
+    rejected(driver_cli("recoater", "--preset", "tribo", *sets(*extra), "--out", str(out)), name, out)
+
+
+def _deck(*values: str) -> str:
+    params = tribo_params(**dict(v.split("=", 1) for v in values))
+    return render(recoater.TEMPLATE, recoater.context(params))
+
+
+@pytest.mark.parametrize("charging, wall, kinds", [("condenser", "insulating", "insulating"),
+                                                   ("condenser", "grounded", "grounded"),
+                                                   ("trapped", "grounded", "grounded"),
+                                                   ("trapped", "insulating", None)])
+def test_a_charge_model_takes_every_machine_region_as_its_wall(charging, wall, kinds):
+    deck = _deck(f"charging={charging}", f"wall={wall}")
+    fix = next(c for c in deck_commands(deck) if c.startswith("fix") and c.split()[1] == "tribo")
+    assert f"tribo/{charging}" in fix and "tribo/wall" not in deck and "tribo/patch" not in deck
+    assert "coul/cut" in deck and "coul/patch" not in deck
+    walls = [region for _, region in recoater.CHARGED_WALLS]
+    if kinds is None:  # trapped electrons charge grain-grain only: an insulating wall is no wall of theirs
+        assert " wall " not in f" {fix} "
+    else:
+        assert all(f"wall {region} {kinds}" in fix for region in walls)
+    # one value per atom type: the top-ups' type 2 is the grains' material
+    assert ("work_function 4.5 4.5" in fix) == (charging == "condenser")
+    assert ("wall_work_function 5" in fix) == (charging == "condenser")
+
+
+# the material of the machine: condenser of a higher work function than the grains (they end
+# positive, the machine negative), of the grains' own (nothing ever charges); trapped electrons
+# on a grounded machine (grain-grain only, the image force of the grounded walls), two high-energy
+# electrons a grain: once a grain's are given, its onsets take packets (one material, equal
+# reservoirs: the exchanges of two full grains cancel)
+MODEL_CASES = {"condenser": ["charging=condenser", "work_function=4.5", "wall_work_function=5.0"],
+               "condenser-one-material": ["charging=condenser", "work_function=4.5", "wall_work_function=4.5"],
+               "trapped-grounded": ["charging=trapped", "wall=grounded", "rho_H=1e4"]}
+
+
+def _last_layer(out: Path, params: dict) -> dict[str, np.ndarray]:
+    """radius and q of the grains of the last layer frame (layer_<n>.lammpstrj)."""
+    lines = (out / params["layer_dumps"][-1]).read_text().splitlines()
+    k = next(i for i, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
+    names = lines[k].split()[2:]
+    rows = np.array([line.split() for line in lines[k + 1:]], dtype=float)
+    return {name: rows[:, names.index(name)] for name in ("radius", "q")}
+
+
+def _charge_log_row(out: Path) -> list[float]:
+    return [float(v) for v in (out / "charge.dat").read_text().splitlines()[-1].split()]
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("case, nprocs", [("condenser", 1), ("condenser", 2), ("condenser-one-material", 2),
+                                          ("trapped-grounded", 1), ("trapped-grounded", 2)])
+def test_the_recoater_with_a_charge_model(driver_cli, tmp_path, case, nprocs):
+    out = tmp_path / case
+    summary, params = _run(driver_cli, out, *MODEL_CASES[case], nprocs=nprocs)
+    assert summary["charging"] == params["charging"] and params["charged_walls"] == []
+    assert {"Q_net_type1", "Q_net_type2", "charging_parameter", "Q_net_by_layer"} <= set(summary)
+    assert summary["Q_net_type2"] == 0.0   # top-ups are type 2 only until they are sized
+    # the fix's transfers are its grain-grain and grain-wall ones
+    row = _charge_log_row(out)
+    assert row[3] == row[-3] + row[-2] == summary["n_transfers"]
+    assert summary["n_transfers_grain_wall"] == row[-2]
+    total = summary["Q_net_grains"] + summary["Q_machine"] + summary["Q_ground"] + summary["Q_deleted"]
+    assert summary["charge_balance_C"] == pytest.approx(total, abs=1e-30)
+    if case == "condenser":
+        # lower work function: the grains end positive, the insulating machine keeps the opposite
+        assert summary["transfers_grain_wall"] > 0 and summary["Q_net_grains"] > 0 > summary["Q_machine"]
+        assert summary["Q_ground"] == 0.0
+        # grains + machine + deleted overflow = 0 to round-off
+        assert abs(total) <= 1e-9 * summary["Q_abs_grains"]
+        # a grain's potential never passes the contact potential: 0 <= q_i <= R_i (phi_w - phi) / (e k_e)
+        from analysis.charge_models import COULOMB_SI
+        grains = _last_layer(out, params)
+        assert grains["q"].max() > 0 and grains["q"].min() >= 0
+        assert np.all(grains["q"] <= grains["radius"] * 0.5 / COULOMB_SI * (1 + 1e-9))
+    elif case == "condenser-one-material":  # equal work functions, equal (zero) potentials: no flow at all
+        assert summary["Q_abs_grains"] == 0.0 and summary["n_transfers"] == 0 and summary["Q_machine"] == 0.0
+        assert summary["Q_transferred"] == 0.0
+    else:
+        # grain-grain packets only: the grounded walls take nothing, the total stays 0 in whole packets
+        assert summary["transfers_grain_wall"] == 0 and summary["Q_ground"] == 0.0 and summary["Q_machine"] == 0.0
+        assert summary["transfers_grain_grain"] > 0 and summary["Q_abs_grains"] > 0
+        assert summary["charge_balance_quanta"] == 0
+        assert abs(summary["Q_net_grains"] + summary["Q_deleted"]) <= 1e-6 * params["e_q"]
+        # q_i <= e_q N_H,i(0): a grain gives at most its reservoir
+        from lammps_plugins import patch_physics as pp
+        grains = _last_layer(out, params)
+        reservoir = np.array([pp.trapped_reservoir(params["rho_H"], r) for r in grains["radius"]])
+        assert np.all(grains["q"] <= params["e_q"] * reservoir * (1 + 1e-12)) and reservoir.max() == 2
+    for name in ("charge_layers.png", "charge_time.png", "bed.png", "sigma.png", "wall_final.json"):
+        assert (out / name).stat().st_size > 0, name
