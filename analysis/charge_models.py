@@ -17,7 +17,8 @@ from pathlib import Path
 import MDAnalysis as mda
 import numpy as np
 
-from .charge import SATURATED_FRACTION, is_saturated, n_types, read_charge_log, saturation_time  # noqa: F401
+from .charge import (SATURATED_FRACTION, is_saturated, n_types, read_charge_log, saturation_time,  # noqa: F401
+                     transfer_summary)
 from .dump import DrumDumpReader
 
 DUMP_FILE = "dump.lammpstrj"
@@ -76,7 +77,7 @@ def analyze_model_charge(run_dir: Path, params: dict) -> tuple[dict, dict]:
         "Q_transferred_theory": value,
         "Q_transferred_over_theory": float(q_abs[-1] / value) if value else None,
         "Q_transferred_bound": bound,
-        "n_transfers": int(log["transfers"].iloc[-1]),
+        **transfer_summary(log),
         "grain_charge_std": float(np.std(grains["q"])),
         "grain_charge_max_abs": float(np.max(np.abs(grains["q"]))),
     }

@@ -28,8 +28,8 @@ import pandas as pd
 
 from lammps_plugins.patch_physics import output_columns
 
-from .charge import multirate_summary
-from .columns import PATCH_COLUMNS, WALL_COLUMNS
+from .charge import multirate_summary, read_charge_log
+from .columns import WALL_COLUMNS
 from .deck_values import provenance
 from .dump import read_params
 from .io import save_figure_atomic, write_csv_atomic, write_json_atomic
@@ -38,7 +38,6 @@ from .wall import read_bookkeeping
 SUMMARY_FILE = "summary.json"
 FINAL_FILE = "final.lammpstrj"
 PATCH_FILE = "patches.lammpstrj"
-CHARGE_FILE = "charge.dat"
 WALL_FILE = "wall_charge.dat"
 REQUIRED = ("scenario", "dt", "radius", "tube_radius", "tube_length", "cup_x", "run_steps", "n_grains", "angle")
 TOUCH = 1.02  # a grain touches the wall when its centre is within this many radii of it
@@ -93,14 +92,15 @@ def charging(params: dict) -> str:
 
 def model_bookkeeping(run_dir: Path) -> dict:
     """The bookkeeping of a condenser or trapped run at its last step (tube.lmp.j2): the charge the
-    grains took from the wall is minus their net charge; the fix does not count grain-wall and
-    grain-grain transfers apart (None)."""
+    wall took (the fix's own count; a run made before it counted them: minus the grains' net
+    charge, and no grain-wall and grain-grain transfers apart, None)."""
     path = run_dir / "wall_final.json"
     if not path.is_file():
         raise FileNotFoundError(f"no {path.name} in {run_dir}")
     book = json.loads(path.read_text())
-    return {"step": int(book["step"]), "Q_wall": -float(book["Q_grains"]), "Q_grains": float(book["Q_grains"]),
-            "transfers_grain_wall": None, "transfers_grain_grain": None, "transfers": int(book["transfers"])}
+    return {"step": int(book["step"]), "Q_wall": float(book.get("Q_wall", -float(book["Q_grains"]))),
+            "Q_grains": float(book["Q_grains"]), "transfers_grain_wall": book.get("transfers_grain_wall"),
+            "transfers_grain_grain": book.get("transfers_grain_grain"), "transfers": int(book["transfers"])}
 
 
 def _count(value) -> int | None:
@@ -166,7 +166,7 @@ def analyze_run(run_dir: str | os.PathLike) -> dict:
         book = model_bookkeeping(run_dir)
         model_summary, model_figures = analyze_model_charge(run_dir, params)
     elif tribo:
-        charge = read_table(run_dir / CHARGE_FILE, PATCH_COLUMNS, dt)
+        charge = read_charge_log(run_dir, params)
         wall = read_table(run_dir / WALL_FILE, WALL_COLUMNS, dt)
         book = read_bookkeeping(run_dir)
     else:  # an uncharged tube (tribo = false): no charge files, nothing transferred

@@ -9,6 +9,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .charge import grain_grain_transfers
+
 MM, NC = 1e3, 1e9
 
 
@@ -58,7 +60,7 @@ def charge_vs_time(charge, wall, params: dict) -> Figure:
     twin = ax.twinx()
     if len(wall):
         twin.plot(wall["time"], wall["transfers"], color="0.5", ls=":", label="grain-wall transfers")
-    twin.plot(charge["time"], charge["transfers"], color="0.7", ls="--", label="grain-grain transfers")
+    twin.plot(charge["time"], grain_grain_transfers(charge), color="0.7", ls="--", label="grain-grain transfers")
     twin.set_ylabel("transfers")
     twin.legend(loc="lower right", fontsize=8)
     return fig

@@ -145,6 +145,10 @@ def test_short_condenser_tube_charges_grains_up_to_the_wall_potential(driver_cli
     assert s["Q_all"] > 0.3 * 30 * q_sat                          # most grains touched the wall
     assert s["Q_all"] == pytest.approx(q.sum(), rel=1e-12)
     assert s["Q_wall"] == pytest.approx(-s["Q_all"], rel=1e-9)    # the fix's own total (wall_final.json)
+    # the fix counts grain-wall transfers apart from grain-grain ones; together they are its `transfers`
+    book = json.loads((out / "wall_final.json").read_text())
+    assert s["transfers_grain_wall"] == book["transfers_grain_wall"] > 0 and s["transfers_grain_grain"] >= 0
+    assert book["transfers"] == s["transfers_grain_grain"] + s["transfers_grain_wall"]
     assert s["Q_transferred_theory"] == pytest.approx(30 * q_sat, rel=1e-9)
     for name in ("final.png", "charge_time.png", "charge_histogram.png"):
         assert (out / name).stat().st_size > 5000
@@ -165,6 +169,10 @@ def test_short_trapped_tube_moves_no_net_charge(driver_cli, tmp_path):
     assert q.max() <= e_q * trapped_reservoir(3e5, prm["radius"]) * (1 + 1e-12) and q.min() < 0
     assert np.allclose(q / e_q, np.round(q / e_q), atol=1e-6)        # whole packets
     assert abs(s["Q_all"]) < 1e-3 * e_q and s["Q_wall"] == pytest.approx(-s["Q_all"], abs=1e-25)
+    # grain-grain only: no grain-wall transfers, the wall took nothing
+    book = json.loads((out / "wall_final.json").read_text())
+    assert s["transfers_grain_wall"] == 0 and s["transfers_grain_grain"] == book["transfers"] > 0
+    assert book["Q_wall"] == 0.0
 
 
 # ----------------------------------------------------------------------------- the study
