@@ -99,6 +99,12 @@ void FixTriboCharge::finish_setup()
   create_attribute = 1;
   vector_flag = 1;
   size_vector = ChargeTotals::size(atom->ntypes);
+  // the image force of grounded walls: its energy and virial on request (fix_modify energy /
+  // virial yes), as LAMMPS' fix wall styles
+  scalar_flag = 1;
+  extscalar = 1;
+  energy_global_flag = 1;
+  virial_global_flag = virial_peratom_flag = 1;
   global_freq = 1;
   extvector = 0;
   comm_forward = std::max(1, 1 + nstate);
@@ -134,9 +140,9 @@ void FixTriboCharge::setup_pre_force(int vflag)
   pre_force(vflag);
 }
 
-void FixTriboCharge::setup(int)
+void FixTriboCharge::setup(int vflag)
 {
-  image_forces();
+  image_forces(vflag);
 }
 
 void FixTriboCharge::pre_force(int)
@@ -153,14 +159,14 @@ void FixTriboCharge::pre_force(int)
   stale = 0;
 }
 
-void FixTriboCharge::post_force(int)
+void FixTriboCharge::post_force(int vflag)
 {
   const bigint nwon = contact_round();
   if (nwon > 0 || wall_round()) {
     stale = 1;
     vector_step = -1;
   }
-  image_forces();
+  image_forces(vflag);
 }
 
 ContactGrains<tagint> FixTriboCharge::contact_grains()
@@ -279,23 +285,49 @@ bool FixTriboCharge::wall_round()
 }
 
 // a grounded wall: the image -q of the centre charge mirrored in the wall's tangent plane at
-// the nearest wall point, F = k_e q^2 / (2h)^2 towards the wall (docs/model.md, "Grounded
-// walls"), for grains within four radii of the wall
-void FixTriboCharge::image_forces()
+// the nearest wall point, F = k_e q^2 / (2h)^2 towards the wall, for grains within four radii of
+// the wall; its energy U = -k_e q^2 / 4 (1/h - 1/(4R)), zero at that reach, and its virial
+// F (x) (x - wall point) (docs/model.md, "Grounded walls")
+void FixTriboCharge::image_forces(int vflag)
 {
   double **x = atom->x, **f = atom->f;
   const double *q = atom->q, *radius = atom->radius;
+  v_init(vflag);
+  image_energy = 0.0;
+  image_energy_step = -1;
   for (auto &w : walls) {
     if (!w.grounded) continue;
     domain->get_region_by_id(w.region_id)->prematch();
     for (int i = 0; i < atom->nlocal; i++) {
       if (!(atom->mask[i] & groupbit) || q[i] == 0.0) continue;
+      const double reach = 4.0 * radius[i];
       WallContact c;
-      if (!w.surface->nearest(x[i], 4.0 * radius[i], c) || c.h <= 0.0) continue;
-      const double fmag = ke * q[i] * q[i] / (4.0 * c.h * c.h);
-      for (int d = 0; d < 3; d++) f[i][d] -= fmag * c.n[d];
+      if (!w.surface->nearest(x[i], reach, c) || c.h <= 0.0) continue;
+      const double kq2 = ke * q[i] * q[i] / 4.0;
+      const double fmag = kq2 / (c.h * c.h);
+      double fi[3];
+      for (int d = 0; d < 3; d++) {
+        fi[d] = -fmag * c.n[d];
+        f[i][d] += fi[d];
+      }
+      image_energy -= kq2 * (1.0 / c.h - 1.0 / reach);
+      if (evflag) {
+        const double del[3] = {c.h * c.n[0], c.h * c.n[1], c.h * c.n[2]};
+        double v[6] = {fi[0] * del[0], fi[1] * del[1], fi[2] * del[2], fi[0] * del[1], fi[0] * del[2], fi[1] * del[2]};
+        v_tally(i, v);
+      }
     }
   }
+}
+
+// the image energy of grounded walls (0 without them)
+double FixTriboCharge::compute_scalar()
+{
+  if (image_energy_step != update->ntimestep) {
+    MPI_Allreduce(&image_energy, &image_energy_all, 1, MPI_DOUBLE, MPI_SUM, world);
+    image_energy_step = update->ntimestep;
+  }
+  return image_energy_all;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -41,6 +41,7 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   void pre_force(int) override;
   void post_force(int) override;
   void post_run() override;
+  double compute_scalar() override;
   double compute_vector(int) override;
 
   void grow_arrays(int) override;
@@ -127,7 +128,10 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   void ensure_candidates();
   bigint contact_round();
   bool wall_round();
-  void image_forces();
+  double image_energy = 0.0;    // this rank's image energy of the last force evaluation
+  bigint image_energy_step = -1;
+  double image_energy_all = 0.0;
+  void image_forces(int vflag);
   int pack_state(int i, double *buf) const;
   int unpack_state(int i, const double *buf);
 };

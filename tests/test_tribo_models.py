@@ -163,6 +163,10 @@ def test_condenser_saturates_against_wall(lmp, kind):
     expected = R * (phiw - phi) / KE                          # q = R dphi / (e k_e)
     assert np.allclose(q, expected, rtol=0.05)
     assert vec(lmp, 1) == pytest.approx(q.sum())
+    # transfers apart (one type: [6] grain-grain, [7] grain-wall); they add up to [2], and the
+    # charge the wall took, [8], is what the grains gained (grounded: it went to ground)
+    assert vec(lmp, 7) > 0 and vec(lmp, 2) == vec(lmp, 6) + vec(lmp, 7)
+    assert vec(lmp, 8) == pytest.approx(-q.sum(), rel=1e-12)
     # a wall of higher work function than the grain's: the grains end positive, the other way negative
     lmp.command(f"fix tc all tribo/condenser work_function {phiw} wall floor {kind} wall_work_function {phi}")
     lmp.command("set group all charge 0.0")
@@ -201,6 +205,94 @@ def test_trapped_bidisperse_signs(lmp):
     assert vec(lmp, 2) > 30
     assert vec(lmp, 4) < 0 < vec(lmp, 5)                        # small negative, large positive
     assert np.all(start[types == 1] == 3) and np.all(start[types == 2] == 12)
+
+
+# one grain of charge Q above a grounded floor (z = 0), not touching it: the image force alone
+IMAGE_DECK = """
+units si
+atom_style hybrid sphere charge
+boundary p p f
+comm_modify vel yes
+region box block 0 0.02 0 0.02 0 0.02
+create_box 1 box
+create_atoms 1 single 0.006 0.007 {z}
+set type 1 diameter {d}
+set group all density 2500
+set atom 1 charge {q}
+region floor plane 0 0 0 0 0 1 side in
+pair_style hybrid/overlay granular coul/cut 0.005
+pair_coeff * * granular {gran}
+pair_coeff * * coul/cut
+fix tc all tribo/condenser work_function 4.5 wall floor grounded wall_work_function 5.0
+fix_modify tc energy yes virial yes
+compute p_fix all pressure NULL fix
+fix nve all nve/sphere
+timestep 2e-5
+thermo_style custom step pe press c_p_fix f_tc
+"""
+IMAGE_Q = 2e-10
+
+
+def image_energy_force(lmp, h: float, dh: float) -> dict:
+    """At height h of the grain: the fix's energy, pe, force, pressures, and pe at h -+ dh."""
+    lmp.commands_string(IMAGE_DECK.format(z=h, d=2 * R, q=IMAGE_Q, gran=GRAN))
+    out = {}
+    for name, dz in (("minus", -dh), ("plus", 2 * dh), ("at", -dh)):
+        lmp.command(f"displace_atoms all move 0 0 {dz} units box")
+        lmp.command("run 0 post no")
+        out[f"pe_{name}"] = lmp.get_thermo("pe")
+    out["energy"] = lmp.extract_fix("tc", 0, 0)
+    out["press"], out["p_fix"] = lmp.get_thermo("press"), lmp.extract_compute("p_fix", 0, 0)
+    out["ke"] = lmp.extract_global("qqrd2e")    # the deck's Coulomb constant (units si: 8.9876e9)
+    f = np.ctypeslib.as_array(lmp.gather_atoms("f", 1, 3), shape=(3,))
+    out["f"] = f.tolist()
+    return out
+
+
+@pytest.mark.parametrize("h", [1.5 * R, 2.5 * R, 3.5 * R])
+def test_image_energy_and_virial_of_a_grounded_wall(lmp, h):
+    dh = 1e-3 * R
+    res = image_energy_force(lmp, h, dh)
+    kq2 = res["ke"] * IMAGE_Q**2 / 4
+    # U = -k_e q^2 / 4 (1/h - 1/(4R)), in pe through fix_modify energy yes
+    assert res["energy"] == pytest.approx(-kq2 * (1 / h - 1 / (4 * R)), rel=1e-12, abs=0)
+    assert res["pe_at"] == pytest.approx(res["energy"], rel=1e-12, abs=0)
+    # F_z = -dU/dh (central difference, error ~ (dh/h)^2), the attraction k_e q^2 / (2h)^2 towards the floor
+    fz = -(res["pe_plus"] - res["pe_minus"]) / (2 * dh)
+    assert res["f"][2] == pytest.approx(fz, rel=2e-6, abs=0)
+    assert res["f"][2] == pytest.approx(-kq2 / h**2, rel=1e-12, abs=0) and res["f"][:2] == [0.0, 0.0]
+    # the virial F . (x - wall point) = -k_e q^2 / (4h) in the pressure (volume 0.02^3, at rest)
+    volume = 0.02**3
+    assert res["p_fix"] == pytest.approx(-kq2 / h / (3 * volume), rel=1e-12, abs=0)
+    assert res["press"] == pytest.approx(res["p_fix"], rel=1e-12, abs=0)
+
+
+IMAGE_RANKS = r"""
+import json
+from mpi4py import MPI
+from driver.lammps_env import new_lammps
+from test_tribo_models import image_energy_force, R
+res = image_energy_force(new_lammps(), 2.5 * R, 1e-3 * R)
+if MPI.COMM_WORLD.rank == 0:
+    json.dump(res, open("image.json", "w"))
+"""
+
+
+def test_image_energy_and_force_on_2_ranks(lmp, mpi_python, tmp_path):
+    mpi_python(IMAGE_RANKS, nprocs=2)
+    two = json.loads((tmp_path / "image.json").read_text())
+    one = image_energy_force(lmp, 2.5 * R, 1e-3 * R)
+    for key in ("energy", "pe_at", "pe_minus", "pe_plus", "p_fix", "press"):
+        assert two[key] == pytest.approx(one[key], rel=1e-12, abs=0), key
+    assert two["f"] == pytest.approx(one["f"], rel=1e-12, abs=0)
+
+
+def test_no_image_energy_or_virial_without_fix_modify(lmp):
+    deck = IMAGE_DECK.format(z=2 * R, d=2 * R, q=IMAGE_Q, gran=GRAN).replace("fix_modify tc energy yes virial yes\n", "")
+    lmp.commands_string(deck)
+    lmp.command("run 0 post no")
+    assert lmp.extract_fix("tc", 0, 0) < 0                     # the energy is there (f_tc),
+    assert lmp.get_thermo("pe") == 0.0 and lmp.extract_compute("p_fix", 0, 0) == 0.0   # not in pe or the virial
 
 
 RANKS = r"""
