@@ -129,14 +129,17 @@ def test_condenser_two_materials_conserve_and_sign(lmp):
     assert np.abs(q).sum() == pytest.approx(vec(lmp, 0))
 
 
-WALL_DECK = """
+# a 2 cm box, periodic in x and y, with a floor at z = 0 (the wall decks below)
+FLOOR_BOX = """
 units si
 atom_style hybrid sphere charge
 boundary p p f
 comm_modify vel yes
 region box block 0 0.02 0 0.02 0 0.02
 create_box 1 box
-create_atoms 1 single 0.004 0.004 0.005
+"""
+
+WALL_DECK = FLOOR_BOX + """create_atoms 1 single 0.004 0.004 0.005
 create_atoms 1 single 0.012 0.004 0.008
 create_atoms 1 single 0.004 0.012 0.011
 create_atoms 1 single 0.012 0.012 0.006
@@ -208,14 +211,7 @@ def test_trapped_bidisperse_signs(lmp):
 
 
 # one grain of charge Q above a grounded floor (z = 0), not touching it: the image force alone
-IMAGE_DECK = """
-units si
-atom_style hybrid sphere charge
-boundary p p f
-comm_modify vel yes
-region box block 0 0.02 0 0.02 0 0.02
-create_box 1 box
-create_atoms 1 single 0.006 0.007 {z}
+IMAGE_DECK = FLOOR_BOX + """create_atoms 1 single 0.006 0.007 {z}
 set type 1 diameter {d}
 set group all density 2500
 set atom 1 charge {q}
