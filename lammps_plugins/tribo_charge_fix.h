@@ -41,6 +41,7 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   void pre_force(int) override;
   void post_force(int) override;
   void post_run() override;
+  double compute_scalar() override;
   double compute_vector(int) override;
 
   void grow_arrays(int) override;
@@ -77,7 +78,7 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   double ke;             // Coulomb's constant of the deck's units
   std::vector<Wall> walls;
   int maxcontact;
-  bigint ntransfer_total;
+  TriboDEM::TransferCounts transfers;    // global: grain-grain, grain-wall, the walls' charge
   bool callbacks = false;    // GROW and RESTART callbacks registered
 
   // keywords common to both models: returns the words used at arg[iarg] (0: not one of them)
@@ -85,17 +86,21 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   void finish_setup();    // after the model's parsing: arrays, callbacks, initial state
 
   // ---- the model ----
-  // a new grain's state (owned grain i, its radius known)
+  // a new grain's state (owned grain i; created grains may get their radius and type later)
   virtual void init_grain(int i) = 0;
+  // owned grains created since the last call take their final state (their radius and type are
+  // set by now): at the start of a run and at reneighbouring steps, before the ghosts are updated
+  virtual void settle_new_grains() {}
   // a decided contact of owned lower-ID grain i with j; remembered: the memory value
   // (NO_MEMORY: a new contact). Returns true to propose a transfer: its increments for i and j
   // (ninc each) and the memory value kept if it wins; else `keep` is the memory value kept.
   virtual bool decide(int i, int j, double remembered, double &keep, double *inc_i, double *inc_j) = 0;
   // the increments of a won transfer added to owned grain i (also updates atom->q)
   virtual void apply(int i, const double *d) = 0;
-  // grain-wall contacts of owned grain i with wall w (touching points c[0..n)); returns
-  // whether its charge changed
-  virtual bool wall_contacts(int i, int w, const TriboDEM::WallContact *c, int n) { return false; }
+  // grain-wall contacts of owned grain i with wall w (touching points c[0..n)); returns the
+  // transfers made (contact parts that moved charge) and adds the grain's gain, in units of
+  // charge_unit(), to `gained`
+  virtual int wall_contacts(int i, int w, const TriboDEM::WallContact *c, int n, double &gained) { return 0; }
   // grain i's state was read from a restart file (after atom->q, which the model may derive)
   virtual void restored(int i) {}
   // the charge of owned grain i in units of charge_unit() (exact sums where it is a count)
@@ -123,7 +128,10 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   void ensure_candidates();
   bigint contact_round();
   bool wall_round();
-  void image_forces();
+  double image_energy = 0.0;    // this rank's image energy of the last force evaluation
+  bigint image_energy_step = -1;
+  double image_energy_all = 0.0;
+  void image_forces(int vflag);
   int pack_state(int i, double *buf) const;
   int unpack_state(int i, const double *buf);
 };
