@@ -56,7 +56,7 @@ using namespace TriboDEM;
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean(0.0), use_avx512(false),
-    mixed(false), use_mixed(false)
+    mixed(false), use_mixed(false), use_pairs(false)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -179,9 +179,11 @@ void PairCoulPatch::init_style()
   bool vector_law = false;
   with_law(coulomb.law, [&](auto law) { vector_law = LawOf<decltype(law)::value>::type::vector; });
   use_mixed = mixed && use_avx512 && __builtin_cpu_supports("avx512dq") && vector_law;
+  use_pairs = use_avx512 && vector_law;
 #else
   use_avx512 = false;
   use_mixed = false;
+  use_pairs = false;
 #endif
   if (mixed && !use_mixed && comm->me == 0)
     error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX-512 and the hard or shifted cut-off; "
@@ -347,18 +349,20 @@ int PairCoulPatch::reach_of(int i)
 
 double PairCoulPatch::pair_energies(int i, int nreach, int newton_pair)
 {
-  const int nlocal = atom->nlocal;
   double energy = 0.0;
-  for (int r = 0; r < nreach; r++) {
-    const int j = jreach[r];
-    const bool full = newton_pair || j < nlocal;
-    energy += full ? epair[r] : 0.5 * epair[r];
-    if (eflag_atom) {
-      eatom[i] += 0.5 * epair[r];
-      if (full) eatom[j] += 0.5 * epair[r];
-    }
-  }
+  for (int r = 0; r < nreach; r++) energy += pair_energy(i, jreach[r], epair[r], newton_pair);
   return energy;
+}
+
+// this rank's share of the energy e of grains i and j (per atom too, with eflag_atom)
+double PairCoulPatch::pair_energy(int i, int j, double e, int newton_pair)
+{
+  const bool full = newton_pair || j < atom->nlocal;
+  if (eflag_atom) {
+    eatom[i] += 0.5 * e;
+    if (full) eatom[j] += 0.5 * e;
+  }
+  return full ? e : 0.5 * e;
 }
 
 /* ----------------------------------------------------------------------
@@ -366,18 +370,7 @@ double PairCoulPatch::pair_energies(int i, int nreach, int newton_pair)
    energy of this rank's pairs
 ------------------------------------------------------------------------- */
 
-// the vectorised kernel of one grain: AVX-512 intrinsics where the CPU has them (laws with
-// `vector`, tribo_coulomb.h), else the generic code (tribo_patch_kernel.h)
-template <int STYLE, bool SOFT, bool EFLAG>
-PairCoulPatch::GrainKernel PairCoulPatch::kernel_for() const
-{
-#if TRIBODEM_AVX512_PATH
-  if constexpr (LawOf<STYLE>::type::vector)
-    if (use_avx512) return &grain_patch_forces_avx512<STYLE, SOFT, EFLAG>;
-#endif
-  return &grain_patch_forces<STYLE, SOFT, EFLAG>;
-}
-
+// the generic kernel of one grain (tribo_patch_kernel.h): any law, any CPU
 template <int STYLE, bool SOFT>
 double PairCoulPatch::loop_grains(int newton_pair)
 {
@@ -386,7 +379,7 @@ double PairCoulPatch::loop_grains(int newton_pair)
   const double ke = kernel.ke;
   const double lambinv = kernel.lambda > 0.0 ? 1.0 / kernel.lambda : 0.0;
   // chosen once per step: with or without the pair energies
-  const GrainKernel grain_forces = eflag_either ? kernel_for<STYLE, SOFT, true>() : kernel_for<STYLE, SOFT, false>();
+  const auto grain_forces = eflag_either ? &grain_patch_forces<STYLE, SOFT, true> : &grain_patch_forces<STYLE, SOFT, false>;
   double energy = 0.0;
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
@@ -398,6 +391,50 @@ double PairCoulPatch::loop_grains(int newton_pair)
                  epair.data(), scratch.work.data(), scratch.acc.data());
     if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
   }
+  return energy;
+}
+
+// the AVX-512 kernel, grain pair by grain pair (tribo_patch_kernel.h, grain_pairs_avx512; hard
+// and shifted laws): the neighbour list is read once, the pair terms computed once per radius
+template <int STYLE, bool SOFT, bool EFLAG>
+double PairCoulPatch::loop_pairs_avx512(int newton_pair)
+{
+  double energy = 0.0;
+#if TRIBODEM_AVX512_PATH
+  if constexpr (LawOf<STYLE>::type::vector) {
+    const int inum = list->inum;
+    const int *ilist = list->ilist;
+    double **x = atom->x;
+    const double *radius = atom->radius;
+    for (int ii = 0; ii < inum; ii++) {
+      const int i = ilist[ii];
+      if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
+      const size_t nacc = static_cast<size_t>(bstart[i + 1] - bstart[i]) * LANES;
+      if (scratch.acc.size() < nacc) scratch.acc.resize(nacc);
+      const double radi = radius[i];
+      // the terms depend only on the two radii: computed again only when the radius changes
+      // (once per grain in a mono-disperse bed)
+      double memo_radj = -1.0, memo_span2 = 0.0;
+      GrainPairTerms memo{};
+      auto terms = [&](int j, double &span2) -> const GrainPairTerms & {
+        if (radius[j] != memo_radj) {
+          memo_radj = radius[j];
+          const PairTerms p = pair_terms(radi, memo_radj);
+          memo = {(p.rc + radi) * (p.rc + radi), (p.rc + memo_radj) * (p.rc + memo_radj), p.rc * p.rc, p.eps2,
+                  p.shift};
+          memo_span2 = (p.rc + radi + memo_radj) * (p.rc + radi + memo_radj);
+        }
+        span2 = memo_span2;
+        return memo;
+      };
+      auto tally = [&](int j, double e) { energy += pair_energy(i, j, e, newton_pair); };
+      grain_pairs_avx512<STYLE, SOFT, EFLAG>(blocks.data(), fblocks.data(), bstart.data(), i, x,
+                                             list->firstneigh[i], list->numneigh[i], NEIGHMASK, kernel.ke,
+                                             terms, tally, scratch.acc.data());
+    }
+  }
+#endif
+  (void) newton_pair;
   return energy;
 }
 
@@ -448,7 +485,13 @@ double PairCoulPatch::patch_forces(int newton_pair)
   with_kernel([&](auto style, auto soft) {
     constexpr int STYLE = decltype(style)::value;
     constexpr bool SOFT = decltype(soft)::value;
-    energy = use_mixed ? loop_grains_mixed<STYLE, SOFT>(newton_pair) : loop_grains<STYLE, SOFT>(newton_pair);
+    if (use_mixed)
+      energy = loop_grains_mixed<STYLE, SOFT>(newton_pair);
+    else if (use_pairs)
+      energy = eflag_either ? loop_pairs_avx512<STYLE, SOFT, true>(newton_pair)
+                            : loop_pairs_avx512<STYLE, SOFT, false>(newton_pair);
+    else
+      energy = loop_grains<STYLE, SOFT>(newton_pair);
   });
   return energy;
 }
