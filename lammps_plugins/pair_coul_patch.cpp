@@ -9,16 +9,18 @@
    Optional Plummer softening (keyword soften / soften/radius).
 
    Cost (docs/pair_coul_patch.md, "Cost"; what was measured to matter):
-   - only charged patches are visited: the fix lists their world positions
-     once per step; they are packed into blocks of 8 lanes (x, y, z, q),
-     one block per grain with up to 8 charged patches
-     (tribo_patch_kernel.h);
-   - per grain i, the neighbours within r_cut + R_i + R_j are listed with
-     their pair terms; then each charged patch a of i meets, vectorised, the
-     blocks of the neighbours j it can reach (|r_a - r_j| <= r_cut + R_j,
-     exact pruning since patches sit on the surface): 8 patch pairs per
-     vector instruction, no gather, no scatter, the cut-off as a mask;
-     runtime dispatch to AVX-512 / AVX2 / baseline code;
+   - only charged patches are visited: their world positions are placed
+     once per step from the grains' orientations and the fix's generators
+     and packed into blocks of 8 lanes (x, y, z, q), one block per grain
+     with up to 8 charged patches (tribo_patch_kernel.h);
+   - AVX-512 (hard, shifted): grain pair by grain pair from the half list
+     (grain_pairs_avx512): the patches of i that can reach j
+     (|r_a - r_j| <= r_cut + R_j, exact pruning since patches sit on the
+     surface) and of j that can reach i are masks; j's are packed, and two
+     patches of i meet them per vector; elsewhere (portable code, any law)
+     per grain i its neighbours within r_cut + R_i + R_j are listed and each
+     patch a of i meets the blocks of the neighbours it can reach, 8 patch
+     pairs per vector instruction; the cut-off always as a mask;
    - forces are added per PATCH (+F on a, -F on b: Newton's third law pair
      by pair); after the loop each grain's patch forces become its force
      and its torque sum_a (r_a - r_A) x F_a, once per patch instead of per
@@ -40,6 +42,8 @@
 #include "neigh_list.h"
 #include "neighbor.h"
 #include "update.h"
+
+#include "tribo_patch_geometry.h"
 
 #include <algorithm>
 #include <cmath>
@@ -236,36 +240,50 @@ PairCoulPatch::PairTerms PairCoulPatch::pair_terms(double radi, double radj) con
 }
 
 /* ----------------------------------------------------------------------
-   the charged patches of this step in blocks of LANES (tribo_patch_kernel.h)
+   the charged patches of this step in blocks of LANES (tribo_patch_kernel.h),
+   placed straight from each grain's orientation and generators (the
+   positions of the fix's charged_patches(), x + R q g q*, without building
+   that list first: its copy cost as much as the placement)
 ------------------------------------------------------------------------- */
 
 void PairCoulPatch::gather_blocks()
 {
   const int nall = atom->nlocal + atom->nghost;
-  const ChargedPatches cp = patches->charged_patches();
-  const int *start = cp.start;
-  const double *px = cp.x, *py = cp.y, *pz = cp.z;
-  const double *pq = cp.q;
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const double dq = patches->charging_rule().dq;
   bstart.resize(nall + 1);
   int nb = 0;
   for (int i = 0; i < nall; i++) {
     bstart[i] = nb;
-    nb += (start[i + 1] - start[i] + LANES - 1) / LANES;
+    const GrainPatches g = patches->grain_patches(i);
+    int ncharged = 0;
+    for (int k = 0; k < g.n; k++) ncharged += g.count[k] != 0;
+    nb += (ncharged + LANES - 1) / LANES;
   }
   bstart[nall] = nb;
   blocks.resize(nb);
   for (int i = 0; i < nall; i++) {
-    for (int b = bstart[i]; b < bstart[i + 1]; b++) {
-      PatchBlock &blk = blocks[b];
-      const int m0 = start[i] + (b - bstart[i]) * LANES;
-      const int n = std::min(LANES, start[i + 1] - m0);
-      for (int l = 0; l < LANES; l++) {
-        const bool used = l < n;
-        blk.x[l] = used ? px[m0 + l] : FAR_LANE;
-        blk.y[l] = used ? py[m0 + l] : FAR_LANE;
-        blk.z[l] = used ? pz[m0 + l] : FAR_LANE;
-        blk.q[l] = used ? pq[m0 + l] : 0.0;
-      }
+    if (bstart[i] == bstart[i + 1]) continue;
+    const GrainPatches g = patches->grain_patches(i);
+    int m = 0;    // charged patches placed so far
+    for (int k = 0; k < g.n; k++) {
+      if (g.count[k] == 0) continue;
+      double v[3];
+      quat_rotate(g.quat, &g.generators[3 * k], v);
+      PatchBlock &blk = blocks[bstart[i] + m / LANES];
+      const int l = m % LANES;
+      blk.x[l] = x[i][0] + radius[i] * v[0];
+      blk.y[l] = x[i][1] + radius[i] * v[1];
+      blk.z[l] = x[i][2] + radius[i] * v[2];
+      blk.q[l] = g.count[k] * dq;
+      m++;
+    }
+    // unused lanes of the last block: far, uncharged
+    PatchBlock &last = blocks[bstart[i + 1] - 1];
+    for (int l = m % LANES ? m % LANES : LANES; l < LANES; l++) {
+      last.x[l] = last.y[l] = last.z[l] = FAR_LANE;
+      last.q[l] = 0.0;
     }
   }
   if (use_mixed) gather_offsets();
@@ -503,24 +521,25 @@ double PairCoulPatch::patch_forces(int newton_pair)
 
 void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const
 {
-  const ChargedPatches cp = patches->charged_patches();
-  const int *start = cp.start;
-  const double *px = cp.x, *py = cp.y, *pz = cp.z;
   double **x = atom->x;
   for (int i = 0; i < ngrains; i++) {
-    if (start[i] == start[i + 1]) continue;
     double fsum[3] = {0.0, 0.0, 0.0}, tsum[3] = {0.0, 0.0, 0.0};
-    for (int a = start[i]; a < start[i + 1]; a++) {
-      const ForceBlock &fb = fblocks[bstart[i] + (a - start[i]) / LANES];
-      const int l = (a - start[i]) % LANES;
-      const double fa[3] = {fb.x[l], fb.y[l], fb.z[l]};
-      const double lx = px[a] - x[i][0], ly = py[a] - x[i][1], lz = pz[a] - x[i][2];
-      fsum[0] += fa[0];
-      fsum[1] += fa[1];
-      fsum[2] += fa[2];
-      tsum[0] += ly * fa[2] - lz * fa[1];
-      tsum[1] += lz * fa[0] - lx * fa[2];
-      tsum[2] += lx * fa[1] - ly * fa[0];
+    for (int b = bstart[i]; b < bstart[i + 1]; b++) {
+      const PatchBlock &pb = blocks[b];
+      const ForceBlock &fb = fblocks[b];
+      for (int l = 0; l < LANES; l++) {
+        // unused lanes (far, uncharged) carry no force
+        const bool used = pb.q[l] != 0.0;
+        const double fa[3] = {fb.x[l], fb.y[l], fb.z[l]};
+        const double lx = used ? pb.x[l] - x[i][0] : 0.0, ly = used ? pb.y[l] - x[i][1] : 0.0,
+                     lz = used ? pb.z[l] - x[i][2] : 0.0;
+        fsum[0] += fa[0];
+        fsum[1] += fa[1];
+        fsum[2] += fa[2];
+        tsum[0] += ly * fa[2] - lz * fa[1];
+        tsum[1] += lz * fa[0] - lx * fa[2];
+        tsum[2] += lx * fa[1] - ly * fa[0];
+      }
     }
     for (int k = 0; k < 3; k++) {
       f[i][k] += fsum[k];
