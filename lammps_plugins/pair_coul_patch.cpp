@@ -388,27 +388,33 @@ double PairCoulPatch::pair_energy(int i, int j, double e, int newton_pair)
    energy of this rank's pairs
 ------------------------------------------------------------------------- */
 
+// fn(i) for every grain i of the neighbour list with charged patches (only those cost work)
+template <class Fn>
+void PairCoulPatch::for_charged_grains(Fn &&fn) const
+{
+  for (int ii = 0; ii < list->inum; ii++) {
+    const int i = list->ilist[ii];
+    if (bstart[i] != bstart[i + 1]) fn(i);
+  }
+}
+
 // the generic kernel of one grain (tribo_patch_kernel.h): any law, any CPU
 template <int STYLE, bool SOFT>
 double PairCoulPatch::loop_grains(int newton_pair)
 {
-  const int inum = list->inum;
-  const int *ilist = list->ilist;
   const double ke = kernel.ke;
   const double lambinv = kernel.lambda > 0.0 ? 1.0 / kernel.lambda : 0.0;
   // chosen once per step: with or without the pair energies
   const auto grain_forces = eflag_either ? &grain_patch_forces<STYLE, SOFT, true> : &grain_patch_forces<STYLE, SOFT, false>;
   double energy = 0.0;
-  for (int ii = 0; ii < inum; ii++) {
-    const int i = ilist[ii];
-    if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
+  for_charged_grains([&](int i) {
     const int nreach = reach_of(i);
-    if (nreach == 0) continue;
+    if (nreach == 0) return;
     scratch.reserve(bstart[i + 1] - bstart[i], nreach);
     grain_forces(blocks.data(), fblocks.data(), bstart[i], bstart[i + 1], reach.data(), nreach, ke, lambinv,
                  epair.data(), scratch.work.data(), scratch.acc.data());
     if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
-  }
+  });
   return energy;
 }
 
@@ -420,13 +426,9 @@ double PairCoulPatch::loop_pairs_avx512(int newton_pair)
   double energy = 0.0;
 #if TRIBODEM_AVX512_PATH
   if constexpr (LawOf<STYLE>::type::vector) {
-    const int inum = list->inum;
-    const int *ilist = list->ilist;
     double **x = atom->x;
     const double *radius = atom->radius;
-    for (int ii = 0; ii < inum; ii++) {
-      const int i = ilist[ii];
-      if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
+    for_charged_grains([&](int i) {
       const size_t nacc = static_cast<size_t>(bstart[i + 1] - bstart[i]) * LANES;
       if (scratch.acc.size() < nacc) scratch.acc.resize(nacc);
       const double radi = radius[i];
@@ -449,7 +451,7 @@ double PairCoulPatch::loop_pairs_avx512(int newton_pair)
       grain_pairs_avx512<STYLE, SOFT, EFLAG>(blocks.data(), fblocks.data(), bstart.data(), i, x,
                                              list->firstneigh[i], list->numneigh[i], NEIGHMASK, kernel.ke,
                                              terms, tally, scratch.acc.data());
-    }
+    });
   }
 #endif
   (void) newton_pair;
@@ -463,22 +465,18 @@ double PairCoulPatch::loop_grains_mixed(int newton_pair)
   double energy = 0.0;
 #if TRIBODEM_AVX512_PATH
   if constexpr (LawOf<STYLE>::type::vector) {
-    const int inum = list->inum;
-    const int *ilist = list->ilist;
     double **x = atom->x;
     const auto grain_forces = eflag_either ? &grain_patch_forces_mixed<STYLE, SOFT, true>
                                            : &grain_patch_forces_mixed<STYLE, SOFT, false>;
-    for (int ii = 0; ii < inum; ii++) {
-      const int i = ilist[ii];
-      if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
+    for_charged_grains([&](int i) {
       const int nreach = reach_of(i);
-      if (nreach == 0) continue;
+      if (nreach == 0) return;
       const size_t nacc = static_cast<size_t>(bstart[i + 1] - bstart[i]) * LANES;
       if (acc_f.size() < nacc) acc_f.resize(nacc);
       grain_forces(blocks_f.data(), fblocks.data(), bstart[i], bstart[i + 1], x[i], reach.data(), nreach,
                    kernel.ke, epair.data(), acc_f.data());
       if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
-    }
+    });
   }
 #endif
   (void) newton_pair;

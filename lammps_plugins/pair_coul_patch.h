@@ -85,6 +85,7 @@ class PairCoulPatch : public Pair {
   double pair_energies(int i, int nreach, int newton_pair);
   double pair_energy(int i, int j, double e, int newton_pair);
   template <class Fn> void with_kernel(Fn &&fn) const;
+  template <class Fn> void for_charged_grains(Fn &&fn) const;
   double patch_forces(int newton_pair);
   void patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const;
 
