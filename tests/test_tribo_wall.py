@@ -437,11 +437,15 @@ def test_drum_end_walls_charge_with_exact_bookkeeping(end_wall_runs):
         # end positive, the grains negative)
         assert walls["end_lo"]["transfers"] > 20 and walls["end_hi"]["transfers"] > 20
         assert walls["end_lo"]["Q"] > 0 and walls["end_hi"]["Q"] > 0
-        # insulating walls: what the grains lost, the three walls hold, exactly (integer counts)
-        assert book["Q_wall"] == -book["Q_grains"]
+        # insulating walls: what the grains lost, the three walls hold, exactly: in whole quanta (the
+        # charges themselves are sums of doubles, whose last bit depends on the order of summation)
+        dq = json.loads((run / "deck_values.json").read_text())["dq"]
+        quanta = {key: book[key] / dq for key in ("Q_wall", "Q_grains")}
+        assert all(abs(q - round(q)) < 1e-6 for q in quanta.values()), quanta
+        assert round(quanta["Q_wall"]) == -round(quanta["Q_grains"]) != 0
         assert sum(w["Q"] for w in walls.values()) == pytest.approx(book["Q_wall"], rel=1e-12)
         assert book["transfers_grain_wall"] == sum(w["transfers"] for w in walls.values())
-        assert s["Q_net_wall"] == -s["Q_net_grains"] and s["Q_net_grains"] < 0
+        assert round(s["Q_net_wall"] / dq) == -round(s["Q_net_grains"] / dq) and s["Q_net_grains"] < 0
         assert s["transfers_grain_wall_end_lo"] == walls["end_lo"]["transfers"]
         assert s["Q_net_wall_end_hi"] == pytest.approx(walls["end_hi"]["Q"], rel=1e-15)
         # the end walls' log: step, then (Q, transfers) per end wall, ending where the bookkeeping does
