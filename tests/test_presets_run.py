@@ -15,9 +15,10 @@ How they run: all cases in ONE `mpirun -np 2 python batch.py`, which calls `driv
 the function behind `python -m driver SCENARIO --preset X --set ... --out DIR`, once per case
 with `--no-analysis`; then each folder is analysed here with `driver.cli.main(["analyze", DIR])`,
 the function behind `python -m driver analyze DIR` (the same `analyze_folder` a run calls when
-it ends). One MPI launch and one import of the analysis stack for all cases keep the ~25 runs in
-about two minutes on 2 cores; the analysis runs outside MPI so that the idle rank does not spin
-in a barrier while rank 0 plots.
+it ends), by two serial processes that share the folders (one per core: the analysis and its
+plots cost more than the short runs). One MPI launch and two imports of the analysis stack for
+all cases; the analysis runs outside MPI so that an idle rank does not spin in a barrier while
+the other plots.
 
 Checks per case: the run completed (status, summary.json), no atom was lost (the last frame holds
 every grain), the summary has its scenario's keys, the deck ran with the values requested
@@ -35,7 +36,6 @@ import os
 import re
 import subprocess
 import sys
-import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -172,13 +172,46 @@ for cid, argv in cases.items():
         (root / "results.json").write_text(json.dumps(results, indent=1))
 '''
 
+ANALYSE = r'''
+"""Analyse the folders given on the command line one after another (driver.cli.main analyze);
+write {folder name: error or None} to the JSON file of argv[1]."""
+import json, sys, traceback
+from pathlib import Path
+from driver.cli import main
+
+errors = {}
+for folder in sys.argv[2:]:
+    try:
+        code = main(["analyze", folder])
+        errors[Path(folder).name] = None if code == 0 else f"analysis: exit code {code}"
+    except Exception:
+        errors[Path(folder).name] = "analysis: " + traceback.format_exc()[-4000:]
+Path(sys.argv[1]).write_text(json.dumps(errors))
+'''
+
+
+def analyse_in_parallel(root: Path, cids: list[str], workers: int = 2) -> dict[str, str | None]:
+    """{case id: error or None}: `driver analyze` of the folders root/CID, shared round-robin by
+    `workers` serial processes run side by side."""
+    (root / "analyse.py").write_text(ANALYSE)
+    shares = [share for k in range(workers) if (share := sorted(cids)[k::workers])]
+    procs = [subprocess.Popen([sys.executable, "-P", str(root / "analyse.py"), str(root / f"analysed_{k}.json"),
+                               *(str(root / cid) for cid in share)], cwd=root, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+             for k, share in enumerate(shares)]
+    outputs = [proc.communicate(timeout=900)[0] for proc in procs]
+    errors = {}
+    for k, share in enumerate(shares):
+        path = root / f"analysed_{k}.json"
+        done = json.loads(path.read_text()) if path.is_file() else {}
+        errors.update({cid: done.get(cid, f"analysis: not done ({outputs[k][-3000:]})") for cid in share})
+    return errors
+
 
 @pytest.fixture(scope="module")
 def batch(request, tmp_path_factory):
     """{case id: {"ok", "error", "folder"}} after the MPI batch and the analysis of every folder
     (only the cases of the tests selected in this session, e.g. with -k)."""
-    from driver.cli import main
-
     module = request.module.__name__
     wanted = {item.callspec.params["cid"] for item in request.session.items
               if item.module.__name__ == module and hasattr(item, "callspec") and "cid" in item.callspec.params}
@@ -196,11 +229,10 @@ def batch(request, tmp_path_factory):
     for cid in wanted:
         result = results.setdefault(cid, {"ok": False, "error": f"not run by the batch: {output}"})
         result["folder"] = root / cid
-        if result["ok"]:
-            try:
-                main(["analyze", str(root / cid)])
-            except Exception:
-                result.update(ok=False, error="analysis: " + traceback.format_exc()[-4000:])
+    analysed = analyse_in_parallel(root, [cid for cid in wanted if results[cid]["ok"]])
+    for cid, error in analysed.items():
+        if error is not None:
+            results[cid].update(ok=False, error=error)
     return results
 
 
