@@ -80,7 +80,9 @@ target_compile_definitions(tribodemplugin PRIVATE LAMMPS_SMALLBIG)
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/tribodem_plugin.cpp PROPERTIES
   COMPILE_DEFINITIONS "LAMMPS_VERSION_STRING=\"${LAMMPS_VERSION_STRING}\"")
 target_compile_features(tribodemplugin PRIVATE cxx_std_17)
-target_compile_options(tribodemplugin PRIVATE -O3 -Wall -Wextra -Wno-unused-parameter)
+# -O3 except in a Debug build (CMAKE_BUILD_TYPE=Debug: the compiler's -O0, for debuggers; the tests'
+# quick build of this project, tests/test_cluster_build.py)
+target_compile_options(tribodemplugin PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3> -Wall -Wextra -Wno-unused-parameter)
 if(TRIBODEM_LINK_MPI)  # a site build: the MPI of the site's LAMMPS (the wheel's build links nothing)
   target_link_libraries(tribodemplugin PRIVATE MPI::MPI_CXX)
 endif()
