@@ -66,16 +66,22 @@ def driver_cli(tmp_path):
     return runner
 
 
+def finished_driver_run(tmp_path_factory, name: str, args: list[str], nprocs: int = 2) -> Path:
+    """`python -m driver ARGS --quiet` on `nprocs` ranks into a fresh folder: the run folder, after
+    checking that the run succeeded."""
+    folder = tmp_path_factory.mktemp(name)
+    out = run_driver([*args, "--quiet", "--out", "run"], folder, nprocs=nprocs)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return folder / "run"
+
+
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory):
     """Callable running `python -m driver ARGS --quiet` on 2 ranks into a fresh folder; returns
     the run folder, after checking that the run succeeded (module scope: one run per test file)."""
 
     def runner(name: str, args: list[str], nprocs: int = 2) -> Path:
-        folder = tmp_path_factory.mktemp(name)
-        out = run_driver([*args, "--quiet", "--out", "run"], folder, nprocs=nprocs)
-        assert out.returncode == 0, out.stdout + out.stderr
-        return folder / "run"
+        return finished_driver_run(tmp_path_factory, name, args, nprocs)
 
     return runner
 
@@ -133,7 +139,19 @@ SHORT_TRIBO_RUN = ["drum", "--preset", "tribo-mono", "--set", "settle_time=0.1",
 def short_tribo_run(tmp_path_factory):
     """One real 0.5 s tribo-mono drum run on 2 ranks with `movie = true` (11 frames), shared by the
     movie, OVITO and notebook tests (session scope: made once)."""
-    folder = tmp_path_factory.mktemp("short-tribo")
-    out = run_driver([*SHORT_TRIBO_RUN, "--quiet", "--out", "run"], folder, nprocs=2)
-    assert out.returncode == 0, out.stdout + out.stderr
-    return folder / "run"
+    return finished_driver_run(tmp_path_factory, "short-tribo", SHORT_TRIBO_RUN)
+
+
+STAR_BED = ["drum", "--preset", "granular2d", "--set", "shape=star", "--set", "star_ratio=1.5",
+            "--set", "n_grains=24", "--set", "drum_radius=0.01", "--set", "settle_time=0.08",
+            "--set", "run_time=0.1", "--set", "transient_time=0.04", "--set", "dump_interval=0.01",
+            "--set", "tribo=true", "--set", "coulomb=false", "--set", "p=0.5", "--set", "n_patches=8"]
+
+
+@pytest.fixture(scope="session")
+def star_beds(tmp_path_factory) -> dict[int, Path]:
+    """{ranks: run folder}: one real bed of 24 eight-spike stars (R/R_0 = 1.5) in a 2D drum that
+    charge without patch forces (docs/grain_shape.md, "Tribocharging"), run on 1 and on 2 ranks;
+    shared by test_grain_shape.py (clumps, dilatancy, packing) and test_star_tribo.py (charge)
+    (session scope: made once)."""
+    return {ranks: finished_driver_run(tmp_path_factory, f"stars{ranks}", STAR_BED, nprocs=ranks) for ranks in (1, 2)}

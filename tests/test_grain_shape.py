@@ -14,9 +14,6 @@ from driver import star
 
 # issue 17's grains: 2R (mm) and C of R/R_0 = 6/5, 3/2, 2 at the area of the 5.3 mm disk
 TABLE = [(6 / 5, 6.0, 0.89), (3 / 2, 6.65, 0.68), (2.0, 7.75, 0.46)]
-STAR_BED = ["--preset", "granular2d", "--set", "shape=star", "--set", "star_ratio=1.2", "--set", "n_grains=24",
-            "--set", "drum_radius=0.01", "--set", "settle_time=0.08", "--set", "run_time=0.1",
-            "--set", "transient_time=0.04", "--set", "dump_interval=0.01"]
 
 
 def _regular_polygon_area(n: int, r: float) -> float:
@@ -156,14 +153,10 @@ def test_dilatancy_of_a_bed_at_rest_is_one_and_of_an_expanded_bed_the_area_ratio
     assert moved / rest == pytest.approx(((n - 1) * 2.2 * r * stretch + 2 * r) ** 2 / side**2, rel=0.01)
 
 
-@pytest.fixture(scope="module")
-def star_beds(finished_run):
-    return {ranks: finished_run(f"stars{ranks}", ["drum", *STAR_BED], nprocs=ranks) for ranks in (1, 2)}
-
-
 @pytest.mark.mpi
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_a_star_bed_runs_settles_turns_and_is_measured(star_beds, ranks):
+    """conftest.star_beds: 24 stars of R/R_0 = 1.5 (charging, which does not move them: no patch forces)."""
     run = star_beds[ranks]
     params = json.loads((run / "params.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
@@ -182,8 +175,9 @@ def test_a_star_bed_runs_settles_turns_and_is_measured(star_beds, ranks):
 def test_the_clumps_stay_rigid_and_in_the_plane_on_1_and_2_ranks(star_beds):
     from analysis.dump import open_run
 
-    k = json.loads((star_beds[1] / "params.json").read_text())["spheres_per_grain"]
-    assert isinstance(k, int) and k == star.star_clump(1.2, 8).n_spheres
+    params = json.loads((star_beds[1] / "params.json").read_text())
+    k = params["spheres_per_grain"]
+    assert isinstance(k, int) and k == star.star_clump(params["star_ratio"], 8).n_spheres
     for run in star_beds.values():
         universe, _ = open_run(run)
         shapes = []

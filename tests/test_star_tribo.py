@@ -156,21 +156,11 @@ def test_two_colliding_stars_charge_each_other_only_and_keep_their_patch_frames(
     lmp.close()
 
 
-STAR_TRIBO_BED = ["drum", "--preset", "granular2d", "--set", "shape=star", "--set", "star_ratio=1.5",
-                  "--set", "n_grains=24", "--set", "drum_radius=0.01", "--set", "settle_time=0.08",
-                  "--set", "run_time=0.1", "--set", "transient_time=0.04", "--set", "dump_interval=0.01",
-                  "--set", "tribo=true", "--set", "coulomb=false", "--set", "p=0.5", "--set", "n_patches=8"]
-
-
-@pytest.fixture(scope="module")
-def star_tribo_beds(finished_run):
-    return {ranks: finished_run(f"startribo{ranks}", STAR_TRIBO_BED, nprocs=ranks) for ranks in (1, 2)}
-
-
 @pytest.mark.mpi
 @pytest.mark.parametrize("ranks", [1, 2])
-def test_a_charged_star_bed_conserves_charge_and_reports_the_charge_per_star(star_tribo_beds, ranks):
-    run = star_tribo_beds[ranks]
+def test_a_charged_star_bed_conserves_charge_and_reports_the_charge_per_star(star_beds, ranks):
+    """conftest.star_beds: 24 stars of R/R_0 = 1.5 with tribo = true, coulomb = false."""
+    run = star_beds[ranks]
     summary = json.loads((run / "summary.json").read_text())
     params = json.loads((run / "params.json").read_text())
     dq = float(params["dq"])
@@ -186,15 +176,15 @@ def test_a_charged_star_bed_conserves_charge_and_reports_the_charge_per_star(sta
 
 
 @pytest.mark.mpi
-def test_the_charged_star_bed_transfers_alike_on_1_and_2_ranks(star_tribo_beds):
+def test_the_charged_star_bed_transfers_alike_on_1_and_2_ranks(star_beds):
     """The same bed on 1 and 2 ranks: the charge log agrees exactly until the trajectories part
     (the ranks sum contact forces in another order), and the final totals agree within 20 %."""
     import pandas as pd
 
-    logs = [pd.read_csv(star_tribo_beds[r] / "charge.dat", sep=r"\s+", comment="#", header=None) for r in (1, 2)]
+    logs = [pd.read_csv(star_beds[r] / "charge.dat", sep=r"\s+", comment="#", header=None) for r in (1, 2)]
     first_transfer = int(np.argmax(logs[0][3].to_numpy() > 0))
     assert logs[0][3].iloc[-1] > 0 and first_transfer > 0
     # the first row with transfers (contacts of the settling bed) agrees exactly
     assert logs[0].iloc[first_transfer].tolist() == logs[1].iloc[first_transfer].tolist()
-    s1, s2 = (json.loads((star_tribo_beds[r] / "summary.json").read_text()) for r in (1, 2))
+    s1, s2 = (json.loads((star_beds[r] / "summary.json").read_text()) for r in (1, 2))
     assert s1["Q_transferred"] == pytest.approx(s2["Q_transferred"], rel=0.2)
