@@ -62,8 +62,9 @@ def test_open_run_gives_summary_params_tables_and_plots(short_tribo_run):
 
 @pytest.mark.mpi
 @pytest.mark.slow
-def test_the_example_notebook_runs(tmp_path):
+def test_the_example_notebook_runs(tmp_path, monkeypatch):
     nbformat = pytest.importorskip("nbformat")
+    monkeypatch.setenv("TRIBODEM_NOTEBOOK_SIZE", "test")  # the notebook's smaller drum (the kernel inherits it)
     nbclient = pytest.importorskip("nbclient")
     shutil.copy(ROOT / "examples" / "drum.ipynb", tmp_path / "drum.ipynb")
     notebook = nbformat.read(tmp_path / "drum.ipynb", as_version=4)
@@ -77,6 +78,7 @@ def test_the_example_notebook_runs(tmp_path):
                  for out in cell.get("outputs", []))
     assert images >= 3  # two plots of the run, the sweep figure
     cohesive = json.loads((tmp_path / "runs" / "cohesive" / "summary.json").read_text())
-    assert cohesive["bond"] == 2.0 and cohesive["n_grains"] == 150
-    sweep = sorted((tmp_path / "runs" / "bo-sweep").glob("*/run/summary.json"))
-    assert sorted(json.loads(p.read_text())["bond"] for p in sweep) == [0.0, 1.0, 2.0]
+    assert cohesive["bond"] == 2.0 and cohesive["n_grains"] == 100
+    sweep = [json.loads(p.read_text()) for p in sorted((tmp_path / "runs" / "bo-sweep").glob("*/run/summary.json"))]
+    assert sorted(s["bond"] for s in sweep) == [0.0, 1.0, 2.0]
+    assert {s["n_grains"] for s in sweep} == {100}  # the sweep's base is the drum above
