@@ -23,7 +23,7 @@ import pytest
 
 from lammps_plugins.patch_physics import dptr, physics
 from tribo_common import COL_PATCH0, COL_QUAT, generate, quat_to_matrix
-from wall_common import GRAN
+from wall_common import granular_box_deck
 
 RADIUS, DQ, CAP, SEED, AREA = 0.5, 0.01, 10, 3, 0.5
 # where the donors charge the wall: resting on the floor z = -4 (x, y) and on the side x = -4 (y, z)
@@ -48,19 +48,7 @@ def deck(wall: str) -> str:
     centres += [(x + RADIUS - OVERLAP, y, z) for x, y, z in contact_points()[len(FLOOR):]]
     atoms = "\n".join(f"create_atoms 1 single {x} {y} {z}" for x, y, z in centres)
     moves = "\n".join(f"set atom {k} x {x} y {y} z {z}" for k, (x, y, z) in enumerate(PROBES, start=1))
-    return f"""
-units lj
-atom_style sphere
-boundary f f f
-comm_modify vel yes
-region box block -5 5 -5 5 -5 5
-create_box 1 box
-{atoms}
-set type 1 diameter {2 * RADIUS}
-set type 1 density 1.0
-pair_style granular
-pair_coeff * * {GRAN}
-region room block -4 4 -4 4 -4 4 side in units box
+    return granular_box_deck(atoms, RADIUS) + f"""region room block -4 4 -4 4 -4 4 side in units box
 fix tp all tribo/patch npatch 1 p 1.0 seed {SEED} dq {DQ} qmax_count {CAP} rule every-step electrostatics no
 fix tw all tribo/wall tp region room pD 0.0 patch_area {AREA} type {wall} seed 3 cutoff hard rcut 30
 run {2 * CAP}

@@ -106,8 +106,9 @@ fix dw all wall/gran/region granular {GRAN} region wall""")
 
 # ------------------------------------------------------------- one saturated grain near a wall
 
-def single_grain_deck(pos, wall_args, *, seed=3, q=0.01, radius=0.5):
-    """One grain with one saturated patch (charge +-10 q) in a closed cylinder x 0 0 4 -4 4."""
+def granular_box_deck(atoms: str, radius: float) -> str:
+    """Grains (`atoms`: create_atoms commands) of one radius in the closed box -5..5 (lj units),
+    granular contacts only: the start of the decks of one grain near a wall and of the flat wall."""
     return f"""
 units lj
 atom_style sphere
@@ -115,12 +116,18 @@ boundary f f f
 comm_modify vel yes
 region box block -5 5 -5 5 -5 5
 create_box 1 box
-create_atoms 1 single {pos[0]} {pos[1]} {pos[2]}
+{atoms}
 set type 1 diameter {2 * radius}
 set type 1 density 1.0
 pair_style granular
 pair_coeff * * {GRAN}
-fix tp all tribo/patch npatch 1 p 0.5 seed {seed} dq {q} qmax_count 10 presaturate yes electrostatics no
+"""
+
+
+def single_grain_deck(pos, wall_args, *, seed=3, q=0.01, radius=0.5):
+    """One grain with one saturated patch (charge +-10 q) in a closed cylinder x 0 0 4 -4 4."""
+    grain = granular_box_deck(f"create_atoms 1 single {pos[0]} {pos[1]} {pos[2]}", radius)
+    return grain + f"""fix tp all tribo/patch npatch 1 p 0.5 seed {seed} dq {q} qmax_count 10 presaturate yes electrostatics no
 fix tw all tribo/wall tp cylinder x 0 0 4 -4 4 pD 0.5 patch_area 0.5 type grounded {wall_args}
 """
 
