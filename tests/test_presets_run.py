@@ -103,10 +103,11 @@ def _tube_shrink(case: Case) -> list[str]:
 
 def _recoater_shrink(case: Case) -> list[str]:
     """A 12 d container of 8 mm grains, layers of 1.2 d, a fast sweep: two passes (the second
-    tops the heap up) of ~2100 steps each."""
+    tops the heap up) of ~1080 steps each (10 steps per contact time instead of 20: the sweeps'
+    thousands of steps are most of the batch's simulation time)."""
     return ["length=12", "layer_thickness=1.2", "depth=3", "gap=3", "radius=0.004", "speed=1",
             "fill_time=0.03", "lower_time=0.01", "rest_time=0.01", "n_layers=2", "dump_interval=0.02",
-            "thermo_interval=0.005"]
+            "thermo_interval=0.005", "steps_per_contact=10"]
 
 
 SHRINK = {"drum": _drum_shrink, "tube": _tube_shrink, "recoater": _recoater_shrink}
