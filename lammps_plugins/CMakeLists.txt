@@ -76,9 +76,12 @@ file(GLOB TRIBODEM_PLUGIN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 add_library(tribodemplugin MODULE ${TRIBODEM_PLUGIN_SOURCES})
 target_include_directories(tribodemplugin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${LAMMPS_INCLUDE_DIR} ${MPICH_INCLUDE_DIR})
 target_compile_definitions(tribodemplugin PRIVATE LAMMPS_SMALLBIG)
-# only the registration file needs the version (another version recompiles that file alone)
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/tribodem_plugin.cpp PROPERTIES
-  COMPILE_DEFINITIONS "LAMMPS_VERSION_STRING=\"${LAMMPS_VERSION_STRING}\"")
+# only the registration file needs the version: a generated header that only it includes, rewritten
+# only when the version changes, so that another version recompiles that file alone (a per-source
+# definition would change the target's flags.make, and the Makefile generator would rebuild every file)
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/tribodem_lammps_version.h
+     CONTENT "#define LAMMPS_VERSION_STRING \"@LAMMPS_VERSION_STRING@\"\n" @ONLY)
+target_include_directories(tribodemplugin PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_compile_features(tribodemplugin PRIVATE cxx_std_17)
 # -O3 except in a Debug build (CMAKE_BUILD_TYPE=Debug: the compiler's -O0, for debuggers; the tests'
 # quick build of this project, tests/test_cluster_build.py)

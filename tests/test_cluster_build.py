@@ -60,8 +60,9 @@ def builds(tmp_path_factory):
         pytest.skip("cmake is not installed (apt-get install cmake)")
     root = tmp_path_factory.mktemp("cluster-build")
     build = root / "build"
-    # a Debug build without -g: the same sources, flags and link, at -O0 (a quarter of the -O3 build's
-    # compile time; what is tested here is that this project builds a plugin that loads and runs)
+    # a Debug build without -g: the same sources, flags and link at -O0, which compiles much faster
+    # (what is tested here is that this project builds a plugin that loads and runs, not its speed);
+    # the second configure, for another version, recompiles only the registration file
     configure = ["-S", str(ROOT / "lammps_plugins"), "-B", str(build), "-DCMAKE_BUILD_TYPE=Debug",
                  "-DCMAKE_CXX_FLAGS_DEBUG=-O0",
                  f"-DLAMMPS_HEADERS={WHEEL / 'include' / 'lammps'}", f"-DMPI_CXX_COMPILER={BIN / 'mpicxx'}",
