@@ -155,21 +155,6 @@ def test_tribo_run_summary_has_the_charge_results(tribo_run):
 
 
 @pytest.mark.mpi
-def test_multirate_run_reports_the_change_of_its_held_forces(finished_run):
-    """coulomb_every = 5: the run charges as before (conservation, cap) and its summary carries
-    the RMS change of the patch forces between refreshes, which is finite and below the force."""
-    run = finished_run("multirate", ["drum", "--preset", "tribo-mono", "--set", "coulomb_every=5",
-                                     "--set", "settle_time=0.1", "--set", "run_time=0.4",
-                                     "--set", "transient_time=0.1", "--set", "dump_interval=0.05"])
-    summary = json.loads((run / "summary.json").read_text())
-    assert summary["coulomb_every"] == 5
-    assert 0.0 < summary["coulomb_force_change_last"] < 1.0
-    assert 0.0 < summary["coulomb_force_change_mean"] < 1.0
-    assert summary["Q_net"] == 0.0 and summary["Q_transferred"] > 0
-    assert summary["patch_sign_violations"] == 0
-
-
-@pytest.mark.mpi
 def test_tribo_run_final_patch_charges_add_up_to_the_grain_charges(tribo_run):
     from analysis.charge import PatchState, open_patches
 

@@ -362,6 +362,11 @@ def test_every_deck_changing_option_runs(batch, cid):
             assert re.search(r"^pair_style\s+hybrid/overlay granular.* coul/debye ", deck, re.M), "coul/debye"
     if "coulomb_every" in options:
         assert "coulomb_force_change_mean" in summary
+        if CASES[cid].scenario == "drum":  # the multi-rate drum charges as every drum does (check_drum) and
+            # reports the RMS change of its held patch forces between refreshes: finite and below the force
+            assert summary["coulomb_every"] == options["coulomb_every"] and summary["Q_transferred"] > 0
+            assert 0.0 < summary["coulomb_force_change_last"] < 1.0
+            assert 0.0 < summary["coulomb_force_change_mean"] < 1.0
 
 
 def test_the_cases_cover_every_preset_and_the_options():
