@@ -161,8 +161,10 @@ void FixTriboCharge::pre_force(int)
 
 void FixTriboCharge::post_force(int vflag)
 {
+  // both rounds every step (no short-circuit: the wall round is collective and must not be skipped)
   const bigint nwon = contact_round();
-  if (nwon > 0 || wall_round()) {
+  const bool wall_changed = wall_round();
+  if (nwon > 0 || wall_changed) {
     stale = 1;
     vector_step = -1;
   }
