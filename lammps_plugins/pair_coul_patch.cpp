@@ -9,18 +9,16 @@
    Optional Plummer softening (keyword soften / soften/radius).
 
    Cost (docs/pair_coul_patch.md, "Cost"; what was measured to matter):
-   - only charged patches are visited: their world positions are placed
-     once per step from the grains' orientations and the fix's generators
-     and packed into blocks of 8 lanes (x, y, z, q), one block per grain
-     with up to 8 charged patches (tribo_patch_kernel.h);
-   - AVX-512 (hard, shifted): grain pair by grain pair from the half list
-     (grain_pairs_avx512): the patches of i that can reach j
-     (|r_a - r_j| <= r_cut + R_j, exact pruning since patches sit on the
-     surface) and of j that can reach i are masks; j's are packed, and two
-     patches of i meet them per vector; elsewhere (portable code, any law)
-     per grain i its neighbours within r_cut + R_i + R_j are listed and each
-     patch a of i meets the blocks of the neighbours it can reach, 8 patch
-     pairs per vector instruction; the cut-off always as a mask;
+   - only charged patches are visited: the fix lists their world positions
+     once per step; they are packed into blocks of 8 lanes (x, y, z, q),
+     one block per grain with up to 8 charged patches
+     (tribo_patch_kernel.h);
+   - per grain i, the neighbours within r_cut + R_i + R_j are listed with
+     their pair terms; then each charged patch a of i meets, vectorised, the
+     blocks of the neighbours j it can reach (|r_a - r_j| <= r_cut + R_j,
+     exact pruning since patches sit on the surface): 8 patch pairs per
+     vector instruction, no gather, no scatter, the cut-off as a mask;
+     runtime dispatch to AVX-512 / AVX2 / baseline code;
    - forces are added per PATCH (+F on a, -F on b: Newton's third law pair
      by pair); after the loop each grain's patch forces become its force
      and its torque sum_a (r_a - r_A) x F_a, once per patch instead of per
@@ -43,8 +41,6 @@
 #include "neighbor.h"
 #include "update.h"
 
-#include "tribo_patch_geometry.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -60,7 +56,7 @@ using namespace TriboDEM;
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean(0.0), use_avx512(false),
-    mixed(false), use_mixed(false), use_pairs(false)
+    mixed(false), use_mixed(false)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -183,11 +179,9 @@ void PairCoulPatch::init_style()
   bool vector_law = false;
   with_law(coulomb.law, [&](auto law) { vector_law = LawOf<decltype(law)::value>::type::vector; });
   use_mixed = mixed && use_avx512 && __builtin_cpu_supports("avx512dq") && vector_law;
-  use_pairs = use_avx512 && vector_law;
 #else
   use_avx512 = false;
   use_mixed = false;
-  use_pairs = false;
 #endif
   if (mixed && !use_mixed && comm->me == 0)
     error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX-512 and the hard or shifted cut-off; "
@@ -240,50 +234,36 @@ PairCoulPatch::PairTerms PairCoulPatch::pair_terms(double radi, double radj) con
 }
 
 /* ----------------------------------------------------------------------
-   the charged patches of this step in blocks of LANES (tribo_patch_kernel.h),
-   placed straight from each grain's orientation and generators (the
-   positions of the fix's charged_patches(), x + R q g q*, without building
-   that list first: its copy cost as much as the placement)
+   the charged patches of this step in blocks of LANES (tribo_patch_kernel.h)
 ------------------------------------------------------------------------- */
 
 void PairCoulPatch::gather_blocks()
 {
   const int nall = atom->nlocal + atom->nghost;
-  double **x = atom->x;
-  const double *radius = atom->radius;
-  const double dq = patches->charging_rule().dq;
+  const ChargedPatches cp = patches->charged_patches();
+  const int *start = cp.start;
+  const double *px = cp.x, *py = cp.y, *pz = cp.z;
+  const double *pq = cp.q;
   bstart.resize(nall + 1);
   int nb = 0;
   for (int i = 0; i < nall; i++) {
     bstart[i] = nb;
-    const GrainPatches g = patches->grain_patches(i);
-    int ncharged = 0;
-    for (int k = 0; k < g.n; k++) ncharged += g.count[k] != 0;
-    nb += (ncharged + LANES - 1) / LANES;
+    nb += (start[i + 1] - start[i] + LANES - 1) / LANES;
   }
   bstart[nall] = nb;
   blocks.resize(nb);
   for (int i = 0; i < nall; i++) {
-    if (bstart[i] == bstart[i + 1]) continue;
-    const GrainPatches g = patches->grain_patches(i);
-    int m = 0;    // charged patches placed so far
-    for (int k = 0; k < g.n; k++) {
-      if (g.count[k] == 0) continue;
-      double v[3];
-      quat_rotate(g.quat, &g.generators[3 * k], v);
-      PatchBlock &blk = blocks[bstart[i] + m / LANES];
-      const int l = m % LANES;
-      blk.x[l] = x[i][0] + radius[i] * v[0];
-      blk.y[l] = x[i][1] + radius[i] * v[1];
-      blk.z[l] = x[i][2] + radius[i] * v[2];
-      blk.q[l] = g.count[k] * dq;
-      m++;
-    }
-    // unused lanes of the last block: far, uncharged
-    PatchBlock &last = blocks[bstart[i + 1] - 1];
-    for (int l = m % LANES ? m % LANES : LANES; l < LANES; l++) {
-      last.x[l] = last.y[l] = last.z[l] = FAR_LANE;
-      last.q[l] = 0.0;
+    for (int b = bstart[i]; b < bstart[i + 1]; b++) {
+      PatchBlock &blk = blocks[b];
+      const int m0 = start[i] + (b - bstart[i]) * LANES;
+      const int n = std::min(LANES, start[i + 1] - m0);
+      for (int l = 0; l < LANES; l++) {
+        const bool used = l < n;
+        blk.x[l] = used ? px[m0 + l] : FAR_LANE;
+        blk.y[l] = used ? py[m0 + l] : FAR_LANE;
+        blk.z[l] = used ? pz[m0 + l] : FAR_LANE;
+        blk.q[l] = used ? pq[m0 + l] : 0.0;
+      }
     }
   }
   if (use_mixed) gather_offsets();
@@ -367,20 +347,18 @@ int PairCoulPatch::reach_of(int i)
 
 double PairCoulPatch::pair_energies(int i, int nreach, int newton_pair)
 {
+  const int nlocal = atom->nlocal;
   double energy = 0.0;
-  for (int r = 0; r < nreach; r++) energy += pair_energy(i, jreach[r], epair[r], newton_pair);
-  return energy;
-}
-
-// this rank's share of the energy e of grains i and j (per atom too, with eflag_atom)
-double PairCoulPatch::pair_energy(int i, int j, double e, int newton_pair)
-{
-  const bool full = newton_pair || j < atom->nlocal;
-  if (eflag_atom) {
-    eatom[i] += 0.5 * e;
-    if (full) eatom[j] += 0.5 * e;
+  for (int r = 0; r < nreach; r++) {
+    const int j = jreach[r];
+    const bool full = newton_pair || j < nlocal;
+    energy += full ? epair[r] : 0.5 * epair[r];
+    if (eflag_atom) {
+      eatom[i] += 0.5 * epair[r];
+      if (full) eatom[j] += 0.5 * epair[r];
+    }
   }
-  return full ? e : 0.5 * e;
+  return energy;
 }
 
 /* ----------------------------------------------------------------------
@@ -388,73 +366,38 @@ double PairCoulPatch::pair_energy(int i, int j, double e, int newton_pair)
    energy of this rank's pairs
 ------------------------------------------------------------------------- */
 
-// fn(i) for every grain i of the neighbour list with charged patches (only those cost work)
-template <class Fn>
-void PairCoulPatch::for_charged_grains(Fn &&fn) const
+// the vectorised kernel of one grain: AVX-512 intrinsics where the CPU has them (laws with
+// `vector`, tribo_coulomb.h), else the generic code (tribo_patch_kernel.h)
+template <int STYLE, bool SOFT, bool EFLAG>
+PairCoulPatch::GrainKernel PairCoulPatch::kernel_for() const
 {
-  for (int ii = 0; ii < list->inum; ii++) {
-    const int i = list->ilist[ii];
-    if (bstart[i] != bstart[i + 1]) fn(i);
-  }
+#if TRIBODEM_AVX512_PATH
+  if constexpr (LawOf<STYLE>::type::vector)
+    if (use_avx512) return &grain_patch_forces_avx512<STYLE, SOFT, EFLAG>;
+#endif
+  return &grain_patch_forces<STYLE, SOFT, EFLAG>;
 }
 
-// the generic kernel of one grain (tribo_patch_kernel.h): any law, any CPU
 template <int STYLE, bool SOFT>
 double PairCoulPatch::loop_grains(int newton_pair)
 {
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
   const double ke = kernel.ke;
   const double lambinv = kernel.lambda > 0.0 ? 1.0 / kernel.lambda : 0.0;
   // chosen once per step: with or without the pair energies
-  const auto grain_forces = eflag_either ? &grain_patch_forces<STYLE, SOFT, true> : &grain_patch_forces<STYLE, SOFT, false>;
+  const GrainKernel grain_forces = eflag_either ? kernel_for<STYLE, SOFT, true>() : kernel_for<STYLE, SOFT, false>();
   double energy = 0.0;
-  for_charged_grains([&](int i) {
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
     const int nreach = reach_of(i);
-    if (nreach == 0) return;
+    if (nreach == 0) continue;
     scratch.reserve(bstart[i + 1] - bstart[i], nreach);
     grain_forces(blocks.data(), fblocks.data(), bstart[i], bstart[i + 1], reach.data(), nreach, ke, lambinv,
                  epair.data(), scratch.work.data(), scratch.acc.data());
     if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
-  });
-  return energy;
-}
-
-// the AVX-512 kernel, grain pair by grain pair (tribo_patch_kernel.h, grain_pairs_avx512; hard
-// and shifted laws): the neighbour list is read once, the pair terms computed once per radius
-template <int STYLE, bool SOFT, bool EFLAG>
-double PairCoulPatch::loop_pairs_avx512(int newton_pair)
-{
-  double energy = 0.0;
-#if TRIBODEM_AVX512_PATH
-  if constexpr (LawOf<STYLE>::type::vector) {
-    double **x = atom->x;
-    const double *radius = atom->radius;
-    for_charged_grains([&](int i) {
-      const size_t nacc = static_cast<size_t>(bstart[i + 1] - bstart[i]) * LANES;
-      if (scratch.acc.size() < nacc) scratch.acc.resize(nacc);
-      const double radi = radius[i];
-      // the terms depend only on the two radii: computed again only when the radius changes
-      // (once per grain in a mono-disperse bed)
-      double memo_radj = -1.0, memo_span2 = 0.0;
-      GrainPairTerms memo{};
-      auto terms = [&](int j, double &span2) -> const GrainPairTerms & {
-        if (radius[j] != memo_radj) {
-          memo_radj = radius[j];
-          const PairTerms p = pair_terms(radi, memo_radj);
-          memo = {(p.rc + radi) * (p.rc + radi), (p.rc + memo_radj) * (p.rc + memo_radj), p.rc * p.rc, p.eps2,
-                  p.shift};
-          memo_span2 = (p.rc + radi + memo_radj) * (p.rc + radi + memo_radj);
-        }
-        span2 = memo_span2;
-        return memo;
-      };
-      auto tally = [&](int j, double e) { energy += pair_energy(i, j, e, newton_pair); };
-      grain_pairs_avx512<STYLE, SOFT, EFLAG>(blocks.data(), fblocks.data(), bstart.data(), i, x,
-                                             list->firstneigh[i], list->numneigh[i], NEIGHMASK, kernel.ke,
-                                             terms, tally, scratch.acc.data());
-    });
   }
-#endif
-  (void) newton_pair;
   return energy;
 }
 
@@ -465,18 +408,22 @@ double PairCoulPatch::loop_grains_mixed(int newton_pair)
   double energy = 0.0;
 #if TRIBODEM_AVX512_PATH
   if constexpr (LawOf<STYLE>::type::vector) {
+    const int inum = list->inum;
+    const int *ilist = list->ilist;
     double **x = atom->x;
     const auto grain_forces = eflag_either ? &grain_patch_forces_mixed<STYLE, SOFT, true>
                                            : &grain_patch_forces_mixed<STYLE, SOFT, false>;
-    for_charged_grains([&](int i) {
+    for (int ii = 0; ii < inum; ii++) {
+      const int i = ilist[ii];
+      if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
       const int nreach = reach_of(i);
-      if (nreach == 0) return;
+      if (nreach == 0) continue;
       const size_t nacc = static_cast<size_t>(bstart[i + 1] - bstart[i]) * LANES;
       if (acc_f.size() < nacc) acc_f.resize(nacc);
       grain_forces(blocks_f.data(), fblocks.data(), bstart[i], bstart[i + 1], x[i], reach.data(), nreach,
                    kernel.ke, epair.data(), acc_f.data());
       if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
-    });
+    }
   }
 #endif
   (void) newton_pair;
@@ -501,13 +448,7 @@ double PairCoulPatch::patch_forces(int newton_pair)
   with_kernel([&](auto style, auto soft) {
     constexpr int STYLE = decltype(style)::value;
     constexpr bool SOFT = decltype(soft)::value;
-    if (use_mixed)
-      energy = loop_grains_mixed<STYLE, SOFT>(newton_pair);
-    else if (use_pairs)
-      energy = eflag_either ? loop_pairs_avx512<STYLE, SOFT, true>(newton_pair)
-                            : loop_pairs_avx512<STYLE, SOFT, false>(newton_pair);
-    else
-      energy = loop_grains<STYLE, SOFT>(newton_pair);
+    energy = use_mixed ? loop_grains_mixed<STYLE, SOFT>(newton_pair) : loop_grains<STYLE, SOFT>(newton_pair);
   });
   return energy;
 }
@@ -519,25 +460,24 @@ double PairCoulPatch::patch_forces(int newton_pair)
 
 void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const
 {
+  const ChargedPatches cp = patches->charged_patches();
+  const int *start = cp.start;
+  const double *px = cp.x, *py = cp.y, *pz = cp.z;
   double **x = atom->x;
   for (int i = 0; i < ngrains; i++) {
+    if (start[i] == start[i + 1]) continue;
     double fsum[3] = {0.0, 0.0, 0.0}, tsum[3] = {0.0, 0.0, 0.0};
-    for (int b = bstart[i]; b < bstart[i + 1]; b++) {
-      const PatchBlock &pb = blocks[b];
-      const ForceBlock &fb = fblocks[b];
-      for (int l = 0; l < LANES; l++) {
-        // unused lanes (far, uncharged) carry no force
-        const bool used = pb.q[l] != 0.0;
-        const double fa[3] = {fb.x[l], fb.y[l], fb.z[l]};
-        const double lx = used ? pb.x[l] - x[i][0] : 0.0, ly = used ? pb.y[l] - x[i][1] : 0.0,
-                     lz = used ? pb.z[l] - x[i][2] : 0.0;
-        fsum[0] += fa[0];
-        fsum[1] += fa[1];
-        fsum[2] += fa[2];
-        tsum[0] += ly * fa[2] - lz * fa[1];
-        tsum[1] += lz * fa[0] - lx * fa[2];
-        tsum[2] += lx * fa[1] - ly * fa[0];
-      }
+    for (int a = start[i]; a < start[i + 1]; a++) {
+      const ForceBlock &fb = fblocks[bstart[i] + (a - start[i]) / LANES];
+      const int l = (a - start[i]) % LANES;
+      const double fa[3] = {fb.x[l], fb.y[l], fb.z[l]};
+      const double lx = px[a] - x[i][0], ly = py[a] - x[i][1], lz = pz[a] - x[i][2];
+      fsum[0] += fa[0];
+      fsum[1] += fa[1];
+      fsum[2] += fa[2];
+      tsum[0] += ly * fa[2] - lz * fa[1];
+      tsum[1] += lz * fa[0] - lx * fa[2];
+      tsum[2] += lx * fa[1] - ly * fa[0];
     }
     for (int k = 0; k < 3; k++) {
       f[i][k] += fsum[k];

@@ -67,7 +67,6 @@ class PairCoulPatch : public Pair {
   bool use_avx512;    // see init_style()
   bool mixed;         // keyword precision: mixed (float32 lanes, tribo_patch_kernel_mixed.h) or double
   bool use_mixed;     // mixed asked for and possible here (init_style())
-  bool use_pairs;     // the double AVX-512 kernel (grain_pairs_avx512) for this law and CPU
   std::vector<TriboDEM::PatchBlockF> blocks_f;    // the same patches as offsets from their centres
   std::vector<TriboDEM::LaneForceF> acc_f;
   std::vector<TriboDEM::ReachTerms> reach;    // neighbours of one grain within reach
@@ -79,13 +78,14 @@ class PairCoulPatch : public Pair {
 
   PairTerms pair_terms(double radi, double radj) const;
   int reach_of(int i);
+  using GrainKernel = void (*)(const TriboDEM::PatchBlock *, TriboDEM::ForceBlock *, int, int,
+                              const TriboDEM::ReachTerms *, int, double, double, double *,
+                              TriboDEM::KernelScratch::Work *, TriboDEM::ForceBlock *);
+  template <int STYLE, bool SOFT, bool EFLAG> GrainKernel kernel_for() const;
   template <int STYLE, bool SOFT> double loop_grains(int newton_pair);
   template <int STYLE, bool SOFT> double loop_grains_mixed(int newton_pair);
-  template <int STYLE, bool SOFT, bool EFLAG> double loop_pairs_avx512(int newton_pair);
   double pair_energies(int i, int nreach, int newton_pair);
-  double pair_energy(int i, int j, double e, int newton_pair);
   template <class Fn> void with_kernel(Fn &&fn) const;
-  template <class Fn> void for_charged_grains(Fn &&fn) const;
   double patch_forces(int newton_pair);
   void patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const;
 
