@@ -164,19 +164,95 @@ TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, For
 }
 
 #if TRIBODEM_AVX512_PATH
-// 1/sqrt(s2) without the divider: 14-bit estimate and two Newton steps (relative error ~1e-16)
-__attribute__((target("avx512f"))) inline __m512d rsqrt_pd(__m512d s2)
+// The AVX-512 operations the vector laws need, for one register type: double (8 lanes, the double
+// kernel) and float (16 lanes, the mixed kernel, tribo_patch_kernel_mixed.h), so that each law is
+// written once for both (vector_law below).
+struct VecDouble {
+  using reg = __m512d;
+  using mask = __mmask16;    // (8 lanes used)
+  static inline __attribute__((target("avx512f"))) reg set1(double v) { return _mm512_set1_pd(v); }
+  static inline __attribute__((target("avx512f"))) reg zero() { return _mm512_setzero_pd(); }
+  static inline __attribute__((target("avx512f"))) reg add(reg a, reg b) { return _mm512_add_pd(a, b); }
+  static inline __attribute__((target("avx512f"))) reg sub(reg a, reg b) { return _mm512_sub_pd(a, b); }
+  static inline __attribute__((target("avx512f"))) reg mul(reg a, reg b) { return _mm512_mul_pd(a, b); }
+  // a b + c and c - a b
+  static inline __attribute__((target("avx512f"))) reg fmadd(reg a, reg b, reg c) { return _mm512_fmadd_pd(a, b, c); }
+  static inline __attribute__((target("avx512f"))) reg fnmadd(reg a, reg b, reg c) { return _mm512_fnmadd_pd(a, b, c); }
+  static inline __attribute__((target("avx512f"))) mask positive(reg a)
+  {
+    return _mm512_cmp_pd_mask(a, _mm512_setzero_pd(), _CMP_GT_OQ);
+  }
+  static inline __attribute__((target("avx512f"))) reg maskz(mask m, reg a)
+  {
+    return _mm512_maskz_mov_pd(static_cast<__mmask8>(m), a);
+  }
+  // 1/sqrt(s2) without the divider: 14-bit estimate and two Newton steps (relative error ~1e-16)
+  static inline __attribute__((target("avx512f"))) reg rsqrt(reg s2)
+  {
+    const reg hs = mul(set1(0.5), s2), three_halves = set1(1.5);
+    reg y = _mm512_maskz_rsqrt14_pd(0xFF, s2);    // (the unmasked form warns in GCC 12)
+    y = mul(y, fnmadd(hs, mul(y, y), three_halves));
+    return mul(y, fnmadd(hs, mul(y, y), three_halves));
+  }
+};
+
+struct VecFloat {
+  using reg = __m512;
+  using mask = __mmask16;
+  static inline __attribute__((target("avx512f"))) reg set1(double v) { return _mm512_set1_ps(static_cast<float>(v)); }
+  static inline __attribute__((target("avx512f"))) reg zero() { return _mm512_setzero_ps(); }
+  static inline __attribute__((target("avx512f"))) reg add(reg a, reg b) { return _mm512_add_ps(a, b); }
+  static inline __attribute__((target("avx512f"))) reg sub(reg a, reg b) { return _mm512_sub_ps(a, b); }
+  static inline __attribute__((target("avx512f"))) reg mul(reg a, reg b) { return _mm512_mul_ps(a, b); }
+  static inline __attribute__((target("avx512f"))) reg fmadd(reg a, reg b, reg c) { return _mm512_fmadd_ps(a, b, c); }
+  static inline __attribute__((target("avx512f"))) reg fnmadd(reg a, reg b, reg c) { return _mm512_fnmadd_ps(a, b, c); }
+  static inline __attribute__((target("avx512f"))) mask positive(reg a)
+  {
+    return _mm512_cmp_ps_mask(a, _mm512_setzero_ps(), _CMP_GT_OQ);
+  }
+  static inline __attribute__((target("avx512f"))) reg maskz(mask m, reg a) { return _mm512_maskz_mov_ps(m, a); }
+  // 1/sqrt(s2) in float32: 14-bit estimate and one Newton step (relative error ~6e-9)
+  static inline __attribute__((target("avx512f"))) reg rsqrt(reg s2)
+  {
+    const reg y = _mm512_rsqrt14_ps(s2);
+    return mul(y, fnmadd(mul(set1(0.5), s2), mul(y, y), set1(1.5)));
+  }
+};
+
+// The hard and shifted laws of tribo_coulomb.h on a vector of patch pairs: from r^2 and ke q_a q_b,
+// the force per unit separation fs (F = fs d) and the energy e, lanes outside the cut-off
+// included (the caller masks them). shift: the grain pair's shifted-force terms.
+template <class V, int STYLE, bool SOFT>
+__attribute__((target("avx512f"))) inline void vector_law(typename V::reg r2, typename V::reg eps2,
+                                                          typename V::reg kq, const ShiftTerms &shift,
+                                                          typename V::reg &fs, typename V::reg &e)
 {
-  const __m512d half = _mm512_set1_pd(0.5), three_halves = _mm512_set1_pd(1.5);
-  __m512d y = _mm512_maskz_rsqrt14_pd(0xFF, s2);    // (the unmasked form warns in GCC 12)
-  const __m512d hs = _mm512_mul_pd(half, s2);
-  y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hs, _mm512_mul_pd(y, y), three_halves));
-  y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hs, _mm512_mul_pd(y, y), three_halves));
-  return y;
+  using reg = typename V::reg;
+  const reg s2 = SOFT ? V::add(r2, eps2) : r2;
+  const reg sinv = V::rsqrt(s2);
+  if (STYLE == CUT_HARD) {
+    e = V::mul(kq, sinv);
+    fs = V::mul(e, V::mul(sinv, sinv));
+    return;
+  }
+  // shifted: F = kq (1/s^3 - fc/r), U = kq (1/s - uc + (r - rc) fc)
+  reg rinv, r;
+  if (SOFT) {
+    // r = 0: the direction is 0, so is the force (finite fscale), as in patch_kernel
+    rinv = V::maskz(V::positive(r2), V::rsqrt(r2));
+    r = V::mul(r2, rinv);
+  } else {
+    rinv = sinv;
+    r = V::mul(s2, sinv);
+  }
+  const reg fc = V::set1(shift.fc);
+  const reg s3 = V::mul(sinv, V::mul(sinv, sinv));
+  fs = V::mul(kq, V::fnmadd(fc, rinv, s3));
+  e = V::mul(kq, V::fmadd(V::sub(r, V::set1(shift.rc)), fc, V::sub(sinv, V::set1(shift.uc))));
 }
 
 // The same forces as grain_patch_forces for the hard and shifted cut-offs, with AVX-512
-// intrinsics and rsqrt_pd in place of the square root and division (the divider's throughput
+// intrinsics and VecDouble::rsqrt in place of the square root and division (the divider's throughput
 // bounded the generic code). The caller checks the CPU (__builtin_cpu_supports("avx512f")).
 template <int STYLE, bool SOFT, bool EFLAG>
 __attribute__((target("avx512f"))) void grain_patch_forces_avx512(
@@ -205,31 +281,8 @@ __attribute__((target("avx512f"))) void grain_patch_forces_avx512(
       const __m512d dz = _mm512_sub_pd(az, _mm512_load_pd(pb.z));
       const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
       const __mmask8 inside = _mm512_cmp_pd_mask(r2, rc2, _CMP_LT_OQ);
-      const __m512d s2 = SOFT ? _mm512_add_pd(r2, eps2) : r2;
-      const __m512d sinv = rsqrt_pd(s2);
-      const __m512d kq = _mm512_mul_pd(kqa, _mm512_load_pd(pb.q));
       __m512d fs, e;
-      if (STYLE == CUT_HARD) {
-        e = _mm512_mul_pd(kq, sinv);
-        fs = _mm512_mul_pd(e, _mm512_mul_pd(sinv, sinv));
-      } else {
-        // shifted (tribo_coulomb.h): F = kq (1/s^3 - fc/r), U = kq (1/s - uc + (r - rc) fc)
-        const __m512d fc = _mm512_set1_pd(t.shift.fc), uc = _mm512_set1_pd(t.shift.uc);
-        const __m512d rcv = _mm512_set1_pd(t.shift.rc);
-        __m512d rinv, r;
-        if (SOFT) {
-          // r = 0: the direction is 0, so is the force (finite fscale), as in patch_kernel
-          const __mmask8 nonzero = _mm512_cmp_pd_mask(r2, _mm512_setzero_pd(), _CMP_GT_OQ);
-          rinv = _mm512_maskz_mov_pd(nonzero, rsqrt_pd(r2));
-          r = _mm512_mul_pd(r2, rinv);
-        } else {
-          rinv = sinv;
-          r = _mm512_mul_pd(s2, sinv);
-        }
-        const __m512d s3 = _mm512_mul_pd(sinv, _mm512_mul_pd(sinv, sinv));
-        fs = _mm512_mul_pd(kq, _mm512_fnmadd_pd(fc, rinv, s3));
-        e = _mm512_mul_pd(kq, _mm512_fmadd_pd(_mm512_sub_pd(r, rcv), fc, _mm512_sub_pd(sinv, uc)));
-      }
+      vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(kqa, _mm512_load_pd(pb.q)), t.shift, fs, e);
       const __m512d f = _mm512_maskz_mov_pd(inside, fs);
       const __m512d gx = _mm512_mul_pd(f, dx), gy = _mm512_mul_pd(f, dy), gz = _mm512_mul_pd(f, dz);
       fax = _mm512_add_pd(fax, gx);

@@ -40,14 +40,6 @@ struct alignas(32) LaneForceF {
 };
 
 #if TRIBODEM_AVX512_PATH
-// 1/sqrt(s2) in float32: 14-bit estimate and one Newton step
-__attribute__((target("avx512f,avx512dq,avx512vl,avx2,fma"))) inline __m512 rsqrt_ps(__m512 s2)
-{
-  const __m512 y = _mm512_rsqrt14_ps(s2);
-  const __m512 hs = _mm512_mul_ps(_mm512_set1_ps(0.5f), s2);
-  return _mm512_mul_ps(y, _mm512_fnmadd_ps(hs, _mm512_mul_ps(y, y), _mm512_set1_ps(1.5f)));
-}
-
 // horizontal halves of a 16-lane vector added: lanes 0-7 + lanes 8-15
 __attribute__((target("avx512f,avx512dq,avx512vl,avx2,fma"))) inline __m256 fold_halves(__m512 v)
 {
@@ -110,31 +102,9 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx2,fma"))) void grain_patch_f
           const __m512 dz = _mm512_sub_ps(_mm512_permutexvar_ps(idx, az), bz);
           const __m512 r2 = _mm512_fmadd_ps(dz, dz, _mm512_fmadd_ps(dy, dy, _mm512_mul_ps(dx, dx)));
           const __mmask16 inside = _mm512_mask_cmp_ps_mask(half, r2, rc2, _CMP_LT_OQ);
-          const __m512 s2 = SOFT ? _mm512_add_ps(r2, eps2) : r2;
-          const __m512 sinv = rsqrt_ps(s2);
-          const __m512 kq = _mm512_mul_ps(_mm512_permutexvar_ps(idx, aq), bq);
           __m512 fs, e;
-          if (STYLE == CUT_HARD) {
-            e = _mm512_mul_ps(kq, sinv);
-            fs = _mm512_mul_ps(e, _mm512_mul_ps(sinv, sinv));
-          } else {
-            // shifted (tribo_coulomb.h): F = kq (1/s^3 - fc/r), U = kq (1/s - uc + (r - rc) fc)
-            const __m512 fc = _mm512_set1_ps(static_cast<float>(t.shift.fc));
-            const __m512 uc = _mm512_set1_ps(static_cast<float>(t.shift.uc));
-            const __m512 rcv = _mm512_set1_ps(static_cast<float>(t.shift.rc));
-            __m512 rinv, rr;
-            if (SOFT) {
-              const __mmask16 nonzero = _mm512_cmp_ps_mask(r2, _mm512_setzero_ps(), _CMP_GT_OQ);
-              rinv = _mm512_maskz_mov_ps(nonzero, rsqrt_ps(r2));
-              rr = _mm512_mul_ps(r2, rinv);
-            } else {
-              rinv = sinv;
-              rr = _mm512_mul_ps(s2, sinv);
-            }
-            const __m512 s3 = _mm512_mul_ps(sinv, _mm512_mul_ps(sinv, sinv));
-            fs = _mm512_mul_ps(kq, _mm512_fnmadd_ps(fc, rinv, s3));
-            e = _mm512_mul_ps(kq, _mm512_fmadd_ps(_mm512_sub_ps(rr, rcv), fc, _mm512_sub_ps(sinv, uc)));
-          }
+          vector_law<VecFloat, STYLE, SOFT>(r2, eps2, _mm512_mul_ps(_mm512_permutexvar_ps(idx, aq), bq), t.shift,
+                                            fs, e);
           const __m512 f = _mm512_maskz_mov_ps(inside, fs);
           const __m512 gx = _mm512_mul_ps(f, dx), gy = _mm512_mul_ps(f, dy), gz = _mm512_mul_ps(f, dz);
           fbx = _mm512_sub_ps(fbx, gx);
