@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 import subprocess
 import sys
@@ -12,6 +13,111 @@ import pytest
 
 BIN = Path(sys.executable).parent
 MPIRUN = BIN / "mpirun"
+
+
+# ---- two tests at a time (pytest-xdist, `-n 2` in pyproject.toml) ----
+# A test that keeps both cores busy (MPI on 2 ranks, a study running two runs at once, a build
+# with two jobs, two analysing processes) runs alone: MPICH's ranks busy-wait, and a rank that
+# shares its core with another test's process runs several times slower. Every test holds the
+# machine shared; such a test holds it whole from the moment it starts the command (or, marked
+# `mpi` or `whole_machine`, from its start) to its end. A readers-writer lock on a file of this
+# session (flock), with a turnstile so that a test waiting for the whole machine is not overtaken.
+# Without xdist (`-p no:xdist`, `-n 0`) the tests run one at a time and nothing is locked.
+
+class MachineLock:
+    def __init__(self, path: Path):
+        self.main = open(path, "a")
+        self.turnstile = open(f"{path}.turnstile", "a")
+        self.mode: int | None = None
+
+    def _take(self, mode: int) -> None:
+        fcntl.flock(self.turnstile, fcntl.LOCK_EX)
+        fcntl.flock(self.main, mode)
+        fcntl.flock(self.turnstile, fcntl.LOCK_UN)
+        self.mode = mode
+
+    def share(self) -> None:
+        self._take(fcntl.LOCK_SH)
+
+    def whole(self) -> None:
+        if self.mode != fcntl.LOCK_EX:
+            fcntl.flock(self.main, fcntl.LOCK_UN)    # (a held share would block the upgrade)
+            self._take(fcntl.LOCK_EX)
+
+    def release(self) -> None:
+        fcntl.flock(self.main, fcntl.LOCK_UN)
+        self.mode = None
+
+
+MACHINE: MachineLock | None = None
+
+
+def uses_both_cores(args) -> bool:
+    """Whether a command line keeps two cores busy: mpirun -np N >= 2, a study's `run` (two runs at
+    once by default), a build, a shell script (a batch script or a docs example: mpirun inside)."""
+    argv = [str(a) for a in args] if isinstance(args, (list, tuple)) else str(args).split()
+    names = [Path(a).name for a in argv]
+    for flag in ("-np", "-n"):
+        if flag in argv and any(n in ("mpirun", "mpiexec") for n in names):
+            k = argv.index(flag)
+            return k + 1 < len(argv) and argv[k + 1].isdigit() and int(argv[k + 1]) >= 2
+    if "driver" in argv and "study" in argv and "run" in argv:
+        return True
+    if "bash" in names or "sh" in names:
+        return "-n" not in argv    # (`bash -n`: a syntax check)
+    return "cmake" in names and "--build" in argv or "pip" in names or "dev" in names
+
+
+def pytest_configure(config):
+    global MACHINE
+    run_id = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+    if not run_id:
+        return
+    MACHINE = MachineLock(Path(os.environ.get("TMPDIR", "/tmp")) / f"tribodem-tests-{run_id}.lock")
+    popen_init = subprocess.Popen.__init__
+
+    def init(self, args, *rest, **kwargs):
+        if uses_both_cores(args):
+            MACHINE.whole()
+        popen_init(self, args, *rest, **kwargs)
+
+    subprocess.Popen.__init__ = init
+
+
+def pytest_unconfigure(config):
+    if MACHINE is not None:    # (both workers opened the files at their start)
+        for path in (Path(MACHINE.main.name), Path(MACHINE.turnstile.name)):
+            path.unlink(missing_ok=True)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    if MACHINE is None:
+        yield
+        return
+    MACHINE.share()
+    if item.get_closest_marker("mpi") or item.get_closest_marker("whole_machine"):
+        MACHINE.whole()
+    try:
+        yield
+    finally:
+        MACHINE.release()
+
+
+# the session fixtures made once and shared by several files: those files' tests go to one worker
+SHARED_RUNS = ("short_tribo_run", "star_beds")
+
+
+def pytest_collection_modifyitems(config, items):
+    """xdist groups (`--dist loadgroup`): a file's tests run on one worker (its module fixtures are
+    made once), together with the other files that share one of SHARED_RUNS."""
+    group = {}
+    for item in items:
+        shared = next((name for name in SHARED_RUNS if name in item.fixturenames), None)
+        if shared:
+            group[item.path] = shared
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(group.get(item.path, item.path.name)))
 
 
 @pytest.fixture

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.whole_machine    # the notebook's kernel runs the drum on 2 ranks (conftest cannot see it)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

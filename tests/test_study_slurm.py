@@ -19,6 +19,8 @@ import pytest
 
 from driver.study_spec import load_study
 
+pytestmark = pytest.mark.whole_machine    # Slurm runs the study's jobs outside this process tree
+
 TIMEOUT = 150  # seconds for the whole array (two ~2 s runs; the cluster is this machine)
 
 STUDY = """\
