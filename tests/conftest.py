@@ -22,7 +22,7 @@ MPIRUN = BIN / "mpirun"
 # machine shared; such a test holds it whole from the moment it starts the command (or, marked
 # `mpi` or `whole_machine`, from its start) to its end. A readers-writer lock on a file of this
 # session (flock), with a turnstile so that a test waiting for the whole machine is not overtaken.
-# Without xdist (`-p no:xdist`, `-n 0`) the tests run one at a time and nothing is locked.
+# With `-n 0` the tests run one at a time in one process and nothing is locked.
 
 class MachineLock:
     def __init__(self, path: Path):
