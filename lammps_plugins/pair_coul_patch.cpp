@@ -395,7 +395,7 @@ double PairCoulPatch::loop_grains(int newton_pair)
     if (nreach == 0) continue;
     scratch.reserve(bstart[i + 1] - bstart[i], nreach);
     grain_forces(blocks.data(), fblocks.data(), bstart[i], bstart[i + 1], reach.data(), nreach, ke, lambinv,
-                 epair.data(), scratch.work.data(), scratch.acc.data());
+                 epair.data(), scratch);
     if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
   }
   return energy;

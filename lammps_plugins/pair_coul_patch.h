@@ -80,7 +80,7 @@ class PairCoulPatch : public Pair {
   int reach_of(int i);
   using GrainKernel = void (*)(const TriboDEM::PatchBlock *, TriboDEM::ForceBlock *, int, int,
                               const TriboDEM::ReachTerms *, int, double, double, double *,
-                              TriboDEM::KernelScratch::Work *, TriboDEM::ForceBlock *);
+                              TriboDEM::KernelScratch &);
   template <int STYLE, bool SOFT, bool EFLAG> GrainKernel kernel_for() const;
   template <int STYLE, bool SOFT> double loop_grains(int newton_pair);
   template <int STYLE, bool SOFT> double loop_grains_mixed(int newton_pair);

@@ -23,6 +23,7 @@
 
 #include "tribo_coulomb.h"
 
+#include <cstdint>
 #include <vector>
 
 namespace TriboDEM {
@@ -65,12 +66,14 @@ struct KernelScratch {
     int a, r;    // patch a of grain i (block * LANES + lane), neighbour r
   };
   std::vector<Work> work;
-  std::vector<ForceBlock> acc;    // per patch a of i: its force, lane by lane
+  std::vector<ForceBlock> acc;           // per patch a of i: its force, lane by lane
+  std::vector<std::uint64_t> masks;      // per neighbour r: which of i's patches reach it (AVX-512)
   void reserve(int maxblocks, int nreach)
   {
     if (static_cast<int>(acc.size()) < maxblocks * LANES) acc.resize(static_cast<size_t>(maxblocks) * LANES);
     const size_t nwork = static_cast<size_t>(maxblocks) * LANES * nreach;
     if (work.size() < nwork) work.resize(nwork);
+    if (masks.size() < static_cast<size_t>(nreach)) masks.resize(nreach);
   }
 };
 
@@ -121,9 +124,10 @@ inline void add_row_forces(ForceBlock *__restrict forces, int ib0, int ib1, cons
 template <int STYLE, bool SOFT, bool EFLAG>
 TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, ForceBlock *__restrict forces,
                                         int ib0, int ib1, const ReachTerms *__restrict reach, int nreach,
-                                        double ke, double lambinv, double *__restrict epair,
-                                        KernelScratch::Work *__restrict work, ForceBlock *__restrict acc)
+                                        double ke, double lambinv, double *__restrict epair, KernelScratch &scratch)
 {
+  KernelScratch::Work *__restrict work = scratch.work.data();
+  ForceBlock *__restrict acc = scratch.acc.data();
   const int nw = list_work(blocks, ib0, ib1, reach, nreach, work, acc);
   for (int w = 0; w < nw; w++) {
     const int a = work[w].a;
@@ -251,58 +255,104 @@ __attribute__((target("avx512f"))) inline void vector_law(typename V::reg r2, ty
   e = V::mul(kq, V::fmadd(V::sub(r, V::set1(shift.rc)), fc, V::sub(sinv, V::set1(shift.uc))));
 }
 
+// pass 1 of the AVX-512 kernel for a grain of at most 64 patches (8 blocks): for each neighbour r,
+// the mask of i's patches within its reach (bit a: patch a), 8 patches per vector op; zeroes acc.
+// Unused lanes are far: never in reach. (The same pairs as list_work, found without its scalar loop.)
+constexpr int MASK_BLOCKS = 64 / LANES;
+__attribute__((target("avx512f"))) inline void reach_masks(const PatchBlock *__restrict blocks, int ib0, int ib1,
+                                                           const ReachTerms *__restrict reach, int nreach,
+                                                           std::uint64_t *__restrict masks, ForceBlock *__restrict acc)
+{
+  for (int a = 0; a < (ib1 - ib0) * LANES; a++) acc[a] = ForceBlock{};
+  for (int r = 0; r < nreach; r++) {
+    const __m512d cx = _mm512_set1_pd(reach[r].cx), cy = _mm512_set1_pd(reach[r].cy),
+                  cz = _mm512_set1_pd(reach[r].cz), reach2 = _mm512_set1_pd(reach[r].reach2);
+    std::uint64_t m = 0;
+    for (int A = ib0; A < ib1; A++) {
+      const PatchBlock &pa = blocks[A];
+      const __m512d dx = _mm512_sub_pd(_mm512_load_pd(pa.x), cx), dy = _mm512_sub_pd(_mm512_load_pd(pa.y), cy),
+                    dz = _mm512_sub_pd(_mm512_load_pd(pa.z), cz);
+      const __m512d d2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
+      m |= static_cast<std::uint64_t>(_mm512_cmp_pd_mask(d2, reach2, _CMP_LE_OQ)) << (LANES * (A - ib0));
+    }
+    masks[r] = m;
+  }
+}
+
+// pass 2: the forces between patch a of grain i and the patches of one neighbour (terms t), 8 of
+// j's patches per vector; a's force accumulates lane by lane in acc[a], with EFLAG the energy in
+// *epair_r
+template <int STYLE, bool SOFT, bool EFLAG>
+__attribute__((target("avx512f"))) inline void row_forces_avx512(const PatchBlock *__restrict blocks,
+                                                                 ForceBlock *__restrict forces, int ib0, int a,
+                                                                 const ReachTerms &t, double ke,
+                                                                 ForceBlock *__restrict acc, double *epair_r)
+{
+  const PatchBlock &pa = blocks[ib0 + a / LANES];
+  const int la = a % LANES;
+  const __m512d ax = _mm512_set1_pd(pa.x[la]), ay = _mm512_set1_pd(pa.y[la]), az = _mm512_set1_pd(pa.z[la]);
+  const __m512d kqa = _mm512_set1_pd(ke * pa.q[la]);
+  const __m512d rc2 = _mm512_set1_pd(t.rc2), eps2 = _mm512_set1_pd(t.eps2);
+  ForceBlock &fa = acc[a];
+  __m512d fax = _mm512_load_pd(fa.x), fay = _mm512_load_pd(fa.y), faz = _mm512_load_pd(fa.z);
+  __m512d el = _mm512_setzero_pd();
+  for (int B = t.b0; B < t.b1; B++) {
+    const PatchBlock &pb = blocks[B];
+    ForceBlock &fb = forces[B];
+    const __m512d dx = _mm512_sub_pd(ax, _mm512_load_pd(pb.x));
+    const __m512d dy = _mm512_sub_pd(ay, _mm512_load_pd(pb.y));
+    const __m512d dz = _mm512_sub_pd(az, _mm512_load_pd(pb.z));
+    const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
+    const __mmask8 inside = _mm512_cmp_pd_mask(r2, rc2, _CMP_LT_OQ);
+    __m512d fs, e;
+    vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(kqa, _mm512_load_pd(pb.q)), t.shift, fs, e);
+    const __m512d f = _mm512_maskz_mov_pd(inside, fs);
+    const __m512d gx = _mm512_mul_pd(f, dx), gy = _mm512_mul_pd(f, dy), gz = _mm512_mul_pd(f, dz);
+    fax = _mm512_add_pd(fax, gx);
+    fay = _mm512_add_pd(fay, gy);
+    faz = _mm512_add_pd(faz, gz);
+    _mm512_store_pd(fb.x, _mm512_sub_pd(_mm512_load_pd(fb.x), gx));
+    _mm512_store_pd(fb.y, _mm512_sub_pd(_mm512_load_pd(fb.y), gy));
+    _mm512_store_pd(fb.z, _mm512_sub_pd(_mm512_load_pd(fb.z), gz));
+    if (EFLAG) el = _mm512_add_pd(el, _mm512_maskz_mov_pd(inside, e));
+  }
+  _mm512_store_pd(fa.x, fax);
+  _mm512_store_pd(fa.y, fay);
+  _mm512_store_pd(fa.z, faz);
+  if (EFLAG) {
+    alignas(64) double lanes[LANES];
+    _mm512_store_pd(lanes, el);
+    double sum = 0.0;
+    for (int l = 0; l < LANES; l++) sum += lanes[l];
+    *epair_r += sum;
+  }
+}
+
 // The same forces as grain_patch_forces for the hard and shifted cut-offs, with AVX-512
-// intrinsics and VecDouble::rsqrt in place of the square root and division (the divider's throughput
-// bounded the generic code). The caller checks the CPU (__builtin_cpu_supports("avx512f")).
+// intrinsics and VecDouble::rsqrt in place of the square root and division (the divider's
+// throughput bounded the generic code). The rows run neighbour by neighbour, patch by patch:
+// every force and energy receives its terms in the same order as in list_work's order, so the
+// sums are the same to the last bit. The caller checks the CPU (__builtin_cpu_supports("avx512f")).
 template <int STYLE, bool SOFT, bool EFLAG>
 __attribute__((target("avx512f"))) void grain_patch_forces_avx512(
     const PatchBlock *__restrict blocks, ForceBlock *__restrict forces, int ib0, int ib1,
     const ReachTerms *__restrict reach, int nreach, double ke, double, double *__restrict epair,
-    KernelScratch::Work *__restrict work, ForceBlock *__restrict acc)
+    KernelScratch &scratch)
 {
   static_assert(STYLE == CUT_HARD || STYLE == CUT_SHIFTED, "yukawa: generic code only");
-  const int nw = list_work(blocks, ib0, ib1, reach, nreach, work, acc);
-  for (int w = 0; w < nw; w++) {
-    const int a = work[w].a;
-    const ReachTerms &t = reach[work[w].r];
-    const PatchBlock &pa = blocks[ib0 + a / LANES];
-    const int la = a % LANES;
-    const __m512d ax = _mm512_set1_pd(pa.x[la]), ay = _mm512_set1_pd(pa.y[la]), az = _mm512_set1_pd(pa.z[la]);
-    const __m512d kqa = _mm512_set1_pd(ke * pa.q[la]);
-    const __m512d rc2 = _mm512_set1_pd(t.rc2), eps2 = _mm512_set1_pd(t.eps2);
-    ForceBlock &fa = acc[a];
-    __m512d fax = _mm512_load_pd(fa.x), fay = _mm512_load_pd(fa.y), faz = _mm512_load_pd(fa.z);
-    __m512d el = _mm512_setzero_pd();
-    for (int B = t.b0; B < t.b1; B++) {
-      const PatchBlock &pb = blocks[B];
-      ForceBlock &fb = forces[B];
-      const __m512d dx = _mm512_sub_pd(ax, _mm512_load_pd(pb.x));
-      const __m512d dy = _mm512_sub_pd(ay, _mm512_load_pd(pb.y));
-      const __m512d dz = _mm512_sub_pd(az, _mm512_load_pd(pb.z));
-      const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-      const __mmask8 inside = _mm512_cmp_pd_mask(r2, rc2, _CMP_LT_OQ);
-      __m512d fs, e;
-      vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(kqa, _mm512_load_pd(pb.q)), t.shift, fs, e);
-      const __m512d f = _mm512_maskz_mov_pd(inside, fs);
-      const __m512d gx = _mm512_mul_pd(f, dx), gy = _mm512_mul_pd(f, dy), gz = _mm512_mul_pd(f, dz);
-      fax = _mm512_add_pd(fax, gx);
-      fay = _mm512_add_pd(fay, gy);
-      faz = _mm512_add_pd(faz, gz);
-      _mm512_store_pd(fb.x, _mm512_sub_pd(_mm512_load_pd(fb.x), gx));
-      _mm512_store_pd(fb.y, _mm512_sub_pd(_mm512_load_pd(fb.y), gy));
-      _mm512_store_pd(fb.z, _mm512_sub_pd(_mm512_load_pd(fb.z), gz));
-      if (EFLAG) el = _mm512_add_pd(el, _mm512_maskz_mov_pd(inside, e));
-    }
-    _mm512_store_pd(fa.x, fax);
-    _mm512_store_pd(fa.y, fay);
-    _mm512_store_pd(fa.z, faz);
-    if (EFLAG) {
-      alignas(64) double lanes[LANES];
-      _mm512_store_pd(lanes, el);
-      double sum = 0.0;
-      for (int l = 0; l < LANES; l++) sum += lanes[l];
-      epair[work[w].r] += sum;
-    }
+  ForceBlock *__restrict acc = scratch.acc.data();
+  if (ib1 - ib0 <= MASK_BLOCKS) {
+    std::uint64_t *__restrict masks = scratch.masks.data();
+    reach_masks(blocks, ib0, ib1, reach, nreach, masks, acc);
+    for (int r = 0; r < nreach; r++)
+      for (std::uint64_t m = masks[r]; m; m &= m - 1)
+        row_forces_avx512<STYLE, SOFT, EFLAG>(blocks, forces, ib0, __builtin_ctzll(m), reach[r], ke, acc, epair + r);
+  } else {
+    const KernelScratch::Work *__restrict work = scratch.work.data();
+    const int nw = list_work(blocks, ib0, ib1, reach, nreach, scratch.work.data(), acc);
+    for (int w = 0; w < nw; w++)
+      row_forces_avx512<STYLE, SOFT, EFLAG>(blocks, forces, ib0, work[w].a, reach[work[w].r], ke, acc,
+                                            epair + work[w].r);
   }
   add_row_forces(forces, ib0, ib1, acc);
 }

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from tribo_common import COL_PATCH0, COL_QUAT, generate, quat_to_matrix
+from tribo_common import COL_NPATCH, COL_PATCH0, COL_QUAT, generate, quat_to_matrix
 
 KE_SI = 8.9875517923e9
 
@@ -206,7 +206,7 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     n = len(ids)
     patches = []
     for k in range(n):
-        npat = 8 if rad[k] < 0.6 else 16
+        npat = int(fixarr[k, COL_NPATCH])
         g = generate(21, ids[k], npat)[1]
         rot = quat_to_matrix(fixarr[k, COL_QUAT])
         q = fixarr[k, COL_PATCH0:COL_PATCH0 + npat]
@@ -248,21 +248,24 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     return f, t, energy
 
 
-@pytest.mark.parametrize("style,cut,newton,kernel", [
-    ("hard", "rcut/diameter 1.0", "on", "auto"),
-    ("hard", "rcut/diameter 1.0", "on", "generic"),
-    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "auto"),
-    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "generic"),
-    ("hard", "rcut/diameter 1.0 soften/radius 0.5", "on", "auto"),
-    ("yukawa", "cutoff screened 0.3 rcut/diameter 1.2", "on", "auto"),
-    ("hard", "rcut/diameter 1.0 every 4", "on", "auto"),
-    ("hard", "rcut/diameter 1.0", "off", "auto"),
-    ("hard", "rcut/diameter 1.0 precision mixed", "on", "auto"),
-    ("hard", "rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto"),
-    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto"),
-    ("hard", "rcut/diameter 1.0 precision mixed", "off", "auto")])
-def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel):
-    """Mixed 8- and 16-patch grains (one and two blocks of the vectorised kernel), both kernel
+@pytest.mark.parametrize("style,cut,newton,kernel,npatch2", [
+    ("hard", "rcut/diameter 1.0", "on", "auto", 16),
+    ("hard", "rcut/diameter 1.0", "on", "generic", 16),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "auto", 16),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "generic", 16),
+    ("hard", "rcut/diameter 1.0 soften/radius 0.5", "on", "auto", 16),
+    ("yukawa", "cutoff screened 0.3 rcut/diameter 1.2", "on", "auto", 16),
+    ("hard", "rcut/diameter 1.0 every 4", "on", "auto", 16),
+    ("hard", "rcut/diameter 1.0", "off", "auto", 16),
+    ("hard", "rcut/diameter 1.0 precision mixed", "on", "auto", 16),
+    ("hard", "rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto", 16),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto", 16),
+    ("hard", "rcut/diameter 1.0 precision mixed", "off", "auto", 16),
+    ("hard", "rcut/diameter 1.0", "on", "auto", 72)])
+def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel,
+                                               npatch2):
+    """Mixed 8- and 16-patch grains (one and two blocks of the vectorised kernel; 72 patches: more
+    than the AVX-512 kernel's reach masks hold, its listed path), both kernel
     paths: `auto` is the AVX-512 code where the CPU has it, `generic` the portable one; and the
     mixed-precision kernel (`precision mixed`) within its stated tolerance
     (docs/pair_coul_patch.md, "Precision": MIXED_TOLERANCE of the largest force and torque)."""
@@ -270,7 +273,7 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch
         monkeypatch.setenv("TRIBODEM_GENERIC_KERNEL", "1")
     results = {}
     script = (MANY_GRAINS.replace("CUTOFF", cut).replace("CREATE", jittered_lattice())
-              .replace("NEWTON", f"newton {newton}"))
+              .replace("NEWTON", f"newton {newton}").replace("npatch/type 2 16", f"npatch/type 2 {npatch2}"))
     for nprocs in (1, 2):
         mpi_python(script, nprocs=nprocs)
         results[nprocs] = json.loads((tmp_path / "result.json").read_text())
