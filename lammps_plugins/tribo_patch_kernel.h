@@ -348,8 +348,8 @@ __attribute__((target("avx512f"))) void grain_patch_forces_avx512(
       for (std::uint64_t m = masks[r]; m; m &= m - 1)
         row_forces_avx512<STYLE, SOFT, EFLAG>(blocks, forces, ib0, __builtin_ctzll(m), reach[r], ke, acc, epair + r);
   } else {
-    const KernelScratch::Work *__restrict work = scratch.work.data();
-    const int nw = list_work(blocks, ib0, ib1, reach, nreach, scratch.work.data(), acc);
+    KernelScratch::Work *__restrict work = scratch.work.data();
+    const int nw = list_work(blocks, ib0, ib1, reach, nreach, work, acc);
     for (int w = 0; w < nw; w++)
       row_forces_avx512<STYLE, SOFT, EFLAG>(blocks, forces, ib0, work[w].a, reach[work[w].r], ke, acc,
                                             epair + work[w].r);
