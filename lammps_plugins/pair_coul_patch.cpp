@@ -292,7 +292,8 @@ void PairCoulPatch::gather_offsets()
 /* ----------------------------------------------------------------------
    neighbours of grain i within reach (r_cut + R_i + R_j) that carry charge,
    with their pair terms, into reach[] (branch-free: each neighbour is
-   written, the count advances for those that qualify); returns their number
+   written, the count advances for those that qualify; the terms of equal
+   radii shared in laws[]); returns their number
 ------------------------------------------------------------------------- */
 
 int PairCoulPatch::reach_of(int i)
@@ -303,38 +304,32 @@ int PairCoulPatch::reach_of(int i)
   const int jnum = list->numneigh[i];
   if (static_cast<int>(reach.size()) < jnum + 1) {
     reach.resize(jnum + 1);
+    laws.resize(jnum + 1);
     epair.resize(jnum + 1);
     jreach.resize(jnum + 1);
   }
   const double xi = x[i][0], yi = x[i][1], zi = x[i][2], radi = radius[i];
   const int *bs = bstart.data();
   int nreach = 0;
-  // the terms depend only on the two radii: computed again only when the radius changes
+  // the terms depend only on the two radii: a new entry of laws only when the radius changes
   // (once per grain in a mono-disperse bed)
-  double memo_radj = -1.0;
-  PairTerms p{};
+  double memo_radj = -1.0, span2 = 0.0;
+  PairLaw *law = laws.data() - 1;
   for (int jj = 0; jj < jnum; jj++) {
     const int j = jlist[jj] & NEIGHMASK;
-    const double dx = xi - x[j][0], dy = yi - x[j][1], dz = zi - x[j][2];
+    const double *xj = x[j];
+    const double dx = xi - xj[0], dy = yi - xj[1], dz = zi - xj[2];
     const double radj = radius[j];
     if (radj != memo_radj) {
-      p = pair_terms(radi, radj);
+      const PairTerms p = pair_terms(radi, radj);
+      *++law = PairLaw{(p.rc + radj) * (p.rc + radj), p.rc * p.rc, p.eps2, p.shift};
+      span2 = (p.rc + radi + radj) * (p.rc + radi + radj);
       memo_radj = radj;
     }
-    const double span = p.rc + radi + radj;
-    ReachTerms &t = reach[nreach];
-    t.b0 = bs[j];
-    t.b1 = bs[j + 1];
-    t.cx = x[j][0];
-    t.cy = x[j][1];
-    t.cz = x[j][2];
-    t.reach2 = (p.rc + radj) * (p.rc + radj);
-    t.rc2 = p.rc * p.rc;
-    t.eps2 = p.eps2;
-    t.shift = p.shift;
+    reach[nreach] = ReachTerms{bs[j], bs[j + 1], xj[0], xj[1], xj[2], law};
     jreach[nreach] = j;
-    const bool in = (dx * dx + dy * dy + dz * dz <= span * span) && t.b1 > t.b0;
-    nreach += in ? 1 : 0;
+    // (& not &&: no branch to mispredict)
+    nreach += static_cast<int>(dx * dx + dy * dy + dz * dz <= span2) & static_cast<int>(bs[j + 1] > bs[j]);
   }
   for (int r = 0; r < nreach; r++) epair[r] = 0.0;
   return nreach;
@@ -460,28 +455,13 @@ double PairCoulPatch::patch_forces(int newton_pair)
 
 void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const
 {
-  const ChargedPatches cp = patches->charged_patches();
-  const int *start = cp.start;
-  const double *px = cp.x, *py = cp.y, *pz = cp.z;
   double **x = atom->x;
   for (int i = 0; i < ngrains; i++) {
-    if (start[i] == start[i + 1]) continue;
-    double fsum[3] = {0.0, 0.0, 0.0}, tsum[3] = {0.0, 0.0, 0.0};
-    for (int a = start[i]; a < start[i + 1]; a++) {
-      const ForceBlock &fb = fblocks[bstart[i] + (a - start[i]) / LANES];
-      const int l = (a - start[i]) % LANES;
-      const double fa[3] = {fb.x[l], fb.y[l], fb.z[l]};
-      const double lx = px[a] - x[i][0], ly = py[a] - x[i][1], lz = pz[a] - x[i][2];
-      fsum[0] += fa[0];
-      fsum[1] += fa[1];
-      fsum[2] += fa[2];
-      tsum[0] += ly * fa[2] - lz * fa[1];
-      tsum[1] += lz * fa[0] - lx * fa[2];
-      tsum[2] += lx * fa[1] - ly * fa[0];
-    }
+    double fti[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    for (int b = bstart[i]; b < bstart[i + 1]; b++) add_block_to_grain(blocks[b], fblocks[b], x[i], fti);
     for (int k = 0; k < 3; k++) {
-      f[i][k] += fsum[k];
-      t[i][toff + k] += tsum[k];
+      f[i][k] += fti[k];
+      t[i][toff + k] += fti[3 + k];
     }
   }
 }

@@ -70,9 +70,10 @@ class PairCoulPatch : public Pair {
   std::vector<TriboDEM::PatchBlockF> blocks_f;    // the same patches as offsets from their centres
   std::vector<TriboDEM::LaneForceF> acc_f;
   std::vector<TriboDEM::ReachTerms> reach;    // neighbours of one grain within reach
+  std::vector<TriboDEM::PairLaw> laws;        // their pair terms (reach[].law)
   std::vector<double> epair;                  // their pair energies
   std::vector<int> jreach;                    // their local indices
-  TriboDEM::KernelScratch scratch;
+  TriboDEM::KernelScratch scratch;            // the portable kernel's work lists
   void gather_blocks();
   void gather_offsets();
 

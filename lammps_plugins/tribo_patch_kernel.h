@@ -12,6 +12,15 @@
    the force on the block's patches accumulates lane by lane (Newton's
    third law pair by pair: +F on a, -F on b).
 
+   The order of the sums is part of the design (docs/pair_coul_patch.md,
+   "Cost"): the force on patch a of grain i adds up lane by lane of its
+   partners' blocks (few terms each), the lanes are summed in order, and
+   every patch force is kept per patch, so that a grain's force is the sum
+   of its own patches' forces in their order. Sums regrouped per grain pair
+   (in registers, or into i's force directly) were measured faster by
+   15-25 % but made runs differ between rank counts at the 1e-6 level
+   within a few hundred steps (docs/performance.md).
+
    A patch a of grain i is paired with neighbour j only if it is within
    r_cut + R_j of j's centre: patches sit on the surface of j, so a patch
    farther away meets none of them (exact pruning). Whether a pair counts
@@ -23,8 +32,18 @@
 
 #include "tribo_coulomb.h"
 
-#include <cstdint>
 #include <vector>
+
+// Runtime dispatch to the widest vectors the CPU has (AVX-512, AVX2, else the x86-64 baseline);
+// the same arithmetic in every clone.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(TRIBODEM_NO_CLONES)
+#define TRIBODEM_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#define TRIBODEM_AVX512_PATH 1
+#include <immintrin.h>
+#else
+#define TRIBODEM_AVX512_PATH 0
+#define TRIBODEM_CLONES
+#endif
 
 namespace TriboDEM {
 
@@ -40,25 +59,53 @@ struct alignas(64) ForceBlock {
   double x[LANES], y[LANES], z[LANES];
 };
 
-// a neighbour j of grain i within reach, with the terms of the grain pair
-struct ReachTerms {
-  int b0, b1;             // j's blocks
-  double cx, cy, cz;      // j's centre
-  double reach2;          // (r_cut + R_j)^2
-  double rc2, eps2;       // cut-off^2, softening^2 of the pair
-  ShiftTerms shift;       // shifted-force terms of the pair
+// the terms of a grain pair that depend only on the two radii
+struct PairLaw {
+  double reach2;       // (r_cut + R_j)^2: patches of i farther from j's centre meet none of j's
+  double rc2, eps2;    // cut-off^2, softening^2
+  ShiftTerms shift;    // shifted-force terms
 };
 
-// Runtime dispatch to the widest vectors the CPU has (AVX-512, AVX2, else the x86-64 baseline);
-// the same arithmetic in every clone.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(TRIBODEM_NO_CLONES)
-#define TRIBODEM_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#define TRIBODEM_AVX512_PATH 1
-#include <immintrin.h>
-#else
-#define TRIBODEM_AVX512_PATH 0
-#define TRIBODEM_CLONES
-#endif
+// a neighbour j of grain i within reach
+struct ReachTerms {
+  int b0, b1;            // j's blocks
+  double cx, cy, cz;     // j's centre
+  const PairLaw *law;    // the pair's terms (shared by the neighbours of one radius)
+};
+
+// the lane-by-lane forces acc[0..LANES-1] on the patches of a block, each summed over its lanes in
+// order, added to the patches' forces f
+inline void add_patch_sums(const ForceBlock *acc, ForceBlock &f)
+{
+  for (int la = 0; la < LANES; la++) {
+    double sx = 0.0, sy = 0.0, sz = 0.0;
+    for (int l = 0; l < LANES; l++) {
+      sx += acc[la].x[l];
+      sy += acc[la].y[l];
+      sz += acc[la].z[l];
+    }
+    f.x[la] += sx;
+    f.y[la] += sy;
+    f.z[la] += sz;
+  }
+}
+
+// a grain's force (0-2) and torque about its centre c (3-5) from the forces f on the patches of one
+// of its blocks p, added to fti, patch by patch in order (unused lanes: no force, and their far
+// lever arm is not used)
+inline void add_block_to_grain(const PatchBlock &p, const ForceBlock &f, const double *c, double *fti)
+{
+  for (int l = 0; l < LANES; l++) {
+    if (p.q[l] == 0.0) continue;
+    const double lx = p.x[l] - c[0], ly = p.y[l] - c[1], lz = p.z[l] - c[2];
+    fti[0] += f.x[l];
+    fti[1] += f.y[l];
+    fti[2] += f.z[l];
+    fti[3] += ly * f.z[l] - lz * f.y[l];
+    fti[4] += lz * f.x[l] - lx * f.z[l];
+    fti[5] += lx * f.y[l] - ly * f.x[l];
+  }
+}
 
 // scratch of grain_patch_forces, sized for grains with up to maxblocks blocks and nreach neighbours
 struct KernelScratch {
@@ -67,13 +114,11 @@ struct KernelScratch {
   };
   std::vector<Work> work;
   std::vector<ForceBlock> acc;           // per patch a of i: its force, lane by lane
-  std::vector<std::uint64_t> masks;      // per neighbour r: which of i's patches reach it (AVX-512)
   void reserve(int maxblocks, int nreach)
   {
     if (static_cast<int>(acc.size()) < maxblocks * LANES) acc.resize(static_cast<size_t>(maxblocks) * LANES);
     const size_t nwork = static_cast<size_t>(maxblocks) * LANES * nreach;
     if (work.size() < nwork) work.resize(nwork);
-    if (masks.size() < static_cast<size_t>(nreach)) masks.resize(nreach);
   }
 };
 
@@ -91,7 +136,7 @@ inline int list_work(const PatchBlock *__restrict blocks, int ib0, int ib1, cons
       const double cx = ax - reach[r].cx, cy = ay - reach[r].cy, cz = az - reach[r].cz;
       work[nw].a = a;
       work[nw].r = r;
-      nw += (cx * cx + cy * cy + cz * cz <= reach[r].reach2) ? 1 : 0;    // unused lanes: far, never
+      nw += (cx * cx + cy * cy + cz * cz <= reach[r].law->reach2) ? 1 : 0;    // unused lanes: far, never
     }
     for (int l = 0; l < LANES; l++) acc[a].x[l] = acc[a].y[l] = acc[a].z[l] = 0.0;
   }
@@ -101,26 +146,15 @@ inline int list_work(const PatchBlock *__restrict blocks, int ib0, int ib1, cons
 // pass 3: each patch a's lane-by-lane force into forces[]
 inline void add_row_forces(ForceBlock *__restrict forces, int ib0, int ib1, const ForceBlock *__restrict acc)
 {
-  const int npa = (ib1 - ib0) * LANES;
-  for (int a = 0; a < npa; a++) {
-    double sx = 0.0, sy = 0.0, sz = 0.0;
-    for (int l = 0; l < LANES; l++) {
-      sx += acc[a].x[l];
-      sy += acc[a].y[l];
-      sz += acc[a].z[l];
-    }
-    ForceBlock &f = forces[ib0 + a / LANES];
-    f.x[a % LANES] += sx;
-    f.y[a % LANES] += sy;
-    f.z[a % LANES] += sz;
-  }
+  for (int A = ib0; A < ib1; A++) add_patch_sums(acc + (A - ib0) * LANES, forces[A]);
 }
 
 // Forces between the patches of grain i (blocks ib0..ib1-1) and those of its neighbours
 // reach[0..nreach-1], added to forces[] (+F on i's patches, -F on the neighbours'); with EFLAG
 // the energy of each grain pair is added to epair[r]. ke: Coulomb's constant; lambinv: 1/lambda.
 // Three passes: the (patch a, neighbour) pairs in reach are listed first (branch-free), so the
-// vector evaluations that follow have no unpredictable branch between them and overlap.
+// vector evaluations that follow have no unpredictable branch between them and overlap (a
+// branch per patch and neighbour was measured 24 % slower on AVX2).
 template <int STYLE, bool SOFT, bool EFLAG>
 TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, ForceBlock *__restrict forces,
                                         int ib0, int ib1, const ReachTerms *__restrict reach, int nreach,
@@ -145,8 +179,8 @@ TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, For
         const double dx = ax - pb.x[l], dy = ay - pb.y[l], dz = az - pb.z[l];
         const double r2 = dx * dx + dy * dy + dz * dz;
         double e;
-        const double s = patch_kernel<STYLE, SOFT>(r2, t.eps2, kqa * pb.q[l], t.shift, lambinv, e);
-        const bool inside = r2 < t.rc2;
+        const double s = patch_kernel<STYLE, SOFT>(r2, t.law->eps2, kqa * pb.q[l], t.law->shift, lambinv, e);
+        const bool inside = r2 < t.law->rc2;
         const double f = inside ? s : 0.0;
         const double gx = f * dx, gy = f * dy, gz = f * dz;
         fa.x[l] += gx;
@@ -255,45 +289,19 @@ __attribute__((target("avx512f"))) inline void vector_law(typename V::reg r2, ty
   e = V::mul(kq, V::fmadd(V::sub(r, V::set1(shift.rc)), fc, V::sub(sinv, V::set1(shift.uc))));
 }
 
-// pass 1 of the AVX-512 kernel for a grain of at most 64 patches (8 blocks): for each neighbour r,
-// the mask of i's patches within its reach (bit a: patch a), 8 patches per vector op; zeroes acc.
-// Unused lanes are far: never in reach. (The same pairs as list_work, found without its scalar loop.)
-constexpr int MASK_BLOCKS = 64 / LANES;
-__attribute__((target("avx512f"))) inline void reach_masks(const PatchBlock *__restrict blocks, int ib0, int ib1,
-                                                           const ReachTerms *__restrict reach, int nreach,
-                                                           std::uint64_t *__restrict masks, ForceBlock *__restrict acc)
-{
-  for (int a = 0; a < (ib1 - ib0) * LANES; a++) acc[a] = ForceBlock{};
-  for (int r = 0; r < nreach; r++) {
-    const __m512d cx = _mm512_set1_pd(reach[r].cx), cy = _mm512_set1_pd(reach[r].cy),
-                  cz = _mm512_set1_pd(reach[r].cz), reach2 = _mm512_set1_pd(reach[r].reach2);
-    std::uint64_t m = 0;
-    for (int A = ib0; A < ib1; A++) {
-      const PatchBlock &pa = blocks[A];
-      const __m512d dx = _mm512_sub_pd(_mm512_load_pd(pa.x), cx), dy = _mm512_sub_pd(_mm512_load_pd(pa.y), cy),
-                    dz = _mm512_sub_pd(_mm512_load_pd(pa.z), cz);
-      const __m512d d2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-      m |= static_cast<std::uint64_t>(_mm512_cmp_pd_mask(d2, reach2, _CMP_LE_OQ)) << (LANES * (A - ib0));
-    }
-    masks[r] = m;
-  }
-}
-
-// pass 2: the forces between patch a of grain i and the patches of one neighbour (terms t), 8 of
-// j's patches per vector; a's force accumulates lane by lane in acc[a], with EFLAG the energy in
-// *epair_r
+// one row of the AVX-512 kernel: patch la of block pa (kq: its ke q) against the blocks of one
+// neighbour (terms t), 8 of j's patches per vector; the force on la adds up lane by lane in fa,
+// with EFLAG the row's energy in *epair_r
 template <int STYLE, bool SOFT, bool EFLAG>
 __attribute__((target("avx512f"))) inline void row_forces_avx512(const PatchBlock *__restrict blocks,
-                                                                 ForceBlock *__restrict forces, int ib0, int a,
-                                                                 const ReachTerms &t, double ke,
-                                                                 ForceBlock *__restrict acc, double *epair_r)
+                                                                 ForceBlock *__restrict forces, const PatchBlock &pa,
+                                                                 int la, double kq, const ReachTerms &t,
+                                                                 ForceBlock &fa, double *epair_r)
 {
-  const PatchBlock &pa = blocks[ib0 + a / LANES];
-  const int la = a % LANES;
+  const PairLaw &law = *t.law;
   const __m512d ax = _mm512_set1_pd(pa.x[la]), ay = _mm512_set1_pd(pa.y[la]), az = _mm512_set1_pd(pa.z[la]);
-  const __m512d kqa = _mm512_set1_pd(ke * pa.q[la]);
-  const __m512d rc2 = _mm512_set1_pd(t.rc2), eps2 = _mm512_set1_pd(t.eps2);
-  ForceBlock &fa = acc[a];
+  const __m512d kqa = _mm512_set1_pd(kq);
+  const __m512d rc2 = _mm512_set1_pd(law.rc2), eps2 = _mm512_set1_pd(law.eps2);
   __m512d fax = _mm512_load_pd(fa.x), fay = _mm512_load_pd(fa.y), faz = _mm512_load_pd(fa.z);
   __m512d el = _mm512_setzero_pd();
   for (int B = t.b0; B < t.b1; B++) {
@@ -305,7 +313,7 @@ __attribute__((target("avx512f"))) inline void row_forces_avx512(const PatchBloc
     const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
     const __mmask8 inside = _mm512_cmp_pd_mask(r2, rc2, _CMP_LT_OQ);
     __m512d fs, e;
-    vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(kqa, _mm512_load_pd(pb.q)), t.shift, fs, e);
+    vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(kqa, _mm512_load_pd(pb.q)), law.shift, fs, e);
     const __m512d f = _mm512_maskz_mov_pd(inside, fs);
     const __m512d gx = _mm512_mul_pd(f, dx), gy = _mm512_mul_pd(f, dy), gz = _mm512_mul_pd(f, dz);
     fax = _mm512_add_pd(fax, gx);
@@ -330,31 +338,34 @@ __attribute__((target("avx512f"))) inline void row_forces_avx512(const PatchBloc
 
 // The same forces as grain_patch_forces for the hard and shifted cut-offs, with AVX-512
 // intrinsics and VecDouble::rsqrt in place of the square root and division (the divider's
-// throughput bounded the generic code). The rows run neighbour by neighbour, patch by patch:
-// every force and energy receives its terms in the same order as in list_work's order, so the
-// sums are the same to the last bit. The caller checks the CPU (__builtin_cpu_supports("avx512f")).
+// throughput bounded the generic code). The patches of a block of i in reach of a neighbour are
+// found as one mask (8 patches per vector operation), and the rows run in the generic code's
+// order, so every force and energy receives its terms in the same order. The caller checks the
+// CPU (__builtin_cpu_supports("avx512f")).
 template <int STYLE, bool SOFT, bool EFLAG>
 __attribute__((target("avx512f"))) void grain_patch_forces_avx512(
     const PatchBlock *__restrict blocks, ForceBlock *__restrict forces, int ib0, int ib1,
-    const ReachTerms *__restrict reach, int nreach, double ke, double, double *__restrict epair,
-    KernelScratch &scratch)
+    const ReachTerms *__restrict reach, int nreach, double ke, double, double *__restrict epair, KernelScratch &)
 {
   static_assert(STYLE == CUT_HARD || STYLE == CUT_SHIFTED, "yukawa: generic code only");
-  ForceBlock *__restrict acc = scratch.acc.data();
-  if (ib1 - ib0 <= MASK_BLOCKS) {
-    std::uint64_t *__restrict masks = scratch.masks.data();
-    reach_masks(blocks, ib0, ib1, reach, nreach, masks, acc);
-    for (int r = 0; r < nreach; r++)
-      for (std::uint64_t m = masks[r]; m; m &= m - 1)
-        row_forces_avx512<STYLE, SOFT, EFLAG>(blocks, forces, ib0, __builtin_ctzll(m), reach[r], ke, acc, epair + r);
-  } else {
-    KernelScratch::Work *__restrict work = scratch.work.data();
-    const int nw = list_work(blocks, ib0, ib1, reach, nreach, work, acc);
-    for (int w = 0; w < nw; w++)
-      row_forces_avx512<STYLE, SOFT, EFLAG>(blocks, forces, ib0, work[w].a, reach[work[w].r], ke, acc,
-                                            epair + work[w].r);
+  for (int A = ib0; A < ib1; A++) {
+    const PatchBlock &pa = blocks[A];
+    const __m512d ax = _mm512_load_pd(pa.x), ay = _mm512_load_pd(pa.y), az = _mm512_load_pd(pa.z);
+    ForceBlock acc[LANES];
+    for (int la = 0; la < LANES; la++) acc[la] = ForceBlock{};
+    for (int r = 0; r < nreach; r++) {
+      const ReachTerms &t = reach[r];
+      const __m512d ex = _mm512_sub_pd(ax, _mm512_set1_pd(t.cx)), ey = _mm512_sub_pd(ay, _mm512_set1_pd(t.cy)),
+                    ez = _mm512_sub_pd(az, _mm512_set1_pd(t.cz));
+      const __m512d d2 = _mm512_fmadd_pd(ez, ez, _mm512_fmadd_pd(ey, ey, _mm512_mul_pd(ex, ex)));
+      // which of the block's patches reach j (unused lanes are far: never)
+      for (unsigned m = _mm512_cmp_pd_mask(d2, _mm512_set1_pd(t.law->reach2), _CMP_LE_OQ); m; m &= m - 1) {
+        const int la = __builtin_ctz(m);
+        row_forces_avx512<STYLE, SOFT, EFLAG>(blocks, forces, pa, la, ke * pa.q[la], t, acc[la], epair + r);
+      }
+    }
+    add_patch_sums(acc, forces[A]);
   }
-  add_row_forces(forces, ib0, ib1, acc);
 }
 #endif
 

@@ -67,8 +67,9 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx2,fma"))) void grain_patch_f
     const float dcx = static_cast<float>(t.cx - xi[0]), dcy = static_cast<float>(t.cy - xi[1]),
                 dcz = static_cast<float>(t.cz - xi[2]);
     const __m256 cx8 = _mm256_set1_ps(dcx), cy8 = _mm256_set1_ps(dcy), cz8 = _mm256_set1_ps(dcz);
-    const __m256 reach2 = _mm256_set1_ps(static_cast<float>(t.reach2));
-    const __m512 rc2 = _mm512_set1_ps(static_cast<float>(t.rc2)), eps2 = _mm512_set1_ps(static_cast<float>(t.eps2));
+    const PairLaw &law = *t.law;
+    const __m256 reach2 = _mm256_set1_ps(static_cast<float>(law.reach2));
+    const __m512 rc2 = _mm512_set1_ps(static_cast<float>(law.rc2)), eps2 = _mm512_set1_ps(static_cast<float>(law.eps2));
     __m512 el = _mm512_setzero_ps();
     for (int B = t.b0; B < t.b1; B++) {
       const PatchBlockF &pb = blocks[B];
@@ -103,7 +104,7 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx2,fma"))) void grain_patch_f
           const __m512 r2 = _mm512_fmadd_ps(dz, dz, _mm512_fmadd_ps(dy, dy, _mm512_mul_ps(dx, dx)));
           const __mmask16 inside = _mm512_mask_cmp_ps_mask(half, r2, rc2, _CMP_LT_OQ);
           __m512 fs, e;
-          vector_law<VecFloat, STYLE, SOFT>(r2, eps2, _mm512_mul_ps(_mm512_permutexvar_ps(idx, aq), bq), t.shift,
+          vector_law<VecFloat, STYLE, SOFT>(r2, eps2, _mm512_mul_ps(_mm512_permutexvar_ps(idx, aq), bq), law.shift,
                                             fs, e);
           const __m512 f = _mm512_maskz_mov_ps(inside, fs);
           const __m512 gx = _mm512_mul_ps(f, dx), gy = _mm512_mul_ps(f, dy), gz = _mm512_mul_ps(f, dz);

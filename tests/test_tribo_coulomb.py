@@ -264,8 +264,8 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     ("hard", "rcut/diameter 1.0", "on", "auto", 72)])
 def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel,
                                                npatch2):
-    """Mixed 8- and 16-patch grains (one and two blocks of the vectorised kernel; 72 patches: more
-    than the AVX-512 kernel's reach masks hold, its listed path), both kernel
+    """Mixed 8- and 16-patch grains (one and two blocks of the vectorised kernel; 72 patches: nine
+    blocks, which the AVX-512 kernel takes one at a time against all neighbours), both kernel
     paths: `auto` is the AVX-512 code where the CPU has it, `generic` the portable one; and the
     mixed-precision kernel (`precision mixed`) within its stated tolerance
     (docs/pair_coul_patch.md, "Precision": MIXED_TOLERANCE of the largest force and torque)."""
