@@ -289,58 +289,68 @@ __attribute__((target("avx512f"))) inline void vector_law(typename V::reg r2, ty
   e = V::mul(kq, V::fmadd(V::sub(r, V::set1(shift.rc)), fc, V::sub(sinv, V::set1(shift.uc))));
 }
 
-// one row of the AVX-512 kernel: patch la of block pa (kq: its ke q) against the blocks of one
-// neighbour (terms t), 8 of j's patches per vector; the force on la adds up lane by lane in fa,
-// with EFLAG the row's energy in *epair_r
+// the rows of the AVX-512 kernel for one neighbour (terms t): the patches la of block pa in
+// in_reach (kq[la]: their ke q) against each block of the neighbour, 8 of its patches per vector.
+// The force on la adds up lane by lane in acc[la]; that on the block's patches in registers, from
+// and back to forces[] once per block (the same sums, term by term, as one read-modify-write per
+// row); with EFLAG each row's energy is added to *epair_r
 template <int STYLE, bool SOFT, bool EFLAG>
-__attribute__((target("avx512f"))) inline void row_forces_avx512(const PatchBlock *__restrict blocks,
-                                                                 ForceBlock *__restrict forces, const PatchBlock &pa,
-                                                                 int la, double kq, const ReachTerms &t,
-                                                                 ForceBlock &fa, double *epair_r)
+__attribute__((target("avx512f"))) inline void neighbour_rows_avx512(const PatchBlock *__restrict blocks,
+                                                                     ForceBlock *__restrict forces,
+                                                                     const PatchBlock &pa, unsigned in_reach,
+                                                                     const double *kq, const ReachTerms &t,
+                                                                     ForceBlock *__restrict acc, double *epair_r)
 {
   const PairLaw &law = *t.law;
-  const __m512d ax = _mm512_set1_pd(pa.x[la]), ay = _mm512_set1_pd(pa.y[la]), az = _mm512_set1_pd(pa.z[la]);
-  const __m512d kqa = _mm512_set1_pd(kq);
   const __m512d rc2 = _mm512_set1_pd(law.rc2), eps2 = _mm512_set1_pd(law.eps2);
-  __m512d fax = _mm512_load_pd(fa.x), fay = _mm512_load_pd(fa.y), faz = _mm512_load_pd(fa.z);
-  __m512d el = _mm512_setzero_pd();
+  __m512d el[LANES];
+  if (EFLAG)
+    for (int la = 0; la < LANES; la++) el[la] = _mm512_setzero_pd();
   for (int B = t.b0; B < t.b1; B++) {
     const PatchBlock &pb = blocks[B];
+    const __m512d bx = _mm512_load_pd(pb.x), by = _mm512_load_pd(pb.y), bz = _mm512_load_pd(pb.z);
+    const __m512d bq = _mm512_load_pd(pb.q);
     ForceBlock &fb = forces[B];
-    const __m512d dx = _mm512_sub_pd(ax, _mm512_load_pd(pb.x));
-    const __m512d dy = _mm512_sub_pd(ay, _mm512_load_pd(pb.y));
-    const __m512d dz = _mm512_sub_pd(az, _mm512_load_pd(pb.z));
-    const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-    const __mmask8 inside = _mm512_cmp_pd_mask(r2, rc2, _CMP_LT_OQ);
-    __m512d fs, e;
-    vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(kqa, _mm512_load_pd(pb.q)), law.shift, fs, e);
-    const __m512d f = _mm512_maskz_mov_pd(inside, fs);
-    const __m512d gx = _mm512_mul_pd(f, dx), gy = _mm512_mul_pd(f, dy), gz = _mm512_mul_pd(f, dz);
-    fax = _mm512_add_pd(fax, gx);
-    fay = _mm512_add_pd(fay, gy);
-    faz = _mm512_add_pd(faz, gz);
-    _mm512_store_pd(fb.x, _mm512_sub_pd(_mm512_load_pd(fb.x), gx));
-    _mm512_store_pd(fb.y, _mm512_sub_pd(_mm512_load_pd(fb.y), gy));
-    _mm512_store_pd(fb.z, _mm512_sub_pd(_mm512_load_pd(fb.z), gz));
-    if (EFLAG) el = _mm512_add_pd(el, _mm512_maskz_mov_pd(inside, e));
+    __m512d fbx = _mm512_load_pd(fb.x), fby = _mm512_load_pd(fb.y), fbz = _mm512_load_pd(fb.z);
+    for (unsigned m = in_reach; m; m &= m - 1) {
+      const int la = __builtin_ctz(m);
+      const __m512d dx = _mm512_sub_pd(_mm512_set1_pd(pa.x[la]), bx);
+      const __m512d dy = _mm512_sub_pd(_mm512_set1_pd(pa.y[la]), by);
+      const __m512d dz = _mm512_sub_pd(_mm512_set1_pd(pa.z[la]), bz);
+      const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
+      const __mmask8 inside = _mm512_cmp_pd_mask(r2, rc2, _CMP_LT_OQ);
+      __m512d fs, e;
+      vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(_mm512_set1_pd(kq[la]), bq), law.shift, fs, e);
+      const __m512d f = _mm512_maskz_mov_pd(inside, fs);
+      const __m512d gx = _mm512_mul_pd(f, dx), gy = _mm512_mul_pd(f, dy), gz = _mm512_mul_pd(f, dz);
+      fbx = _mm512_sub_pd(fbx, gx);
+      fby = _mm512_sub_pd(fby, gy);
+      fbz = _mm512_sub_pd(fbz, gz);
+      ForceBlock &fa = acc[la];
+      _mm512_store_pd(fa.x, _mm512_add_pd(_mm512_load_pd(fa.x), gx));
+      _mm512_store_pd(fa.y, _mm512_add_pd(_mm512_load_pd(fa.y), gy));
+      _mm512_store_pd(fa.z, _mm512_add_pd(_mm512_load_pd(fa.z), gz));
+      if (EFLAG) el[la] = _mm512_add_pd(el[la], _mm512_maskz_mov_pd(inside, e));
+    }
+    _mm512_store_pd(fb.x, fbx);
+    _mm512_store_pd(fb.y, fby);
+    _mm512_store_pd(fb.z, fbz);
   }
-  _mm512_store_pd(fa.x, fax);
-  _mm512_store_pd(fa.y, fay);
-  _mm512_store_pd(fa.z, faz);
-  if (EFLAG) {
-    alignas(64) double lanes[LANES];
-    _mm512_store_pd(lanes, el);
-    double sum = 0.0;
-    for (int l = 0; l < LANES; l++) sum += lanes[l];
-    *epair_r += sum;
-  }
+  if (EFLAG)
+    for (unsigned m = in_reach; m; m &= m - 1) {
+      alignas(64) double lanes[LANES];
+      _mm512_store_pd(lanes, el[__builtin_ctz(m)]);
+      double sum = 0.0;
+      for (int l = 0; l < LANES; l++) sum += lanes[l];
+      *epair_r += sum;
+    }
 }
 
 // The same forces as grain_patch_forces for the hard and shifted cut-offs, with AVX-512
 // intrinsics and VecDouble::rsqrt in place of the square root and division (the divider's
 // throughput bounded the generic code). The patches of a block of i in reach of a neighbour are
-// found as one mask (8 patches per vector operation), and the rows run in the generic code's
-// order, so every force and energy receives its terms in the same order. The caller checks the
+// found as one mask (8 patches per vector operation), and every force and energy receives its
+// terms in the generic code's order. The caller checks the
 // CPU (__builtin_cpu_supports("avx512f")).
 template <int STYLE, bool SOFT, bool EFLAG>
 __attribute__((target("avx512f"))) void grain_patch_forces_avx512(
@@ -353,16 +363,16 @@ __attribute__((target("avx512f"))) void grain_patch_forces_avx512(
     const __m512d ax = _mm512_load_pd(pa.x), ay = _mm512_load_pd(pa.y), az = _mm512_load_pd(pa.z);
     ForceBlock acc[LANES];
     for (int la = 0; la < LANES; la++) acc[la] = ForceBlock{};
+    alignas(64) double kq[LANES];
+    _mm512_store_pd(kq, _mm512_mul_pd(_mm512_set1_pd(ke), _mm512_load_pd(pa.q)));
     for (int r = 0; r < nreach; r++) {
       const ReachTerms &t = reach[r];
       const __m512d ex = _mm512_sub_pd(ax, _mm512_set1_pd(t.cx)), ey = _mm512_sub_pd(ay, _mm512_set1_pd(t.cy)),
                     ez = _mm512_sub_pd(az, _mm512_set1_pd(t.cz));
       const __m512d d2 = _mm512_fmadd_pd(ez, ez, _mm512_fmadd_pd(ey, ey, _mm512_mul_pd(ex, ex)));
       // which of the block's patches reach j (unused lanes are far: never)
-      for (unsigned m = _mm512_cmp_pd_mask(d2, _mm512_set1_pd(t.law->reach2), _CMP_LE_OQ); m; m &= m - 1) {
-        const int la = __builtin_ctz(m);
-        row_forces_avx512<STYLE, SOFT, EFLAG>(blocks, forces, pa, la, ke * pa.q[la], t, acc[la], epair + r);
-      }
+      const unsigned in_reach = _mm512_cmp_pd_mask(d2, _mm512_set1_pd(t.law->reach2), _CMP_LE_OQ);
+      if (in_reach) neighbour_rows_avx512<STYLE, SOFT, EFLAG>(blocks, forces, pa, in_reach, kq, t, acc, epair + r);
     }
     add_patch_sums(acc, forces[A]);
   }
