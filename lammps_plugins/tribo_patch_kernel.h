@@ -322,14 +322,13 @@ __attribute__((target("avx512f"))) inline void neighbour_rows_avx512(const Patch
       __m512d fs, e;
       vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(_mm512_set1_pd(kq[la]), bq), law.shift, fs, e);
       const __m512d f = _mm512_maskz_mov_pd(inside, fs);
-      const __m512d gx = _mm512_mul_pd(f, dx), gy = _mm512_mul_pd(f, dy), gz = _mm512_mul_pd(f, dz);
-      fbx = _mm512_sub_pd(fbx, gx);
-      fby = _mm512_sub_pd(fby, gy);
-      fbz = _mm512_sub_pd(fbz, gz);
+      fbx = _mm512_fnmadd_pd(f, dx, fbx);
+      fby = _mm512_fnmadd_pd(f, dy, fby);
+      fbz = _mm512_fnmadd_pd(f, dz, fbz);
       ForceBlock &fa = acc[la];
-      _mm512_store_pd(fa.x, _mm512_add_pd(_mm512_load_pd(fa.x), gx));
-      _mm512_store_pd(fa.y, _mm512_add_pd(_mm512_load_pd(fa.y), gy));
-      _mm512_store_pd(fa.z, _mm512_add_pd(_mm512_load_pd(fa.z), gz));
+      _mm512_store_pd(fa.x, _mm512_fmadd_pd(f, dx, _mm512_load_pd(fa.x)));
+      _mm512_store_pd(fa.y, _mm512_fmadd_pd(f, dy, _mm512_load_pd(fa.y)));
+      _mm512_store_pd(fa.z, _mm512_fmadd_pd(f, dz, _mm512_load_pd(fa.z)));
       if (EFLAG) el[la] = _mm512_add_pd(el[la], _mm512_maskz_mov_pd(inside, e));
     }
     _mm512_store_pd(fb.x, fbx);
