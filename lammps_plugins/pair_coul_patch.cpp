@@ -174,11 +174,12 @@ void PairCoulPatch::init_style()
   // (tests compare both)
 #if TRIBODEM_AVX512_PATH
   const char *generic = std::getenv("TRIBODEM_GENERIC_KERNEL");
-  use_avx512 = __builtin_cpu_supports("avx512f") && !(generic && generic[0] == '1');
+  use_avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+               __builtin_cpu_supports("avx512dq") && !(generic && generic[0] == '1');
   // the mixed kernel is AVX-512 code for the hard and shifted laws; elsewhere the double kernel
   bool vector_law = false;
   with_law(coulomb.law, [&](auto law) { vector_law = LawOf<decltype(law)::value>::type::vector; });
-  use_mixed = mixed && use_avx512 && __builtin_cpu_supports("avx512dq") && vector_law;
+  use_mixed = mixed && use_avx512 && vector_law;
 #else
   use_avx512 = false;
   use_mixed = false;
@@ -413,10 +414,8 @@ double PairCoulPatch::loop_grains_mixed(int newton_pair)
       if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
       const int nreach = reach_of(i);
       if (nreach == 0) continue;
-      const size_t nacc = static_cast<size_t>(bstart[i + 1] - bstart[i]) * LANES;
-      if (acc_f.size() < nacc) acc_f.resize(nacc);
       grain_forces(blocks_f.data(), fblocks.data(), bstart[i], bstart[i + 1], x[i], reach.data(), nreach,
-                   kernel.ke, epair.data(), acc_f.data());
+                   kernel.ke, epair.data());
       if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
     }
   }

@@ -68,7 +68,6 @@ class PairCoulPatch : public Pair {
   bool mixed;         // keyword precision: mixed (float32 lanes, tribo_patch_kernel_mixed.h) or double
   bool use_mixed;     // mixed asked for and possible here (init_style())
   std::vector<TriboDEM::PatchBlockF> blocks_f;    // the same patches as offsets from their centres
-  std::vector<TriboDEM::LaneForceF> acc_f;
   std::vector<TriboDEM::ReachTerms> reach;    // neighbours of one grain within reach
   std::vector<TriboDEM::PairLaw> laws;        // their pair terms (reach[].law)
   std::vector<double> epair;                  // their pair energies

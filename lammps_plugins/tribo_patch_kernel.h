@@ -39,6 +39,9 @@
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(TRIBODEM_NO_CLONES)
 #define TRIBODEM_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #define TRIBODEM_AVX512_PATH 1
+// the AVX-512 code: its 512-bit operations, and 256-bit ones with masks (the mixed kernel); the
+// caller checks the CPU for the three AVX-512 parts (pair_coul_patch.cpp; they imply AVX2 and FMA)
+#define TRIBODEM_AVX512 __attribute__((target("avx512f,avx512vl,avx512dq,avx2,fma")))
 #include <immintrin.h>
 #else
 #define TRIBODEM_AVX512_PATH 0
@@ -202,30 +205,30 @@ TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, For
 }
 
 #if TRIBODEM_AVX512_PATH
-// The AVX-512 operations the vector laws need, for one register type: double (8 lanes, the double
-// kernel) and float (16 lanes, the mixed kernel, tribo_patch_kernel_mixed.h), so that each law is
-// written once for both (vector_law below).
+// The AVX-512 operations the vector laws need, for one register type: double (8 lanes of 512 bits,
+// the double kernel) and float (8 lanes of 256 bits, the mixed kernel, tribo_patch_kernel_mixed.h),
+// so that each law is written once for both (vector_law below).
 struct VecDouble {
   using reg = __m512d;
   using mask = __mmask16;    // (8 lanes used)
-  static inline __attribute__((target("avx512f"))) reg set1(double v) { return _mm512_set1_pd(v); }
-  static inline __attribute__((target("avx512f"))) reg zero() { return _mm512_setzero_pd(); }
-  static inline __attribute__((target("avx512f"))) reg add(reg a, reg b) { return _mm512_add_pd(a, b); }
-  static inline __attribute__((target("avx512f"))) reg sub(reg a, reg b) { return _mm512_sub_pd(a, b); }
-  static inline __attribute__((target("avx512f"))) reg mul(reg a, reg b) { return _mm512_mul_pd(a, b); }
+  static inline TRIBODEM_AVX512 reg set1(double v) { return _mm512_set1_pd(v); }
+  static inline TRIBODEM_AVX512 reg zero() { return _mm512_setzero_pd(); }
+  static inline TRIBODEM_AVX512 reg add(reg a, reg b) { return _mm512_add_pd(a, b); }
+  static inline TRIBODEM_AVX512 reg sub(reg a, reg b) { return _mm512_sub_pd(a, b); }
+  static inline TRIBODEM_AVX512 reg mul(reg a, reg b) { return _mm512_mul_pd(a, b); }
   // a b + c and c - a b
-  static inline __attribute__((target("avx512f"))) reg fmadd(reg a, reg b, reg c) { return _mm512_fmadd_pd(a, b, c); }
-  static inline __attribute__((target("avx512f"))) reg fnmadd(reg a, reg b, reg c) { return _mm512_fnmadd_pd(a, b, c); }
-  static inline __attribute__((target("avx512f"))) mask positive(reg a)
+  static inline TRIBODEM_AVX512 reg fmadd(reg a, reg b, reg c) { return _mm512_fmadd_pd(a, b, c); }
+  static inline TRIBODEM_AVX512 reg fnmadd(reg a, reg b, reg c) { return _mm512_fnmadd_pd(a, b, c); }
+  static inline TRIBODEM_AVX512 mask positive(reg a)
   {
     return _mm512_cmp_pd_mask(a, _mm512_setzero_pd(), _CMP_GT_OQ);
   }
-  static inline __attribute__((target("avx512f"))) reg maskz(mask m, reg a)
+  static inline TRIBODEM_AVX512 reg maskz(mask m, reg a)
   {
     return _mm512_maskz_mov_pd(static_cast<__mmask8>(m), a);
   }
   // 1/sqrt(s2) without the divider: 14-bit estimate and two Newton steps (relative error ~1e-16)
-  static inline __attribute__((target("avx512f"))) reg rsqrt(reg s2)
+  static inline TRIBODEM_AVX512 reg rsqrt(reg s2)
   {
     const reg hs = mul(set1(0.5), s2), three_halves = set1(1.5);
     reg y = _mm512_maskz_rsqrt14_pd(0xFF, s2);    // (the unmasked form warns in GCC 12)
@@ -234,25 +237,22 @@ struct VecDouble {
   }
 };
 
-struct VecFloat {
-  using reg = __m512;
-  using mask = __mmask16;
-  static inline __attribute__((target("avx512f"))) reg set1(double v) { return _mm512_set1_ps(static_cast<float>(v)); }
-  static inline __attribute__((target("avx512f"))) reg zero() { return _mm512_setzero_ps(); }
-  static inline __attribute__((target("avx512f"))) reg add(reg a, reg b) { return _mm512_add_ps(a, b); }
-  static inline __attribute__((target("avx512f"))) reg sub(reg a, reg b) { return _mm512_sub_ps(a, b); }
-  static inline __attribute__((target("avx512f"))) reg mul(reg a, reg b) { return _mm512_mul_ps(a, b); }
-  static inline __attribute__((target("avx512f"))) reg fmadd(reg a, reg b, reg c) { return _mm512_fmadd_ps(a, b, c); }
-  static inline __attribute__((target("avx512f"))) reg fnmadd(reg a, reg b, reg c) { return _mm512_fnmadd_ps(a, b, c); }
-  static inline __attribute__((target("avx512f"))) mask positive(reg a)
-  {
-    return _mm512_cmp_ps_mask(a, _mm512_setzero_ps(), _CMP_GT_OQ);
-  }
-  static inline __attribute__((target("avx512f"))) reg maskz(mask m, reg a) { return _mm512_maskz_mov_ps(m, a); }
+struct VecFloat8 {
+  using reg = __m256;
+  using mask = __mmask8;
+  static inline TRIBODEM_AVX512 reg set1(double v) { return _mm256_set1_ps(static_cast<float>(v)); }
+  static inline TRIBODEM_AVX512 reg zero() { return _mm256_setzero_ps(); }
+  static inline TRIBODEM_AVX512 reg add(reg a, reg b) { return _mm256_add_ps(a, b); }
+  static inline TRIBODEM_AVX512 reg sub(reg a, reg b) { return _mm256_sub_ps(a, b); }
+  static inline TRIBODEM_AVX512 reg mul(reg a, reg b) { return _mm256_mul_ps(a, b); }
+  static inline TRIBODEM_AVX512 reg fmadd(reg a, reg b, reg c) { return _mm256_fmadd_ps(a, b, c); }
+  static inline TRIBODEM_AVX512 reg fnmadd(reg a, reg b, reg c) { return _mm256_fnmadd_ps(a, b, c); }
+  static inline TRIBODEM_AVX512 mask positive(reg a) { return _mm256_cmp_ps_mask(a, _mm256_setzero_ps(), _CMP_GT_OQ); }
+  static inline TRIBODEM_AVX512 reg maskz(mask m, reg a) { return _mm256_maskz_mov_ps(m, a); }
   // 1/sqrt(s2) in float32: 14-bit estimate and one Newton step (relative error ~6e-9)
-  static inline __attribute__((target("avx512f"))) reg rsqrt(reg s2)
+  static inline TRIBODEM_AVX512 reg rsqrt(reg s2)
   {
-    const reg y = _mm512_rsqrt14_ps(s2);
+    const reg y = _mm256_rsqrt14_ps(s2);
     return mul(y, fnmadd(mul(set1(0.5), s2), mul(y, y), set1(1.5)));
   }
 };
@@ -261,7 +261,7 @@ struct VecFloat {
 // the force per unit separation fs (F = fs d) and the energy e, lanes outside the cut-off
 // included (the caller masks them). shift: the grain pair's shifted-force terms.
 template <class V, int STYLE, bool SOFT>
-__attribute__((target("avx512f"))) inline void vector_law(typename V::reg r2, typename V::reg eps2,
+TRIBODEM_AVX512 inline void vector_law(typename V::reg r2, typename V::reg eps2,
                                                           typename V::reg kq, const ShiftTerms &shift,
                                                           typename V::reg &fs, typename V::reg &e)
 {
@@ -295,7 +295,7 @@ __attribute__((target("avx512f"))) inline void vector_law(typename V::reg r2, ty
 // and back to forces[] once per block (the same sums, term by term, as one read-modify-write per
 // row); with EFLAG each row's energy is added to *epair_r
 template <int STYLE, bool SOFT, bool EFLAG>
-__attribute__((target("avx512f"))) inline void neighbour_rows_avx512(const PatchBlock *__restrict blocks,
+TRIBODEM_AVX512 inline void neighbour_rows_avx512(const PatchBlock *__restrict blocks,
                                                                      ForceBlock *__restrict forces,
                                                                      const PatchBlock &pa, unsigned in_reach,
                                                                      const double *kq, const ReachTerms &t,
@@ -350,9 +350,9 @@ __attribute__((target("avx512f"))) inline void neighbour_rows_avx512(const Patch
 // throughput bounded the generic code). The patches of a block of i in reach of a neighbour are
 // found as one mask (8 patches per vector operation), and every force and energy receives its
 // terms in the generic code's order. The caller checks the
-// CPU (__builtin_cpu_supports("avx512f")).
+// CPU (__builtin_cpu_supports: avx512f, avx512vl, avx512dq).
 template <int STYLE, bool SOFT, bool EFLAG>
-__attribute__((target("avx512f"))) void grain_patch_forces_avx512(
+TRIBODEM_AVX512 void grain_patch_forces_avx512(
     const PatchBlock *__restrict blocks, ForceBlock *__restrict forces, int ib0, int ib1,
     const ReachTerms *__restrict reach, int nreach, double ke, double, double *__restrict epair, KernelScratch &)
 {
