@@ -204,15 +204,41 @@ def carry_over(report: dict, old: dict) -> None:
     over whole, from the run it was measured in, never recomputed from cases of two runs)."""
     cases = [case for case in old.get("cases", {}) if case not in report["cases"]]
     ratios = [key for key in old.get("ratios", {}) if key not in report["ratios"]]
+    # the old file's own record, without what this run measured again
+    previous = pruned(old.get("carried_over", {}), set(report["cases"]), set(report["ratios"]))
     report["cases"].update({case: old["cases"][case] for case in cases})
     report["ratios"].update({key: old["ratios"][key] for key in ratios})
-    previous = old.get("carried_over", {})
+    # what the old file had carried over itself (at any depth) keeps its own date
+    old_cases, old_ratios = carried_names(previous)
     report["carried_over"] = {
         "date": old.get("machine", {}).get("date"), "repeat": old.get("repeat"),
-        "cases": [c for c in cases if c not in previous.get("cases", [])],
-        "ratios": [k for k in ratios if k not in previous.get("ratios", [])],
-        # what the old file had carried over itself keeps its own date
+        "cases": [c for c in cases if c not in old_cases],
+        "ratios": [k for k in ratios if k not in old_ratios],
         **({"earlier": previous} if previous else {})}
+
+
+def pruned(carried: dict, cases: set, ratios: set) -> dict:
+    """A carried_over record and its earlier ones without the given cases and ratios."""
+    if not carried:
+        return {}
+    out = {**carried, "cases": [c for c in carried.get("cases", []) if c not in cases],
+           "ratios": [k for k in carried.get("ratios", []) if k not in ratios]}
+    earlier = pruned(carried.get("earlier", {}), cases, ratios)
+    if earlier:
+        out["earlier"] = earlier
+    else:
+        out.pop("earlier", None)
+    return out
+
+
+def carried_names(carried: dict) -> tuple[set, set]:
+    """Every case and ratio a carried_over record lists, its earlier records' included."""
+    cases, ratios = set(), set()
+    while carried:
+        cases |= set(carried.get("cases", []))
+        ratios |= set(carried.get("ratios", []))
+        carried = carried.get("earlier", {})
+    return cases, ratios
 
 
 def star_ratios(results: dict, rate) -> dict:

@@ -16,10 +16,11 @@
    "Cost"): the force on patch a of grain i adds up lane by lane of its
    partners' blocks (few terms each), the lanes are summed in order, and
    every patch force is kept per patch, so that a grain's force is the sum
-   of its own patches' forces in their order. Sums regrouped per grain pair
-   (in registers, or into i's force directly) were measured faster by
-   15-25 % but made runs differ between rank counts at the 1e-6 level
-   within a few hundred steps (docs/performance.md).
+   of its own patches' forces in their order. Regrouped sums (a grain
+   pair's forces on j's patches summed apart before they are added, or i's
+   share added to i directly) were measured 15-25 % faster but made runs
+   differ between rank counts at the 1e-6 level within a few hundred steps
+   (docs/performance.md).
 
    A patch a of grain i is paired with neighbour j only if it is within
    r_cut + R_j of j's centre: patches sit on the surface of j, so a patch
