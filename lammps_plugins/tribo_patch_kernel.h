@@ -210,8 +210,12 @@ TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, For
 // the double kernel) and float (8 lanes of 256 bits, the mixed kernel, tribo_patch_kernel_mixed.h),
 // so that each law is written once for both (vector_law below).
 struct VecDouble {
+  using scalar = double;
   using reg = __m512d;
   using mask = __mmask16;    // (8 lanes used)
+  static inline TRIBODEM_AVX512 reg load(const scalar *p) { return _mm512_load_pd(p); }
+  static inline TRIBODEM_AVX512 void store(scalar *p, reg a) { _mm512_store_pd(p, a); }
+  static inline TRIBODEM_AVX512 mask less(reg a, reg b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
   static inline TRIBODEM_AVX512 reg set1(double v) { return _mm512_set1_pd(v); }
   static inline TRIBODEM_AVX512 reg zero() { return _mm512_setzero_pd(); }
   static inline TRIBODEM_AVX512 reg add(reg a, reg b) { return _mm512_add_pd(a, b); }
@@ -239,8 +243,12 @@ struct VecDouble {
 };
 
 struct VecFloat8 {
+  using scalar = float;
   using reg = __m256;
   using mask = __mmask8;
+  static inline TRIBODEM_AVX512 reg load(const scalar *p) { return _mm256_load_ps(p); }
+  static inline TRIBODEM_AVX512 void store(scalar *p, reg a) { _mm256_store_ps(p, a); }
+  static inline TRIBODEM_AVX512 mask less(reg a, reg b) { return _mm256_cmp_ps_mask(a, b, _CMP_LT_OQ); }
   static inline TRIBODEM_AVX512 reg set1(double v) { return _mm256_set1_ps(static_cast<float>(v)); }
   static inline TRIBODEM_AVX512 reg zero() { return _mm256_setzero_ps(); }
   static inline TRIBODEM_AVX512 reg add(reg a, reg b) { return _mm256_add_ps(a, b); }
@@ -290,6 +298,34 @@ TRIBODEM_AVX512 inline void vector_law(typename V::reg r2, typename V::reg eps2,
   e = V::mul(kq, V::fmadd(V::sub(r, V::set1(shift.rc)), fc, V::sub(sinv, V::set1(shift.uc))));
 }
 
+// One row of the AVX-512 kernels: patch a (position ax, ay, az; kq = k_e q_a) against a block of j
+// (positions bx, by, bz, charges bq) in the lanes of V. The force on the block's patches is
+// subtracted from fbx, fby, fbz, the force on a added lane by lane to acc[0..2] (LANES values
+// each), with EFLAG the energies inside the cut-off added to el. For the double and the mixed kernel.
+template <class V, int STYLE, bool SOFT, bool EFLAG>
+TRIBODEM_AVX512 inline void patch_row(typename V::scalar ax, typename V::scalar ay, typename V::scalar az,
+                                      typename V::scalar kq, typename V::reg bx, typename V::reg by,
+                                      typename V::reg bz, typename V::reg bq, typename V::reg rc2,
+                                      typename V::reg eps2, const ShiftTerms &shift, typename V::reg &fbx,
+                                      typename V::reg &fby, typename V::reg &fbz, typename V::scalar *const (&acc)[3],
+                                      typename V::reg &el)
+{
+  using reg = typename V::reg;
+  const reg dx = V::sub(V::set1(ax), bx), dy = V::sub(V::set1(ay), by), dz = V::sub(V::set1(az), bz);
+  const reg r2 = V::fmadd(dz, dz, V::fmadd(dy, dy, V::mul(dx, dx)));
+  const typename V::mask inside = V::less(r2, rc2);
+  reg fs, e;
+  vector_law<V, STYLE, SOFT>(r2, eps2, V::mul(V::set1(kq), bq), shift, fs, e);
+  const reg f = V::maskz(inside, fs);
+  fbx = V::fnmadd(f, dx, fbx);
+  fby = V::fnmadd(f, dy, fby);
+  fbz = V::fnmadd(f, dz, fbz);
+  V::store(acc[0], V::fmadd(f, dx, V::load(acc[0])));
+  V::store(acc[1], V::fmadd(f, dy, V::load(acc[1])));
+  V::store(acc[2], V::fmadd(f, dz, V::load(acc[2])));
+  if (EFLAG) el = V::add(el, V::maskz(inside, e));
+}
+
 // the rows of the AVX-512 kernel for one neighbour (terms t): the patches la of block pa in
 // in_reach (kq[la]: their ke q) against each block of the neighbour, 8 of its patches per vector.
 // The force on la adds up lane by lane in acc[la]; that on the block's patches in registers, from
@@ -315,22 +351,9 @@ TRIBODEM_AVX512 inline void neighbour_rows_avx512(const PatchBlock *__restrict b
     __m512d fbx = _mm512_load_pd(fb.x), fby = _mm512_load_pd(fb.y), fbz = _mm512_load_pd(fb.z);
     for (unsigned m = in_reach; m; m &= m - 1) {
       const int la = __builtin_ctz(m);
-      const __m512d dx = _mm512_sub_pd(_mm512_set1_pd(pa.x[la]), bx);
-      const __m512d dy = _mm512_sub_pd(_mm512_set1_pd(pa.y[la]), by);
-      const __m512d dz = _mm512_sub_pd(_mm512_set1_pd(pa.z[la]), bz);
-      const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-      const __mmask8 inside = _mm512_cmp_pd_mask(r2, rc2, _CMP_LT_OQ);
-      __m512d fs, e;
-      vector_law<VecDouble, STYLE, SOFT>(r2, eps2, _mm512_mul_pd(_mm512_set1_pd(kq[la]), bq), law.shift, fs, e);
-      const __m512d f = _mm512_maskz_mov_pd(inside, fs);
-      fbx = _mm512_fnmadd_pd(f, dx, fbx);
-      fby = _mm512_fnmadd_pd(f, dy, fby);
-      fbz = _mm512_fnmadd_pd(f, dz, fbz);
-      ForceBlock &fa = acc[la];
-      _mm512_store_pd(fa.x, _mm512_fmadd_pd(f, dx, _mm512_load_pd(fa.x)));
-      _mm512_store_pd(fa.y, _mm512_fmadd_pd(f, dy, _mm512_load_pd(fa.y)));
-      _mm512_store_pd(fa.z, _mm512_fmadd_pd(f, dz, _mm512_load_pd(fa.z)));
-      if (EFLAG) el[la] = _mm512_add_pd(el[la], _mm512_maskz_mov_pd(inside, e));
+      double *const fa[3] = {acc[la].x, acc[la].y, acc[la].z};
+      patch_row<VecDouble, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx, by, bz, bq, rc2, eps2,
+                                               law.shift, fbx, fby, fbz, fa, el[la]);
     }
     _mm512_store_pd(fb.x, fbx);
     _mm512_store_pd(fb.y, fby);

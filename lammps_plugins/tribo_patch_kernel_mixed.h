@@ -79,22 +79,9 @@ TRIBODEM_AVX512 void grain_patch_forces_mixed(const PatchBlockF *__restrict bloc
         __m256 fbx = _mm256_setzero_ps(), fby = _mm256_setzero_ps(), fbz = _mm256_setzero_ps();
         for (unsigned m = in_reach; m; m &= m - 1) {
           const int la = __builtin_ctz(m);
-          const __m256 dx = _mm256_sub_ps(_mm256_set1_ps(pa.x[la]), bx);
-          const __m256 dy = _mm256_sub_ps(_mm256_set1_ps(pa.y[la]), by);
-          const __m256 dz = _mm256_sub_ps(_mm256_set1_ps(pa.z[la]), bz);
-          const __m256 r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
-          const __mmask8 inside = _mm256_cmp_ps_mask(r2, rc2, _CMP_LT_OQ);
-          __m256 fs, e;
-          vector_law<V, STYLE, SOFT>(r2, eps2, _mm256_mul_ps(_mm256_set1_ps(kq[la]), bq), law.shift, fs, e);
-          const __m256 f = _mm256_maskz_mov_ps(inside, fs);
-          fbx = _mm256_fnmadd_ps(f, dx, fbx);
-          fby = _mm256_fnmadd_ps(f, dy, fby);
-          fbz = _mm256_fnmadd_ps(f, dz, fbz);
-          LaneForceF &fa = acc[la];
-          _mm256_store_ps(fa.x, _mm256_fmadd_ps(f, dx, _mm256_load_ps(fa.x)));
-          _mm256_store_ps(fa.y, _mm256_fmadd_ps(f, dy, _mm256_load_ps(fa.y)));
-          _mm256_store_ps(fa.z, _mm256_fmadd_ps(f, dz, _mm256_load_ps(fa.z)));
-          if (EFLAG) el = _mm256_add_ps(el, _mm256_maskz_mov_ps(inside, e));
+          float *const fa[3] = {acc[la].x, acc[la].y, acc[la].z};
+          patch_row<V, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx, by, bz, bq, rc2, eps2, law.shift,
+                                           fbx, fby, fbz, fa, el);
         }
         ForceBlock &fb = forces[B];
         _mm512_store_pd(fb.x, _mm512_add_pd(_mm512_load_pd(fb.x), _mm512_cvtps_pd(fbx)));
