@@ -78,8 +78,9 @@ struct ReachTerms {
 };
 
 // the lane-by-lane forces acc[0..LANES-1] on the patches of a block, each summed over its lanes in
-// order, added to the patches' forces f
-inline void add_patch_sums(const ForceBlock *acc, ForceBlock &f)
+// order (in double), added to the patches' forces f; Acc: ForceBlock, or the mixed kernel's floats
+template <class Acc>
+inline void add_patch_sums(const Acc *acc, ForceBlock &f)
 {
   for (int la = 0; la < LANES; la++) {
     double sx = 0.0, sy = 0.0, sz = 0.0;

@@ -97,18 +97,7 @@ TRIBODEM_AVX512 void grain_patch_forces_mixed(const PatchBlockF *__restrict bloc
       }
     }
     // each patch of i: its lanes summed in double
-    ForceBlock &f = forces[A];
-    for (int la = 0; la < LANES; la++) {
-      double sx = 0.0, sy = 0.0, sz = 0.0;
-      for (int l = 0; l < LANES; l++) {
-        sx += acc[la].x[l];
-        sy += acc[la].y[l];
-        sz += acc[la].z[l];
-      }
-      f.x[la] += sx;
-      f.y[la] += sy;
-      f.z[la] += sz;
-    }
+    add_patch_sums(acc, forces[A]);
   }
 }
 #endif
