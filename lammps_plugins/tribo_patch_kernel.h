@@ -217,6 +217,7 @@ struct VecDouble {
   static inline TRIBODEM_AVX512 reg load(const scalar *p) { return _mm512_load_pd(p); }
   static inline TRIBODEM_AVX512 void store(scalar *p, reg a) { _mm512_store_pd(p, a); }
   static inline TRIBODEM_AVX512 mask less(reg a, reg b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
+  static inline TRIBODEM_AVX512 mask not_greater(reg a, reg b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
   static inline TRIBODEM_AVX512 reg set1(double v) { return _mm512_set1_pd(v); }
   static inline TRIBODEM_AVX512 reg zero() { return _mm512_setzero_pd(); }
   static inline TRIBODEM_AVX512 reg add(reg a, reg b) { return _mm512_add_pd(a, b); }
@@ -250,6 +251,7 @@ struct VecFloat8 {
   static inline TRIBODEM_AVX512 reg load(const scalar *p) { return _mm256_load_ps(p); }
   static inline TRIBODEM_AVX512 void store(scalar *p, reg a) { _mm256_store_ps(p, a); }
   static inline TRIBODEM_AVX512 mask less(reg a, reg b) { return _mm256_cmp_ps_mask(a, b, _CMP_LT_OQ); }
+  static inline TRIBODEM_AVX512 mask not_greater(reg a, reg b) { return _mm256_cmp_ps_mask(a, b, _CMP_LE_OQ); }
   static inline TRIBODEM_AVX512 reg set1(double v) { return _mm256_set1_ps(static_cast<float>(v)); }
   static inline TRIBODEM_AVX512 reg zero() { return _mm256_setzero_ps(); }
   static inline TRIBODEM_AVX512 reg add(reg a, reg b) { return _mm256_add_ps(a, b); }
@@ -297,6 +299,28 @@ TRIBODEM_AVX512 inline void vector_law(typename V::reg r2, typename V::reg eps2,
   const reg s3 = V::mul(sinv, V::mul(sinv, sinv));
   fs = V::mul(kq, V::fnmadd(fc, rinv, s3));
   e = V::mul(kq, V::fmadd(V::sub(r, V::set1(shift.rc)), fc, V::sub(sinv, V::set1(shift.uc))));
+}
+
+// which of a block's patches (ax, ay, az) lie within reach (reach2: its square) of a centre
+// (cx, cy, cz), one bit per lane; unused lanes are far: never. For the double and the mixed kernel.
+template <class V>
+TRIBODEM_AVX512 inline unsigned reach_mask(typename V::reg ax, typename V::reg ay, typename V::reg az,
+                                           typename V::reg cx, typename V::reg cy, typename V::reg cz,
+                                           typename V::reg reach2)
+{
+  const typename V::reg ex = V::sub(ax, cx), ey = V::sub(ay, cy), ez = V::sub(az, cz);
+  return V::not_greater(V::fmadd(ez, ez, V::fmadd(ey, ey, V::mul(ex, ex))), reach2);
+}
+
+// the sum of a vector's lanes, in double and in lane order
+template <class V>
+TRIBODEM_AVX512 inline double lane_sum(typename V::reg v)
+{
+  alignas(64) typename V::scalar lanes[LANES];
+  V::store(lanes, v);
+  double sum = 0.0;
+  for (int l = 0; l < LANES; l++) sum += lanes[l];
+  return sum;
 }
 
 // One row of the AVX-512 kernels: patch a (position ax, ay, az; kq = k_e q_a) against a block of j
@@ -361,13 +385,7 @@ TRIBODEM_AVX512 inline void neighbour_rows_avx512(const PatchBlock *__restrict b
     _mm512_store_pd(fb.z, fbz);
   }
   if (EFLAG)
-    for (unsigned m = in_reach; m; m &= m - 1) {
-      alignas(64) double lanes[LANES];
-      _mm512_store_pd(lanes, el[__builtin_ctz(m)]);
-      double sum = 0.0;
-      for (int l = 0; l < LANES; l++) sum += lanes[l];
-      *epair_r += sum;
-    }
+    for (unsigned m = in_reach; m; m &= m - 1) *epair_r += lane_sum<VecDouble>(el[__builtin_ctz(m)]);
 }
 
 // The same forces as grain_patch_forces for the hard and shifted cut-offs, with AVX-512
@@ -391,11 +409,8 @@ TRIBODEM_AVX512 void grain_patch_forces_avx512(
     _mm512_store_pd(kq, _mm512_mul_pd(_mm512_set1_pd(ke), _mm512_load_pd(pa.q)));
     for (int r = 0; r < nreach; r++) {
       const ReachTerms &t = reach[r];
-      const __m512d ex = _mm512_sub_pd(ax, _mm512_set1_pd(t.cx)), ey = _mm512_sub_pd(ay, _mm512_set1_pd(t.cy)),
-                    ez = _mm512_sub_pd(az, _mm512_set1_pd(t.cz));
-      const __m512d d2 = _mm512_fmadd_pd(ez, ez, _mm512_fmadd_pd(ey, ey, _mm512_mul_pd(ex, ex)));
-      // which of the block's patches reach j (unused lanes are far: never)
-      const unsigned in_reach = _mm512_cmp_pd_mask(d2, _mm512_set1_pd(t.law->reach2), _CMP_LE_OQ);
+      const unsigned in_reach = reach_mask<VecDouble>(ax, ay, az, _mm512_set1_pd(t.cx), _mm512_set1_pd(t.cy),
+                                                      _mm512_set1_pd(t.cz), _mm512_set1_pd(t.law->reach2));
       if (in_reach) neighbour_rows_avx512<STYLE, SOFT, EFLAG>(blocks, forces, pa, in_reach, kq, t, acc, epair + r);
     }
     add_patch_sums(acc, forces[A]);

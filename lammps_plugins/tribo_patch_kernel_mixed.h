@@ -63,10 +63,7 @@ TRIBODEM_AVX512 void grain_patch_forces_mixed(const PatchBlockF *__restrict bloc
       const PairLaw &law = *t.law;
       // j's centre relative to i's, in double, then rounded: the patch separations keep ~1e-7 R
       const __m256 cx = V::set1(t.cx - xi[0]), cy = V::set1(t.cy - xi[1]), cz = V::set1(t.cz - xi[2]);
-      const __m256 ex = _mm256_sub_ps(ax, cx), ey = _mm256_sub_ps(ay, cy), ez = _mm256_sub_ps(az, cz);
-      const __m256 d2 = _mm256_fmadd_ps(ez, ez, _mm256_fmadd_ps(ey, ey, _mm256_mul_ps(ex, ex)));
-      // which of the block's patches reach j (unused lanes are far: never)
-      const unsigned in_reach = _mm256_cmp_ps_mask(d2, V::set1(law.reach2), _CMP_LE_OQ);
+      const unsigned in_reach = reach_mask<V>(ax, ay, az, cx, cy, cz, V::set1(law.reach2));
       if (!in_reach) continue;
       const __m256 rc2 = V::set1(law.rc2), eps2 = V::set1(law.eps2);
       __m256 el = _mm256_setzero_ps();
@@ -88,13 +85,7 @@ TRIBODEM_AVX512 void grain_patch_forces_mixed(const PatchBlockF *__restrict bloc
         _mm512_store_pd(fb.y, _mm512_add_pd(_mm512_load_pd(fb.y), _mm512_cvtps_pd(fby)));
         _mm512_store_pd(fb.z, _mm512_add_pd(_mm512_load_pd(fb.z), _mm512_cvtps_pd(fbz)));
       }
-      if (EFLAG) {
-        alignas(32) float lanes[LANES];
-        _mm256_store_ps(lanes, el);
-        double sum = 0.0;
-        for (int l = 0; l < LANES; l++) sum += lanes[l];
-        epair[r] += sum;
-      }
+      if (EFLAG) epair[r] += lane_sum<V>(el);
     }
     // each patch of i: its lanes summed in double
     add_patch_sums(acc, forces[A]);
