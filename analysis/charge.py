@@ -252,21 +252,31 @@ def charge_summary(params: dict, log: pd.DataFrame, state: PatchState) -> dict:
     }
 
 
+# the columns of MULTIRATE_FILE after the step (pair coul/patch's vector, docs/pair_coul_patch.md);
+# folders written before 2026-12-17 have the first two only
+MULTIRATE_COLUMNS = {"last": "coulomb_force_change_last", "mean": "coulomb_force_change_mean",
+                     "torque_mean": "coulomb_torque_change_mean", "force_max_mean": "coulomb_force_change_max_mean",
+                     "torque_max_mean": "coulomb_torque_change_max_mean"}
+
+
 def multirate_summary(run_dir: Path, params: dict) -> dict:
-    """The error of the multi-rate patch forces (coulomb_every = K > 1): the RMS change of the
-    grains' patch forces between refreshes relative to their RMS, at the last refresh and its
-    mean since the last `run` command started (the runner's last chunk; the pair style resets
-    it at every `run`; docs/pair_coul_patch.md, "Multi-rate update"); empty for K = 1."""
+    """The error of the multi-rate patch forces (coulomb_every = K > 1): the change of the grains'
+    patch forces and torques between refreshes (RMS over grains and largest grain, relative to
+    their RMS), the force's at the last refresh and all as means since the last `run` command
+    started (the runner's last chunk; the pair style resets them at every `run`;
+    docs/pair_coul_patch.md, "Multi-rate update"); empty for K = 1."""
     if int(params.get("coulomb_every", 1)) <= 1 or not params.get("coulomb", True) or not params.get("tribo", True):
         return {}
     path = Path(run_dir) / MULTIRATE_FILE
+    out = {"coulomb_every": int(params["coulomb_every"])}
     if not path.is_file():  # K raised by hand in a deck rendered for K = 1: the deck has no error output
-        return {"coulomb_every": int(params["coulomb_every"]), "coulomb_force_change_last": None,
-                "coulomb_force_change_mean": None}
-    table = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=["step", "last", "mean"])
-    return {"coulomb_every": int(params["coulomb_every"]),
-            "coulomb_force_change_last": float(table["last"].iloc[-1]),
-            "coulomb_force_change_mean": float(table["mean"].iloc[-1])}
+        return {**out, "coulomb_force_change_last": None, "coulomb_force_change_mean": None}
+    table = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=["step", *MULTIRATE_COLUMNS])
+    for column, key in MULTIRATE_COLUMNS.items():
+        value = table[column].iloc[-1]
+        if not pd.isna(value):
+            out[key] = float(value)
+    return out
 
 
 def analyze_charge(run_dir: Path, params: dict) -> tuple[dict, dict]:

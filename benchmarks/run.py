@@ -1,6 +1,6 @@
 """Benchmark: atom-steps per second of the drum decks, on 1 and 2 MPI ranks.
 
-    ./dev bench [--out benchmarks/latest.json] [--quick] [--repeat N] [--cases ...] [--carry-over]
+    ./dev bench [--out benchmarks/latest.json] [--quick] [--repeat N] [--cases ...] [--flow-seeds N] [--carry-over]
 
 Each case is rendered by the driver (`--render-only`), then run by the wheel's `lmp` under
 `mpirun -np N`; the speed is atoms x steps / loop time of the rotation phase (the last `run`),
@@ -18,7 +18,14 @@ cheapest for the charging fix, which skips the contacts of grains that cannot tr
 `tribo8000_charging` is the multi-rate case starting uncharged, the charging fix's full cost, and
 `tribo8000_charging_exact` the same with the patch forces every step. `tribo8000_mixed` is `_on` with
 the mixed-precision kernel; after its measured run the deck computes the patch forces of its final
-configuration with both kernels (`run 0`), and their difference is its error.
+configuration with both kernels (`run 0`), and their difference is its error; the multi-rate
+cases report theirs from pair coul/patch's own measure (the held forces against the exact ones at
+each refresh).
+
+Flow cases (`flow_exact`, `flow_every10`, `flow_mixed`): what the approximate modes do to the
+flow. The driver's tribo-mono drum as it stands, run and analysed for seeds 1..--flow-seeds (6),
+two 1-rank runs at a time; the mean theta and sigma_mean over the seeds with their standard
+errors, and per approximate mode the mean difference from the exact run of the same seed.
 """
 
 from __future__ import annotations
@@ -67,6 +74,13 @@ CASES[CHARGING_EXACT] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1
 MIXED = f"tribo{TRIBO_GRAINS[-1]}_mixed"
 CASES[MIXED] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1], "coulomb_precision": "mixed"})
 UNCHARGED = (CHARGING, CHARGING_EXACT)
+# what the approximate modes do to the flow: the driver's tribo-mono drum as it stands (100 grains,
+# 6 s), run and analysed once per mode and seed, two 1-rank runs at a time; theta and sigma_mean
+# of summary.json, and per approximate mode its paired difference from the exact runs of the same seeds
+FLOW_CASES = {"flow_exact": {}, f"flow_every{MULTIRATE_EVERY}": {"coulomb_every": MULTIRATE_EVERY},
+              "flow_mixed": {"coulomb_precision": "mixed"}}
+FLOW_OBSERVABLES = ("theta", "sigma_mean")
+FLOW_QUICK = {"settle_time": 0.1, "run_time": 0.5, "transient_time": 0.1}
 # tribo-mono's charges are for its 2 mm grains; the smaller grains of these drums get the same
 # surface charge density (dq, q_max proportional to R^2: a material's saturation density)
 TRIBO_MONO_RADIUS, TRIBO_MONO_DQ = 0.002, 4e-11
@@ -160,10 +174,76 @@ def speed(deck: Path, ranks: int) -> dict:
     result = {"ranks": ranks, "atoms": atoms, "steps": steps, "loop_seconds": seconds,
               "atom_steps_per_second": atoms * steps / seconds}
     if "c_coul_multirate[2]" in log:
-        result["force_change_mean"] = last_thermo(log)["c_coul_multirate[2]"]
+        thermo = last_thermo(log)
+        result.update({key: thermo[column] for column, key in MULTIRATE_ERRORS.items() if column in thermo})
     if (deck.parent / ACCURACY["mixed"]).exists():
         result.update(kernel_error(deck.parent))
     return result
+
+
+# the multi-rate's measures (pair coul/patch's vector, docs/pair_coul_patch.md): at each refresh the held
+# forces against the exact ones of the same configuration, i.e. the error at the end of a hold
+MULTIRATE_ERRORS = {"c_coul_multirate[2]": "force_change_mean", "c_coul_multirate[3]": "torque_change_mean",
+                    "c_coul_multirate[4]": "force_change_max_mean", "c_coul_multirate[5]": "torque_change_max_mean"}
+
+
+def flow_runs(cases: list[str], seeds: int, quick: bool, tmp: Path) -> dict:
+    """theta and sigma_mean of tribo-mono for each flow case and seed 1..seeds (FLOW_CASES)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = [(case, seed) for case in cases for seed in range(1, seeds + 1)]
+
+    def run(job):
+        case, seed = job
+        folder = tmp / f"{case}_seed{seed}"
+        settings = {**FLOW_CASES[case], "seed": seed, **(FLOW_QUICK if quick else {})}
+        args = [sys.executable, "-P", "-m", "driver", "drum", "--preset", "tribo-mono", "--out", str(folder)]
+        for key, value in settings.items():
+            args += ["--set", f"{key}={value}"]
+        subprocess.run(args, check=True, capture_output=True, text=True)
+        summary = json.loads((folder / "summary.json").read_text())
+        return {name: summary.get(name) for name in FLOW_OBSERVABLES}
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        values = dict(zip(jobs, pool.map(run, jobs)))
+    results = {}
+    for case in cases:
+        per_seed = [values[(case, seed)] for seed in range(1, seeds + 1)]
+        results[case] = {"preset": "tribo-mono", "settings": FLOW_CASES[case], "seeds": list(range(1, seeds + 1)),
+                         **{name: [v[name] for v in per_seed] for name in FLOW_OBSERVABLES}}
+        print(f"{case:<18} " + ", ".join(f"{name} {flow_mean(results[case][name])[0]:.4g}" for name in FLOW_OBSERVABLES),
+              flush=True)
+    return results
+
+
+def flow_mean(values: list) -> tuple[float, float]:
+    """Mean and its standard error of the values that are not None (nan if there are none)."""
+    import numpy as np
+
+    v = np.array([x for x in values if x is not None], dtype=float)
+    if len(v) == 0:
+        return float("nan"), float("nan")
+    return float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float("nan")
+
+
+def flow_ratios(results: dict) -> dict:
+    """flow_<observable>_<mode> (mean over seeds) and _sem; for each approximate mode the mean
+    difference from the exact run of the same seed, flow_effect_<observable>_<mode> and _sem."""
+    ratios = {}
+    exact = results.get("flow_exact")
+    for case, run in results.items():
+        if case not in FLOW_CASES:
+            continue
+        mode = case.removeprefix("flow_")
+        for name in FLOW_OBSERVABLES:
+            ratios[f"flow_{name}_{mode}"], ratios[f"flow_{name}_sem_{mode}"] = flow_mean(run[name])
+            if exact is None or case == "flow_exact":
+                continue
+            paired = dict(zip(exact["seeds"], exact[name]))
+            diffs = [v - paired[seed] for seed, v in zip(run["seeds"], run[name])
+                     if v is not None and paired.get(seed) is not None]
+            ratios[f"flow_effect_{name}_{mode}"], ratios[f"flow_effect_{name}_sem_{mode}"] = flow_mean(diffs)
+    return ratios
 
 
 def fastest(runs: list[dict]) -> dict:
@@ -241,6 +321,13 @@ def carried_names(carried: dict) -> tuple[set, set]:
     return cases, ratios
 
 
+def multirate_errors(run: dict, name: str) -> dict:
+    """The accuracy keys of a multi-rate case, named as the mixed kernel's (its error at the end of a hold)."""
+    keys = {"force_error_rms": "force_change_mean", "torque_error_rms": "torque_change_mean",
+            "force_error_max": "force_change_max_mean", "torque_error_max": "torque_change_max_mean"}
+    return {f"{key}_{name}": run[measure] for key, measure in keys.items() if measure in run}
+
+
 def star_ratios(results: dict, rate) -> dict:
     """The star bed's cost per grain-step (and per simulated second) relative to the disks'."""
     if STAR_CASE not in results or "drum2d_plain" not in results:
@@ -264,16 +351,23 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/latest.json"))
     parser.add_argument("--quick", action="store_true", help="very short runs (checks the benchmark itself)")
-    parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    parser.add_argument("--cases", nargs="*", default=[*CASES, *FLOW_CASES], choices=[*CASES, *FLOW_CASES])
+    parser.add_argument("--flow-seeds", type=int, default=6,
+                        help="seeds per flow case (the effect of the approximate modes on tribo-mono's flow)")
     parser.add_argument("--repeat", type=int, default=1,
                         help="N rounds through all cases, keeping each case's fastest run (the least disturbed on a shared machine)")
     parser.add_argument("--carry-over", action="store_true",
                         help="keep, from the existing --out file, the cases and ratios this run does not measure "
                              "(listed under carried_over with their date; every ratio comes from one run)")
     args = parser.parse_args(argv)
+    if args.flow_seeds < 0:
+        parser.error(f"--flow-seeds: a number of seeds >= 0 (0: no flow cases), not {args.flow_seeds}")
     with tempfile.TemporaryDirectory(prefix="tribodem-bench-") as tmp:
-        decks = {case: render(case, Path(tmp) / case, args.quick) for case in args.cases}
+        decks = {case: render(case, Path(tmp) / case, args.quick) for case in args.cases if case in CASES}
         results = measure_rounds(decks, args.repeat)
+        flow = [case for case in args.cases if case in FLOW_CASES]
+        if flow and args.flow_seeds > 0:
+            results.update(flow_runs(flow, args.flow_seeds, args.quick, Path(tmp)))
     rate = lambda case, r: results[case][str(r)]["atom_steps_per_second"]  # noqa: E731
     ratios = {}
     for dim in ("2d", "3d"):
@@ -294,6 +388,7 @@ def main(argv=None) -> int:
             suffix = "" if grains == n else f"_{grains}"
             ratios[f"tribo_over_plain_every{MULTIRATE_EVERY}{suffix}"] = rate(off, 1) / rate(every, 1)
             ratios[f"force_change_every{MULTIRATE_EVERY}{suffix}"] = results[every]["1"]["force_change_mean"]
+            ratios.update(multirate_errors(results[every]["1"], f"every{MULTIRATE_EVERY}{suffix}"))
         if grains == n and CHARGING in results and off in results:
             ratios["tribo_over_plain_charging"] = rate(off, 1) / rate(CHARGING, 1)
         for case, key in ((CHARGING_EXACT, "charging_exact"), (MIXED, "mixed")):
@@ -310,6 +405,7 @@ def main(argv=None) -> int:
             if case in results:
                 ratios[key] = rate(case, 2) / rate(case, 1)
     ratios.update(star_ratios(results, rate))
+    ratios.update(flow_ratios(results))
     notes = {
         "stars": f"{STAR_CASE}: drum2d_plain with shape=star, star_ratio={STAR_RATIO:g} (one clump of K spheres per "
                  "grain); star_grain_step_cost_over_disks = time per grain-step of the stars / of the disks, 1 rank "
@@ -329,7 +425,16 @@ def main(argv=None) -> int:
                  "with the patch forces exact every step (K = 1). _mixed: _on with the mixed-precision kernel "
                  "(coulomb_precision=mixed, pair coul/patch precision mixed); {force,torque}_error_{rms,max}_mixed: "
                  "its error against the double kernel on the configuration the 1-rank run ends with (patch "
-                 "forces alone), RMS over grains and largest grain, relative to the RMS patch force (torque).",
+                 "forces alone), RMS over grains and largest grain, relative to the RMS patch force (torque). "
+                 "{force,torque}_error_{rms,max}_every<K>: the multi-rate's error at the end of a hold (at each "
+                 "refresh the held forces against the exact ones of the same configuration; mean over the "
+                 "refreshes of the measured run, 1 rank; averaged over the hold it is about half).",
+        "flow": "flow_<mode>: the driver's tribo-mono drum as it stands (100 grains of 2 mm, 6 s at 60 rpm), run "
+                "and analysed for seeds 1..--flow-seeds, 1 rank; mode exact (double kernel every step), "
+                f"every{MULTIRATE_EVERY} (coulomb_every={MULTIRATE_EVERY}), mixed (coulomb_precision=mixed). "
+                "flow_<obs>_<mode>: mean over the seeds of summary.json's theta (deg) or sigma_mean, with its "
+                "standard error flow_<obs>_sem_<mode>; flow_effect_<obs>_<mode>: mean over the seeds of "
+                "(approximate - exact, same seed), with its standard error.",
     }
     report = {"machine": machine(), "quick": args.quick, "repeat": args.repeat, "cases": results, "ratios": ratios,
               "notes": notes}

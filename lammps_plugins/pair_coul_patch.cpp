@@ -55,7 +55,7 @@ using namespace TriboDEM;
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
-    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean(0.0), use_avx512(false),
+    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, use_avx512(false),
     mixed(false), use_mixed(false)
 {
   single_enable = 1;
@@ -65,9 +65,9 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
   single_extra = 9;
   svector = new double[single_extra];
   // compute pair coul/patch: [1] force change at the last multi-rate refresh, [2] its mean
-  nextra = 2;
+  nextra = 1 + NSTALE;    // pvector: the last force change, then the means (measure_staleness)
   pvector = new double[nextra];
-  pvector[0] = pvector[1] = 0.0;
+  std::fill(pvector, pvector + nextra, 0.0);
   comm_reverse = 6;
 }
 
@@ -188,9 +188,10 @@ void PairCoulPatch::init_style()
     error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX-512 and the hard or shifted cut-off; "
                    "using the double kernel");
   last_refresh = -1;    // a run starts with fresh patch forces
-  nstale = 0;           // and a new mean of their change (pvector[1])
-  stale_last = stale_mean = 0.0;
-  pvector[0] = pvector[1] = 0.0;
+  nstale = 0;           // and new means of their change (pvector[1..])
+  stale_last = 0.0;
+  std::fill(stale_mean, stale_mean + NSTALE, 0.0);
+  std::fill(pvector, pvector + nextra, 0.0);
   kernel.ke = force->qqrd2e;
   neighbor->add_request(this);
 
@@ -489,8 +490,10 @@ void PairCoulPatch::compute(int eflag, int vflag)
    recomputed every K steps and held constant in between. The owners' totals
    (own reverse comm) are kept in a per-atom array of the fix, which migrates
    with the atoms, and added to owned grains only. At each refresh the change
-   since the previous one is measured: pvector[0] = |F_new - F_held| / |F_new|
-   (RMS over grains), pvector[1] its running mean over the run.
+   since the previous one is measured (measure_staleness): pvector[0] =
+   |F_new - F_held| / |F_new| (RMS over grains), pvector[1] its running mean
+   over the run, pvector[2..4] the means of the torque's and of the largest
+   grain's changes.
 ------------------------------------------------------------------------- */
 
 void PairCoulPatch::multirate_compute()
@@ -528,21 +531,36 @@ void PairCoulPatch::multirate_compute()
 
 void PairCoulPatch::measure_staleness(int nlocal, double **held)
 {
-  double local[2] = {0.0, 0.0}, global[2];
+  // sums of |change|^2 and |new|^2 of force and torque; largest |change|^2 of force and torque
+  double sums[4] = {0.0, 0.0, 0.0, 0.0}, largest[2] = {0.0, 0.0};
   for (int i = 0; i < nlocal; i++)
-    for (int k = 0; k < 3; k++) {
-      const double d = fnew[i][k] - held[i][k];
-      local[0] += d * d;
-      local[1] += fnew[i][k] * fnew[i][k];
+    for (int part = 0; part < 2; part++) {
+      double d2 = 0.0, n2 = 0.0;
+      for (int k = 3 * part; k < 3 * part + 3; k++) {
+        const double d = fnew[i][k] - held[i][k];
+        d2 += d * d;
+        n2 += fnew[i][k] * fnew[i][k];
+      }
+      sums[2 * part] += d2;
+      sums[2 * part + 1] += n2;
+      largest[part] = std::max(largest[part], d2);
     }
-  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_SUM, world);
-  if (global[1] <= 0.0) return;
-  stale_last = std::sqrt(global[0] / global[1]);
+  double gsums[4], glargest[2];
+  MPI_Allreduce(sums, gsums, 4, MPI_DOUBLE, MPI_SUM, world);
+  MPI_Allreduce(largest, glargest, 2, MPI_DOUBLE, MPI_MAX, world);
+  if (gsums[1] <= 0.0) return;
+  const double ngrains = static_cast<double>(atom->natoms);
+  // relative to the RMS force (torque) over the grains, as the mixed kernel's error (docs)
+  const double rms_force = std::sqrt(gsums[1] / ngrains), rms_torque = std::sqrt(gsums[3] / ngrains);
+  const double now[NSTALE] = {std::sqrt(gsums[0] / gsums[1]), gsums[3] > 0.0 ? std::sqrt(gsums[2] / gsums[3]) : 0.0,
+                              std::sqrt(glargest[0]) / rms_force,
+                              rms_torque > 0.0 ? std::sqrt(glargest[1]) / rms_torque : 0.0};
+  stale_last = now[STALE_FORCE];
   nstale++;
-  stale_mean += (stale_last - stale_mean) / nstale;
+  for (int m = 0; m < NSTALE; m++) stale_mean[m] += (now[m] - stale_mean[m]) / nstale;
   // compute pair sums pvector over the ranks (it expects per-rank parts): rank 0 holds the values
   pvector[0] = comm->me == 0 ? stale_last : 0.0;
-  pvector[1] = comm->me == 0 ? stale_mean : 0.0;
+  for (int m = 0; m < NSTALE; m++) pvector[1 + m] = comm->me == 0 ? stale_mean[m] : 0.0;
 }
 
 int PairCoulPatch::pack_reverse_comm(int n, int first, double *buf)

@@ -50,8 +50,12 @@ class PairCoulPatch : public Pair {
   int maxheld;
   double **fnew;              // force (3) and torque (3) per atom being computed
   double held_energy;
+  // change of the held forces at a refresh (docs/pair_coul_patch.md, "Multi-rate update"):
+  // RMS force change, at the last refresh and its mean over the run; means over the run of the
+  // RMS torque change and of the largest grain's force and torque change
+  enum { STALE_FORCE, STALE_TORQUE, STALE_FORCE_MAX, STALE_TORQUE_MAX, NSTALE };
   bigint nstale;
-  double stale_last, stale_mean;    // force change at the last refresh, its mean over the run
+  double stale_last, stale_mean[NSTALE];
   void multirate_compute();
   void measure_staleness(int nlocal, double **held);
 

@@ -12,15 +12,14 @@
    the force on the block's patches accumulates lane by lane (Newton's
    third law pair by pair: +F on a, -F on b).
 
-   The order of the sums is part of the design (docs/pair_coul_patch.md,
-   "Cost"): the force on patch a of grain i adds up lane by lane of its
-   partners' blocks (few terms each), the lanes are summed in order, and
-   every patch force is kept per patch, so that a grain's force is the sum
-   of its own patches' forces in their order. Regrouped sums (a grain
-   pair's forces on j's patches summed apart before they are added, or i's
-   share added to i directly) were measured 15-25 % faster but made runs
-   differ between rank counts at the 1e-6 level within a few hundred steps
-   (docs/performance.md).
+   The order of the sums: the force on patch a of grain i adds up lane by
+   lane of its partners' blocks (few terms each), the lanes are summed in
+   order, and every patch force is kept per patch, so that a grain's force
+   is the sum of its own patches' forces in their order. Regrouped sums
+   were measured only 1-10 % faster (docs/performance.md); runs on 1 and 2
+   ranks drift apart after a few hundred steps with any order, as they do
+   on 1 rank when only the atoms' memory order changes (roundoff amplified
+   by the granular flow).
 
    A patch a of grain i is paired with neighbour j only if it is within
    r_cut + R_j of j's centre: patches sit on the surface of j, so a patch

@@ -7,7 +7,10 @@ Convention for the fenced blocks of docs/*.md:
               through LAMMPS_PLUGIN_PATH) on 1 and on 2 MPI ranks (`mpirun -np N lmp -in deck`), each
               in a folder of its own; it must end normally ("Total wall time", exit code 0, no ERROR),
               and the thermo output must be the same on 1 and 2 ranks (the styles' results do not
-              depend on the domain decomposition).
+              depend on the domain decomposition) for as long as the run itself is reproducible:
+              a granular run amplifies roundoff, so the rows compared are those where a second
+              1-rank run with the atoms in another memory order (`atom_modify sort 0 0.0`, which
+              changes nothing but the order of sums) still agrees with the first to 1e-8.
 - ```bash     shell commands. A `python -m driver SCENARIO ...` line (with or without `mpirun -np N`)
               is checked through the CLI's own entry point, driver.cli.main, with `--render-only
               --out TMP` added: the command line is accepted as written (scenario, preset, options,
@@ -75,10 +78,6 @@ ALL = [b for page in DOCS for b in blocks(page)]
 LAMMPS = [b for b in ALL if b.language == "lammps"]
 BASH = [b for b in ALL if b.language == "bash"]
 
-# Examples that fail because of a plugin bug (not a documentation error): {block id: reason}.
-# The multi-rate measures c_ID[1], c_ID[2] of `compute pair coul/patch` come out N_ranks times
-# too large on N ranks (the pair style already sums them over the ranks and LAMMPS' compute pair
-# sums its pvector again), so the example's thermo output differs between 1 and 2 ranks.
 def test_every_block_follows_the_convention():
     for block in ALL:
         assert block.language in LANGUAGES, f"{block.id}: fence language {block.language!r}: use lammps, bash or none"
@@ -94,15 +93,24 @@ def test_every_block_follows_the_convention():
             assert fences and set(fences) == {"lammps"}, f"{page.name}: Examples must be ```lammps decks"
 
 
-_RUNS: dict[tuple[str, int], tuple[subprocess.CompletedProcess, Path]] = {}
+_RUNS: dict[tuple[str, int, bool], tuple[subprocess.CompletedProcess, Path]] = {}
+# the roundoff-only variant of a deck: LAMMPS keeps the atoms in creation order instead of sorting
+# them by bin, so every sum over atoms or neighbours runs in another order
+UNSORTED = "atom_modify     sort 0 0.0"
 
 
-def run_deck(block: Block, nprocs: int, tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
-    """`mpirun -np N lmp -in example.lmp` in a folder of its own (once per block and rank count)."""
-    key = (block.id, nprocs)
+def run_deck(block: Block, nprocs: int, tmp_path_factory, unsorted: bool = False):
+    """`mpirun -np N lmp -in example.lmp` in a folder of its own (once per block, rank count and
+    variant); returns (process, folder)."""
+    key = (block.id, nprocs, unsorted)
     if key not in _RUNS:
-        folder = tmp_path_factory.mktemp(f"{block.page.removesuffix('.md')}-{block.line}-np{nprocs}")
-        (folder / "example.lmp").write_text(block.text)
+        name = f"{block.page.removesuffix('.md')}-{block.line}-np{nprocs}{'-unsorted' if unsorted else ''}"
+        folder = tmp_path_factory.mktemp(name)
+        text = block.text
+        if unsorted:
+            text, count = re.subn(r"^(atom_style\s.*)$", rf"\1\n{UNSORTED}", text, count=1, flags=re.M)
+            assert count == 1, f"{block.id}: no atom_style line"
+        (folder / "example.lmp").write_text(text)
         proc = subprocess.run([str(MPIRUN), "-np", str(nprocs), str(LMP), "-in", "example.lmp", "-log", "log.lammps"],
                               cwd=folder, capture_output=True, text=True, timeout=300)
         _RUNS[key] = (proc, folder)
@@ -137,14 +145,28 @@ def test_lammps_example_runs(block, nprocs, tmp_path_factory):
     assert thermo_rows((folder / "log.lammps").read_text()), "no thermo output"
 
 
+def rows_within(a: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray:
+    """Per thermo row: every column of b within tolerance x that column's largest |a| of a."""
+    scale = np.maximum(np.abs(a).max(axis=0), 1e-300)
+    return np.all(np.abs(a - b) <= tolerance * scale, axis=1)
+
+
+REPRODUCIBLE, SAME = 1e-8, 1e-6    # the two 1-rank runs' agreement that defines the rows compared; 1 vs 2 ranks
+
+
 @pytest.mark.parametrize("block", LAMMPS, ids=[b.id for b in LAMMPS])
 def test_lammps_example_is_the_same_on_1_and_2_ranks(block, tmp_path_factory):
-    one, two = (run_deck(block, n, tmp_path_factory) for n in (1, 2))
-    assert one[0].returncode == 0 and two[0].returncode == 0
-    a, b = (np.array(thermo_rows((folder / "log.lammps").read_text())) for _, folder in (one, two))
-    assert a.shape == b.shape
-    scale = np.maximum(np.abs(a).max(axis=0), 1e-300)
-    assert np.allclose(a, b, rtol=1e-6, atol=0) or np.all(np.abs(a - b) <= 1e-6 * scale), (a - b)
+    runs = [run_deck(block, 1, tmp_path_factory), run_deck(block, 2, tmp_path_factory),
+            run_deck(block, 1, tmp_path_factory, unsorted=True)]
+    assert all(proc.returncode == 0 for proc, _ in runs)
+    one, two, unsorted = (np.array(thermo_rows((folder / "log.lammps").read_text())) for _, folder in runs)
+    assert one.shape == two.shape == unsorted.shape
+    # the leading rows where the run is still reproducible (roundoff not yet amplified): at least the first
+    reproducible = rows_within(one, unsorted, REPRODUCIBLE)
+    n = len(reproducible) if reproducible.all() else int(np.argmin(reproducible))
+    assert n >= 1, f"{block.id}: the 1-rank runs differ from the first row on"
+    same = rows_within(one[:n], two[:n], SAME)
+    assert same.all(), f"{block.id}: 1 and 2 ranks differ in row {int(np.argmin(same))} of {n} compared:\n{one[:n] - two[:n]}"
 
 
 def driver_lines(block: Block) -> list[list[str]]:

@@ -367,6 +367,10 @@ def test_every_deck_changing_option_runs(batch, cid):
             assert summary["coulomb_every"] == options["coulomb_every"] and summary["Q_transferred"] > 0
             assert 0.0 < summary["coulomb_force_change_last"] < 1.0
             assert 0.0 < summary["coulomb_force_change_mean"] < 1.0
+            assert 0.0 < summary["coulomb_torque_change_mean"] < 1.0
+            # the largest grain's change is at least the RMS one (both relative to the RMS force)
+            assert summary["coulomb_force_change_max_mean"] >= summary["coulomb_force_change_mean"]
+            assert summary["coulomb_torque_change_max_mean"] >= summary["coulomb_torque_change_mean"]
 
 
 def test_the_cases_cover_every_preset_and_the_options():

@@ -301,10 +301,10 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch
 
 
 def test_multirate_holds_forces_and_measures_their_change():
-    """every K: forces held between refreshes, and the reported change between refreshes
-    equals the one computed from an every-step run. Translation is frozen (no nve) while
-    the fix keeps turning the patches with the grains' spins, so both runs see the same
-    configurations and the patch forces are the only forces."""
+    """every K: forces held between refreshes, and the reported changes between refreshes (RMS
+    and largest grain, force and torque) equal the ones computed from an every-step run.
+    Translation is frozen (no nve) while the fix keeps turning the patches with the grains'
+    spins, so both runs see the same configurations and the patch forces are the only forces."""
     from driver.lammps_env import new_lammps
     from tribo_common import gas_deck
 
@@ -314,25 +314,33 @@ def test_multirate_holds_forces_and_measures_their_change():
                         fix_args="npatch 8 p 0.5 seed 2 dq 0.02 presaturate yes")
         lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp every {every}\n"))
         lmp.commands_string("unfix nve\ncompute cp all pair coul/patch\nthermo_style custom step c_cp[1]")
-        forces = []
+        forces, torques = [], []
         lmp.command("run 0")
         for _ in range(10):
             lmp.command("run 1 pre no post no")    # no re-init: the multi-rate clock runs on
             forces.append(lmp.numpy.extract_atom("f")[:64].copy())
-        stale = lmp.extract_compute("cp", 0, 1)[0]
+            torques.append(lmp.numpy.extract_atom("torque")[:64].copy())
+        measures = [lmp.extract_compute("cp", 0, 1)[k] for k in range(5)]
         lmp.close()
-        return forces, stale
+        return forces, torques, measures
 
-    exact, stale1 = run(1)
-    held, stale5 = run(5)
-    assert stale1 == 0.0
+    exact, exact_t, measures1 = run(1)
+    held, held_t, measures5 = run(5)
+    assert measures1 == [0.0] * 5
     # run 0 refreshes at step 0; steps 1-4 hold those forces, step 5 refreshes, ...
     assert np.array_equal(held[0], held[3]) and not np.array_equal(exact[0], exact[3])
     assert np.allclose(held[4], exact[4], rtol=0, atol=1e-12 * np.abs(exact[4]).max())
     assert np.array_equal(held[4], held[8])
-    f_step0 = held[0]
-    expected = np.sqrt(((exact[4] - f_step0) ** 2).sum() / (exact[4] ** 2).sum())
-    assert expected > 1e-4
-    # the last refresh was at step 10 (run 1 ten times from step 0): compare it with step 5
-    expected10 = np.sqrt(((exact[9] - exact[4]) ** 2).sum() / (exact[9] ** 2).sum())
-    assert np.isclose(stale5, expected10, rtol=1e-8)
+
+    def changes(new, old):
+        """RMS change relative to the RMS, largest grain's change relative to the RMS"""
+        d, rms = np.linalg.norm(new - old, axis=1), np.sqrt((new ** 2).sum(axis=1).mean())
+        return np.sqrt((d ** 2).mean()) / rms, d.max() / rms
+
+    # the refreshes at steps 5 and 10 measured the change since steps 0 and 5
+    force = [changes(exact[4], held[0]), changes(exact[9], exact[4])]
+    torque = [changes(exact_t[4], held_t[0]), changes(exact_t[9], exact_t[4])]
+    assert min(force[0][0], torque[0][0]) > 1e-4
+    expected = [force[1][0], np.mean([f[0] for f in force]), np.mean([t[0] for t in torque]),
+                np.mean([f[1] for f in force]), np.mean([t[1] for t in torque])]
+    assert np.allclose(measures5, expected, rtol=1e-8, atol=0)
