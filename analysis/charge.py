@@ -270,7 +270,7 @@ def multirate_summary(run_dir: Path, params: dict) -> dict:
     path = Path(run_dir) / MULTIRATE_FILE
     out = {"coulomb_every": int(params["coulomb_every"])}
     if not path.is_file():  # K raised by hand in a deck rendered for K = 1: the deck has no error output
-        return {**out, "coulomb_force_change_last": None, "coulomb_force_change_mean": None}
+        return {**out, **{key: None for key in MULTIRATE_COLUMNS.values()}}
     table = pd.read_csv(path, sep=r"\s+", comment="#", header=None, names=["step", *MULTIRATE_COLUMNS])
     for column, key in MULTIRATE_COLUMNS.items():
         value = table[column].iloc[-1]

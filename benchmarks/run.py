@@ -23,7 +23,7 @@ cases report theirs from pair coul/patch's own measure (the held forces against 
 each refresh).
 
 Flow cases (`flow_exact`, `flow_every10`, `flow_mixed`): what the approximate modes do to the
-flow. The driver's tribo-mono drum as it stands, run and analysed for seeds 1..--flow-seeds (6),
+flow. The driver's tribo-mono drum as it stands, run and analysed for seeds 1..--flow-seeds (12),
 two 1-rank runs at a time; the mean theta and sigma_mean over the seeds with their standard
 errors, and per approximate mode the mean difference from the exact run of the same seed.
 """
@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import json
+import math
 import os
 import platform
 import re
@@ -200,35 +201,51 @@ def flow_runs(cases: list[str], seeds: int, quick: bool, tmp: Path) -> dict:
         args = [sys.executable, "-P", "-m", "driver", "drum", "--preset", "tribo-mono", "--out", str(folder)]
         for key, value in settings.items():
             args += ["--set", f"{key}={value}"]
-        subprocess.run(args, check=True, capture_output=True, text=True)
+        proc = subprocess.run(args, capture_output=True, text=True)
+        if proc.returncode != 0:  # one failed run costs its values, not the benchmark's other results
+            print(f"{case} seed {seed}: the run failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}",
+                  file=sys.stderr, flush=True)
+            return {name: None for name in FLOW_OBSERVABLES}, True, False
         summary = json.loads((folder / "summary.json").read_text())
-        return {name: summary.get(name) for name in FLOW_OBSERVABLES}
+        # `precision mixed` on a CPU without AVX-512 runs the double kernel (with this warning)
+        fallback = "precision mixed needs AVX-512" in (folder / "log.lammps").read_text()
+        return {name: summary.get(name) for name in FLOW_OBSERVABLES}, False, fallback
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        values = dict(zip(jobs, pool.map(run, jobs)))
+        outcomes = dict(zip(jobs, pool.map(run, jobs)))
     results = {}
     for case in cases:
-        per_seed = [values[(case, seed)] for seed in range(1, seeds + 1)]
+        per_seed = [outcomes[(case, seed)] for seed in range(1, seeds + 1)]
         results[case] = {"preset": "tribo-mono", "settings": FLOW_CASES[case], "seeds": list(range(1, seeds + 1)),
-                         **{name: [v[name] for v in per_seed] for name in FLOW_OBSERVABLES}}
+                         **{name: [values[name] for values, _, _ in per_seed] for name in FLOW_OBSERVABLES},
+                         "failed_seeds": [seed for seed, (_, failed, _) in enumerate(per_seed, start=1) if failed],
+                         "double_kernel_fallback": any(fallback for _, _, fallback in per_seed)}
         print(f"{case:<18} " + ", ".join(f"{name} {flow_mean(results[case][name])[0]:.4g}" for name in FLOW_OBSERVABLES),
               flush=True)
     return results
 
 
-def flow_mean(values: list) -> tuple[float, float]:
-    """Mean and its standard error of the values that are not None (nan if there are none)."""
+def flow_mean(values: list) -> tuple[float, float, float]:
+    """Mean, its standard error and the standard deviation of the finite values (None or nan: a run
+    without the value); nan where there are too few."""
     import numpy as np
 
-    v = np.array([x for x in values if x is not None], dtype=float)
-    if len(v) == 0:
-        return float("nan"), float("nan")
-    return float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float("nan")
+    v = np.array([x for x in values if finite(x)], dtype=float)
+    nan = float("nan")
+    if len(v) < 2:
+        return (float(v[0]) if len(v) else nan), nan, nan
+    sd = float(v.std(ddof=1))
+    return float(v.mean()), sd / float(np.sqrt(len(v))), sd
+
+
+def finite(x) -> bool:
+    return x is not None and math.isfinite(x)
 
 
 def flow_ratios(results: dict) -> dict:
-    """flow_<observable>_<mode> (mean over seeds) and _sem; for each approximate mode the mean
-    difference from the exact run of the same seed, flow_effect_<observable>_<mode> and _sem."""
+    """flow_<observable>_<mode> (mean over seeds), _sem (its standard error) and _sd (the seeds'
+    standard deviation); for each approximate mode the mean difference from the exact run of the
+    same seed, flow_effect_<observable>_<mode>, and its _sem."""
     ratios = {}
     exact = results.get("flow_exact")
     for case, run in results.items():
@@ -236,13 +253,13 @@ def flow_ratios(results: dict) -> dict:
             continue
         mode = case.removeprefix("flow_")
         for name in FLOW_OBSERVABLES:
-            ratios[f"flow_{name}_{mode}"], ratios[f"flow_{name}_sem_{mode}"] = flow_mean(run[name])
+            mean, sem, sd = flow_mean(run[name])
+            ratios.update({f"flow_{name}_{mode}": mean, f"flow_{name}_sem_{mode}": sem, f"flow_{name}_sd_{mode}": sd})
             if exact is None or case == "flow_exact":
                 continue
             paired = dict(zip(exact["seeds"], exact[name]))
-            diffs = [v - paired[seed] for seed, v in zip(run["seeds"], run[name])
-                     if v is not None and paired.get(seed) is not None]
-            ratios[f"flow_effect_{name}_{mode}"], ratios[f"flow_effect_{name}_sem_{mode}"] = flow_mean(diffs)
+            diffs = [v - paired[seed] for seed, v in zip(run["seeds"], run[name]) if finite(v) and finite(paired.get(seed))]
+            ratios[f"flow_effect_{name}_{mode}"], ratios[f"flow_effect_{name}_sem_{mode}"], _ = flow_mean(diffs)
     return ratios
 
 
@@ -352,7 +369,7 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("benchmarks/latest.json"))
     parser.add_argument("--quick", action="store_true", help="very short runs (checks the benchmark itself)")
     parser.add_argument("--cases", nargs="*", default=[*CASES, *FLOW_CASES], choices=[*CASES, *FLOW_CASES])
-    parser.add_argument("--flow-seeds", type=int, default=6,
+    parser.add_argument("--flow-seeds", type=int, default=12,
                         help="seeds per flow case (the effect of the approximate modes on tribo-mono's flow)")
     parser.add_argument("--repeat", type=int, default=1,
                         help="N rounds through all cases, keeping each case's fastest run (the least disturbed on a shared machine)")
@@ -428,7 +445,8 @@ def main(argv=None) -> int:
                  "forces alone), RMS over grains and largest grain, relative to the RMS patch force (torque). "
                  "{force,torque}_error_{rms,max}_every<K>: the multi-rate's error at the end of a hold (at each "
                  "refresh the held forces against the exact ones of the same configuration; mean over the "
-                 "refreshes of the measured run, 1 rank; averaged over the hold it is about half).",
+                 "refreshes of the measured run, 1 rank; averaged over the hold it is between a half and two "
+                 "thirds of it).",
         "flow": "flow_<mode>: the driver's tribo-mono drum as it stands (100 grains of 2 mm, 6 s at 60 rpm), run "
                 "and analysed for seeds 1..--flow-seeds, 1 rank; mode exact (double kernel every step), "
                 f"every{MULTIRATE_EVERY} (coulomb_every={MULTIRATE_EVERY}), mixed (coulomb_precision=mixed). "

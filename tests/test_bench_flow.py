@@ -31,10 +31,12 @@ def test_effects_pair_the_runs_by_seed():
 
 
 def test_a_run_without_a_value_is_left_out_of_its_pair():
-    exact = flow([1, 2, 3], [40.0, None, 42.0], [1.0, 1.2, 1.4])
+    exact = flow([1, 2, 3], [40.0, None, 42.0], [1.0, float("nan"), 1.4])    # nan: no interface fit
     every = flow([1, 2, 3], [41.0, 45.0, 44.0], [1.0, 1.2, None])
     ratios = bench.flow_ratios({"flow_exact": exact, "flow_every10": every})
     assert math.isclose(ratios["flow_effect_theta_every10"], 1.5)    # seeds 1 and 3 only
-    assert math.isclose(ratios["flow_theta_exact"], 41.0)
+    assert math.isclose(ratios["flow_theta_exact"], 41.0) and math.isclose(ratios["flow_sigma_mean_exact"], 1.2)
+    assert math.isclose(ratios["flow_effect_sigma_mean_every10"], 0.0, abs_tol=1e-15)    # seed 1 only
+    assert math.isclose(ratios["flow_theta_sd_exact"], math.sqrt(2))
     one = bench.flow_ratios({"flow_exact": flow([1], [40.0], [1.0])})
     assert one["flow_theta_exact"] == 40.0 and math.isnan(one["flow_theta_sem_exact"])

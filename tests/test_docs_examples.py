@@ -10,7 +10,8 @@ Convention for the fenced blocks of docs/*.md:
               depend on the domain decomposition) for as long as the run itself is reproducible:
               a granular run amplifies roundoff, so the rows compared are those where a second
               1-rank run with the atoms in another memory order (`atom_modify sort 0 0.0`, which
-              changes nothing but the order of sums) still agrees with the first to 1e-8.
+              changes nothing but the order of sums) still agrees with the first to 1e-8, at
+              least the first five rows.
 - ```bash     shell commands. A `python -m driver SCENARIO ...` line (with or without `mpirun -np N`)
               is checked through the CLI's own entry point, driver.cli.main, with `--render-only
               --out TMP` added: the command line is accepted as written (scenario, preset, options,
@@ -152,6 +153,7 @@ def rows_within(a: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray:
 
 
 REPRODUCIBLE, SAME = 1e-8, 1e-6    # the two 1-rank runs' agreement that defines the rows compared; 1 vs 2 ranks
+MIN_ROWS = 5    # rows (or all of a shorter output) that every example reproduces
 
 
 @pytest.mark.parametrize("block", LAMMPS, ids=[b.id for b in LAMMPS])
@@ -161,10 +163,11 @@ def test_lammps_example_is_the_same_on_1_and_2_ranks(block, tmp_path_factory):
     assert all(proc.returncode == 0 for proc, _ in runs)
     one, two, unsorted = (np.array(thermo_rows((folder / "log.lammps").read_text())) for _, folder in runs)
     assert one.shape == two.shape == unsorted.shape
-    # the leading rows where the run is still reproducible (roundoff not yet amplified): at least the first
+    # the leading rows where the run is still reproducible (roundoff not yet amplified); a style whose
+    # results depended on the atoms' order would shorten them, so they must not be too few
     reproducible = rows_within(one, unsorted, REPRODUCIBLE)
     n = len(reproducible) if reproducible.all() else int(np.argmin(reproducible))
-    assert n >= 1, f"{block.id}: the 1-rank runs differ from the first row on"
+    assert n >= min(len(reproducible), MIN_ROWS), f"{block.id}: the 1-rank runs differ from row {n} on"
     same = rows_within(one[:n], two[:n], SAME)
     assert same.all(), f"{block.id}: 1 and 2 ranks differ in row {int(np.argmin(same))} of {n} compared:\n{one[:n] - two[:n]}"
 

@@ -344,3 +344,46 @@ def test_multirate_holds_forces_and_measures_their_change():
     expected = [force[1][0], np.mean([f[0] for f in force]), np.mean([t[0] for t in torque]),
                 np.mean([f[1] for f in force]), np.mean([t[1] for t in torque])]
     assert np.allclose(measures5, expected, rtol=1e-8, atol=0)
+
+
+MULTIRATE_MEASURES = r"""
+import json
+from driver.lammps_env import new_lammps
+lmp = new_lammps()
+lmp.commands_string('''
+units lj
+atom_style sphere
+boundary p p p
+comm_modify vel yes
+region box block 0 6 0 6 0 6
+create_box 2 box
+CREATE
+set group all density 1.0
+pair_style coul/patch tp cutoff shifted rcut/diameter 1.0 soften/radius 0.5 every 4
+pair_coeff * *
+fix tp all tribo/patch npatch/type 1 8 npatch/type 2 16 p 0.5 seed 21 dq 0.05 presaturate yes
+fix nve all nve/sphere
+timestep 0.001
+compute cp all pair coul/patch
+thermo_style custom step c_cp[*]
+thermo_modify norm no
+run 60
+''')
+values = [lmp.extract_compute("cp", 0, 1)[k] for k in range(5)]
+if lmp.extract_setting("world_rank") == 0:
+    json.dump(values, open("result.json", "w"))
+"""
+
+
+def test_multirate_measures_are_the_same_on_1_and_2_ranks(mpi_python, tmp_path):
+    """The five values of `compute pair coul/patch` under `every K` (the held forces' change at
+    the refreshes) do not depend on the number of ranks (compute pair sums them over the ranks)."""
+    script = MULTIRATE_MEASURES.replace("CREATE", jittered_lattice())
+    values = {}
+    for nprocs in (1, 2):
+        mpi_python(script, nprocs=nprocs)
+        values[nprocs] = json.loads((tmp_path / "result.json").read_text())
+    assert all(v > 1e-6 for v in values[1]), values[1]
+    # the largest grain's change is at least the RMS change
+    assert values[1][3] >= values[1][1] and values[1][4] >= values[1][2]
+    assert np.allclose(values[2], values[1], rtol=1e-7, atol=0), values
