@@ -465,7 +465,37 @@ def main(argv=None) -> int:
     for key, value in ratios.items():
         print(f"{key:<36} {value:.3g}")
     print(f"written: {args.out}")
+    if any(case in results for case in FLOW_CASES):
+        figure = args.out.with_name(args.out.stem + "_flow.png")
+        flow_figure({case: results[case] for case in FLOW_CASES if case in results}, figure)
+        print(f"written: {figure}")
     return 0
+
+
+def flow_figure(flow: dict, path: Path) -> None:
+    """theta and sigma_mean of every flow run, one column per mode, with the mean and its standard error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(FLOW_OBSERVABLES), figsize=(4.2 * len(FLOW_OBSERVABLES), 3.6),
+                             constrained_layout=True)
+    labels = [case.removeprefix("flow_") for case in flow]
+    for ax, name in zip(axes, FLOW_OBSERVABLES):
+        for k, run in enumerate(flow.values()):
+            values = [v for v in run[name] if finite(v)]
+            ax.plot([k] * len(values), values, "o", alpha=0.5, color=f"C{k}")
+            mean, sem, _ = flow_mean(run[name])
+            ax.errorbar([k + 0.25], [mean], yerr=[sem], fmt="s", color="k", capsize=4)
+        ax.set_xticks(range(len(labels)), labels)
+        ax.set_xlim(-0.5, len(labels) - 0.5)
+        ax.set_ylabel({"theta": "theta (deg)"}.get(name, name))
+        ax.set_title(f"{name}: runs and mean ± s.e.", fontsize=10)
+    seeds = max(len(run["seeds"]) for run in flow.values())
+    fig.suptitle(f"tribo-mono drum, {seeds} seeds per mode (benchmarks/run.py flow cases)", fontsize=10)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -40,3 +40,11 @@ def test_a_run_without_a_value_is_left_out_of_its_pair():
     assert math.isclose(ratios["flow_theta_sd_exact"], math.sqrt(2))
     one = bench.flow_ratios({"flow_exact": flow([1], [40.0], [1.0])})
     assert one["flow_theta_exact"] == 40.0 and math.isnan(one["flow_theta_sem_exact"])
+
+
+def test_the_flow_figure_is_drawn_with_a_missing_value(tmp_path):
+    runs = {"flow_exact": flow([1, 2], [40.0, 41.0], [1.0, 1.2]),
+            "flow_mixed": flow([1, 2], [40.5, None], [1.1, float("nan")])}
+    path = tmp_path / "latest_flow.png"
+    bench.flow_figure(runs, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
