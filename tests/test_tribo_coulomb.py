@@ -129,14 +129,8 @@ def test_energy_consistent_with_force_and_single(lmp, cutoff):
                        np.sort(np.concatenate([t[0], t[1]])), rtol=1e-9)
 
 
-MANY_GRAINS = r"""
-import json, sys
-import numpy as np
-from mpi4py import MPI
-from driver.lammps_env import new_lammps
-comm = MPI.COMM_WORLD
-lmp = new_lammps()
-lmp.commands_string('''
+# the jittered lattice of 8- and 16-patch grains in a periodic box (CREATE: jittered_lattice())
+LATTICE = """
 units lj
 atom_style sphere
 boundary p p p
@@ -146,7 +140,16 @@ region box block 0 6 0 6 0 6
 create_box 2 box
 CREATE
 set group all density 1.0
-pair_style coul/patch tp CUTOFF
+"""
+
+MANY_GRAINS = r"""
+import json, sys
+import numpy as np
+from mpi4py import MPI
+from driver.lammps_env import new_lammps
+comm = MPI.COMM_WORLD
+lmp = new_lammps()
+lmp.commands_string('''""" + LATTICE + r"""pair_style coul/patch tp CUTOFF
 pair_coeff * *
 fix tp all tribo/patch npatch/type 1 8 npatch/type 2 16 p 0.5 seed 21 dq 0.05 presaturate yes
 fix nve all nve/sphere
@@ -350,16 +353,7 @@ MULTIRATE_MEASURES = r"""
 import json
 from driver.lammps_env import new_lammps
 lmp = new_lammps()
-lmp.commands_string('''
-units lj
-atom_style sphere
-boundary p p p
-comm_modify vel yes
-region box block 0 6 0 6 0 6
-create_box 2 box
-CREATE
-set group all density 1.0
-pair_style coul/patch tp cutoff shifted rcut/diameter 1.0 soften/radius 0.5 every 4
+lmp.commands_string('''""" + LATTICE.replace("NEWTON", "") + r"""pair_style coul/patch tp cutoff shifted rcut/diameter 1.0 soften/radius 0.5 every 4
 pair_coeff * *
 fix tp all tribo/patch npatch/type 1 8 npatch/type 2 16 p 0.5 seed 21 dq 0.05 presaturate yes
 fix nve all nve/sphere
