@@ -176,16 +176,19 @@ def speed(deck: Path, ranks: int) -> dict:
               "atom_steps_per_second": atoms * steps / seconds}
     if "c_coul_multirate[2]" in log:
         thermo = last_thermo(log)
-        result.update({key: thermo[column] for column, key in MULTIRATE_ERRORS.items() if column in thermo})
+        result.update({measure: thermo[column] for column, measure, _ in MULTIRATE_ERRORS if column in thermo})
     if (deck.parent / ACCURACY["mixed"]).exists():
         result.update(kernel_error(deck.parent))
     return result
 
 
 # the multi-rate's measures (pair coul/patch's vector, docs/pair_coul_patch.md): at each refresh the held
-# forces against the exact ones of the same configuration, i.e. the error at the end of a hold
-MULTIRATE_ERRORS = {"c_coul_multirate[2]": "force_change_mean", "c_coul_multirate[3]": "torque_change_mean",
-                    "c_coul_multirate[4]": "force_change_max_mean", "c_coul_multirate[5]": "torque_change_max_mean"}
+# forces against the exact ones of the same configuration, i.e. the error at the end of a hold;
+# (thermo column, key in the case's result, accuracy key of the ratios, named as the mixed kernel's)
+MULTIRATE_ERRORS = (("c_coul_multirate[2]", "force_change_mean", "force_error_rms"),
+                    ("c_coul_multirate[3]", "torque_change_mean", "torque_error_rms"),
+                    ("c_coul_multirate[4]", "force_change_max_mean", "force_error_max"),
+                    ("c_coul_multirate[5]", "torque_change_max_mean", "torque_error_max"))
 
 
 def flow_runs(cases: list[str], seeds: int, quick: bool, tmp: Path) -> dict:
@@ -339,10 +342,8 @@ def carried_names(carried: dict) -> tuple[set, set]:
 
 
 def multirate_errors(run: dict, name: str) -> dict:
-    """The accuracy keys of a multi-rate case, named as the mixed kernel's (its error at the end of a hold)."""
-    keys = {"force_error_rms": "force_change_mean", "torque_error_rms": "torque_change_mean",
-            "force_error_max": "force_change_max_mean", "torque_error_max": "torque_change_max_mean"}
-    return {f"{key}_{name}": run[measure] for key, measure in keys.items() if measure in run}
+    """The accuracy keys of a multi-rate case (its error at the end of a hold; MULTIRATE_ERRORS)."""
+    return {f"{key}_{name}": run[measure] for _, measure, key in MULTIRATE_ERRORS if measure in run}
 
 
 def star_ratios(results: dict, rate) -> dict:
@@ -451,8 +452,10 @@ def main(argv=None) -> int:
                 "and analysed for seeds 1..--flow-seeds, 1 rank; mode exact (double kernel every step), "
                 f"every{MULTIRATE_EVERY} (coulomb_every={MULTIRATE_EVERY}), mixed (coulomb_precision=mixed). "
                 "flow_<obs>_<mode>: mean over the seeds of summary.json's theta (deg) or sigma_mean, with its "
-                "standard error flow_<obs>_sem_<mode>; flow_effect_<obs>_<mode>: mean over the seeds of "
-                "(approximate - exact, same seed), with its standard error.",
+                "standard error flow_<obs>_sem_<mode> and the seeds' standard deviation flow_<obs>_sd_<mode>; "
+                "flow_effect_<obs>_<mode>: mean over the seeds of (approximate - exact, same seed), with its "
+                "standard error. Each flow case lists failed_seeds (runs that failed, left out) and "
+                "double_kernel_fallback (mixed ran the double kernel: no AVX-512).",
     }
     report = {"machine": machine(), "quick": args.quick, "repeat": args.repeat, "cases": results, "ratios": ratios,
               "notes": notes}

@@ -64,8 +64,9 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
   // svector: force on i (3), torque on i (3), torque on j (3)
   single_extra = 9;
   svector = new double[single_extra];
-  // compute pair coul/patch [1..5]: the multi-rate update's error (measure_staleness)
-  nextra = 1 + NSTALE;    // pvector: the last force change, then the means (measure_staleness)
+  // compute pair coul/patch [1..5]: the multi-rate update's error, the last force change and then
+  // the means (measure_staleness)
+  nextra = 1 + NSTALE;
   pvector = new double[nextra];
   std::fill(pvector, pvector + nextra, 0.0);
   comm_reverse = 6;

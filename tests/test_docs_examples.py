@@ -147,7 +147,8 @@ def test_lammps_example_runs(block, nprocs, tmp_path_factory):
 
 
 def rows_within(a: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray:
-    """Per thermo row: every column of b within tolerance x that column's largest |a| of a."""
+    """Per thermo row: whether every value of b is within tolerance x (largest |value| of its column
+    in a) of a's."""
     scale = np.maximum(np.abs(a).max(axis=0), 1e-300)
     return np.all(np.abs(a - b) <= tolerance * scale, axis=1)
 
