@@ -106,6 +106,18 @@ def resolve_parameters(scenario: Scenario, args: argparse.Namespace, *, analysis
     return scenario.resolve(*layers, analysis=analysis), preset_name
 
 
+def warn_if_not_analysable(scenario: Scenario, params) -> None:
+    """--render-only skips the checks of what the analysis needs (the deck may be meant for speed
+    runs or hand edits); a deck whose run `analyze` would refuse is still rendered, with a warning."""
+    from .scenarios import check_run
+
+    try:
+        check_run(scenario, params, analysis=True)
+    except ConfigError as exc:
+        error(f"{exc}; the deck is rendered, but `python -m driver analyze` would refuse its run "
+              "(--no-analysis: a deck not meant to be analysed)", prefix="warning: ")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         return _main(argv)
@@ -153,6 +165,9 @@ def _main(argv: list[str] | None) -> int:
         if not is_rank_zero():
             return EXIT_OK
         from .session import render_folder
+
+        if not args.no_analysis:
+            warn_if_not_analysable(scenario, params)
 
         return render_folder(scenario, params, plan)
     from .session import run_scenario

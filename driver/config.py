@@ -301,6 +301,8 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
                 f"fill = {out.fill:.3f} ({out.n_grains} grains): cannot be inserted without overlap, at most "
                 f"{capacity} grains of this size fit (fill <= {out.fill * capacity / out.n_grains:.3f})"
             )
+        if self.dimension == 3:  # the charged cylinder wall and its two end walls
+            limits.check_wall_patches(out, 2 * math.pi * self.drum_radius * (self.width + self.drum_radius))
         return out
 
     @property
@@ -666,4 +668,5 @@ class TubeParameters(WallParameters, TriboParameters, GrainParameters):
                 f"{self.n_grains} grains: they need {zone:.4g} m at the upper end above the cup "
                 f"({self.cup_length:g} R), i.e. length_factor >= "
                 f"{(zone + self.cup_length * self.radius) / (10 * self.tube_radius):.3g}")
+        limits.check_wall_patches(self, 2 * math.pi * self.tube_radius * (self.length + self.tube_radius))
         return self.model_copy()

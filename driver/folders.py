@@ -24,6 +24,7 @@ import datetime as _dt
 import errno
 import fcntl
 import fnmatch
+import hashlib
 import json
 import os
 import socket
@@ -48,6 +49,28 @@ LOCK_WAIT = 1.0  # seconds a claim retries a held lock (a process that was just 
 
 def own_name(name: str) -> bool:
     return any(fnmatch.fnmatchcase(name, pattern) for pattern in OWN_PATTERNS)
+
+
+def text_digest(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def record_deck(folder: Path, name: str, text: str) -> None:
+    """Note in the folder's marker the deck the driver wrote, so that a later redo can tell a deck
+    the user edited (the README invites editing) from its own and leave the edited one alone."""
+    marker = read_json(folder / MARKER)
+    write_json_atomic(folder / MARKER, {**marker, "deck": name, "deck_sha256": text_digest(text)})
+
+
+def edited_deck(folder: Path, marker: dict) -> str | None:
+    """The name of the folder's deck if it differs from the one the driver wrote (record_deck)."""
+    name, digest = marker.get("deck"), marker.get("deck_sha256")
+    if not isinstance(name, str) or not isinstance(digest, str) or not (folder / name).is_file():
+        return None
+    try:
+        return name if text_digest((folder / name).read_text(errors="replace")) != digest else None
+    except OSError:
+        return name
 
 
 # ----------------------------------------------------------------------------------------------
@@ -149,7 +172,8 @@ def _writable(place: Path, shown: str) -> None:
 
 def folder_state(folder: Path, scenario: str | None) -> tuple[str, list[str], str]:
     """(state, foreign names, reason) of an existing folder: state is "empty", "redo" (the
-    driver's own unfinished run of `scenario`), "finished", "foreign", "other-scenario" or "busy"."""
+    driver's own unfinished run of `scenario`), "finished", "foreign", "other-scenario", "edited"
+    (its deck changed by hand since the driver wrote it) or "busy"."""
     names = sorted(n for n in os.listdir(folder) if n != LOCK)  # a lock file alone is no content
     if not names:
         return "empty", [], ""
@@ -172,6 +196,11 @@ def folder_state(folder: Path, scenario: str | None) -> tuple[str, list[str], st
         more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
         return "foreign", foreign, (f"holds an unfinished run and also files the driver did not write: {shown}{more}; "
                                     "nothing was touched: move them away or choose another folder")
+    edited = edited_deck(folder, marker)
+    if edited:
+        return "edited", [edited], (f"holds a deck edited since the driver wrote it ({edited}); nothing was touched: "
+                                    f"run it in that folder with `lmp -in {edited}` (then `python -m driver analyze`), "
+                                    "or choose another folder")
     holder = _lock_holder(folder)
     if holder is not None:
         return "busy", [], f"in use by another run ({_holder_text(holder)}); wait for it or choose another folder"

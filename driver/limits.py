@@ -24,6 +24,7 @@ MAX_THERMO_LINES = 1_000_000       # thermo / charge records of one run
 MAX_DUMP_BYTES = 20e9              # estimated size of the dump file (~120 bytes per grain and frame)
 MAX_MEMORY_BYTES = 4 * 2**30       # estimated memory of the grains' per-atom arrays (patches included)
 MAX_QUANTA = 1_000_000             # q_max / dq: charge quanta of a saturated patch (an integer in the deck)
+MAX_WALL_PATCHES = 100_000_000     # patches of a charged cylinder wall (fix tribo/wall's own limit)
 DUMP_BYTES_PER_GRAIN = 120.0
 MEMORY_BYTES_PER_GRAIN = 2048.0    # LAMMPS atom, neighbour and contact-history arrays, roughly
 MEMORY_BYTES_PER_PATCH = 16.0      # fix tribo/patch's per-atom patch columns (value + ghost copy)
@@ -84,3 +85,16 @@ def check_run_size(params, *, grains: float, grains_name: str, steps: float, dur
     check(grains_name, value(grains_name), memory, MAX_MEMORY_BYTES,
           f"with {patches_per_grain:g} patches per grain needs an estimated memory in bytes of",
           "fewer grains or fewer patches")
+
+
+def check_wall_patches(params, surface: float) -> None:
+    """A charged wall of `surface` m^2 (sides and caps) cut into patches of params' wall patch area:
+    at most MAX_WALL_PATCHES of them; nothing to check when the wall is not charged."""
+    from .wall import wall_is_charged, wall_patch_area
+
+    if not wall_is_charged(params):
+        return
+    area = wall_patch_area(params)
+    check("wall_patch_area", f"{area:.3g} m^2" if params.wall_patch_area is not None else
+          f"null (the grains' patch area {area:.3g} m^2)", surface / area, MAX_WALL_PATCHES,
+          "gives patches of the charged wall:", "a larger wall_patch_area")

@@ -37,10 +37,12 @@ def add_parser(sub) -> None:
 
 
 def check_folder(folder: Path) -> None:
-    """A run folder whose simulation finished (its dumps are complete); ConfigError else."""
+    """A run folder whose simulation finished, with valid parameters and complete, finite dumps (the
+    checks of `analyze`, session.read_run_params and check_dumps); ConfigError else."""
     from .config import ConfigError
     from .folders import PARAMS, STATUS, read_json
-    from .session import ran_to_end_by_hand, simulation_finished
+    from .scenarios import SCENARIOS
+    from .session import check_dumps, ran_to_end_by_hand, read_run_params, simulation_finished
 
     if not folder.is_dir():
         raise ConfigError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")
@@ -50,6 +52,7 @@ def check_folder(folder: Path) -> None:
     if not simulation_finished(status) and not ran_to_end_by_hand(folder):
         raise ConfigError(f"{folder}: its simulation did not finish (status {status.get('state', 'unknown')}); "
                           "a movie is made of finished runs only")
+    check_dumps(folder, SCENARIOS[read_run_params(folder)["scenario"]])
 
 
 def check_target(folder: Path, out: Path) -> None:
@@ -102,6 +105,8 @@ def main(args: argparse.Namespace) -> int:
         path = render(folder, out, options, args.quiet)
     except (ConfigError, MovieError) as exc:
         return error(exc, EXIT_USAGE)
+    except ValueError as exc:  # the deck's own values (deck_values.json) unreadable: as `analyze` says it
+        return error(f"cannot make a movie of {folder}: {one_line(exc)}", EXIT_USAGE)
     except (OSError, RuntimeError) as exc:
         return error(f"movie of {folder} failed: {one_line(exc)}", EXIT_FAILED)
     print(f"movie: {path}")

@@ -188,6 +188,8 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
     if getattr(params, "tribo", False):
         patches = params.n_patches * (params.size_ratio**2 if getattr(params, "bidisperse", False) else 1.0)
     duration = "time_limit" if scenario.name == "tube" else "run_time" if scenario.name == "drum" else "n_layers"
+    if scenario.name == "drum" and d.get("settle_steps", 0) > d["run_steps"]:
+        duration = "settle_time"  # the longer of the two phases is the one to shorten
     grains_name = "heap_grains" if scenario.name == "recoater" else "n_grains"
     check_run_size(params, grains=grains, grains_name=grains_name, steps=total, duration_name=duration,
                    frames=total / d["dump_every"] + 1, thermo_lines=total / d["thermo_every"] + 1,

@@ -29,8 +29,8 @@ from . import files
 from .config import GrainParameters
 from .console import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ConfigError, Interrupted, Interrupts, RunFailed, error, \
     one_line
-from .folders import PARAMS, STATUS, SUMMARY, OutPlan, claim, lock_run_folder, read_json, write_json_atomic, \
-    write_text_atomic
+from .folders import PARAMS, STATUS, SUMMARY, OutPlan, claim, lock_run_folder, read_json, record_deck, \
+    write_json_atomic, write_text_atomic
 from .scenarios import Scenario
 
 __all__ = ["SUMMARY", "STATUS", "PARAMS", "write_json_atomic", "is_complete", "run_scenario", "render_folder",
@@ -114,6 +114,7 @@ def prepare_folder(scenario: Scenario, params: GrainParameters, folder: Path, *,
     write_json_atomic(folder / PARAMS, resolved)
     deck = render(scenario.module.TEMPLATE, scenario.module.context(params))
     write_text_atomic(folder / scenario.module.DECK_NAME, deck)
+    record_deck(folder, scenario.module.DECK_NAME, deck)
     scenario.module.write_initial_grains(params, folder)
     write_json_atomic(folder / STATUS, {"state": state, **provenance(ranks)})
     return resolved

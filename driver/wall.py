@@ -29,12 +29,16 @@ def wall_coulomb_style(params, softening: str | None = None) -> str:
     return f"{coulomb_law(params)} rcut/diameter {params.coulomb_cutoff:.12g} soften/radius {soften}"
 
 
+def wall_is_charged(params) -> bool:
+    """Whether the container's wall carries patches (fix tribo/wall): patch walls belong to the patch
+    model; the condenser charges its walls itself."""
+    return (bool(getattr(params, "tribo", False)) and params.wall != "none"
+            and getattr(params, "charging", "patch") == "patch")
+
+
 def wall_context(params) -> dict[str, Any]:
     """Variables of templates/wall.j2 (wall_charged False: no charged wall)."""
-    # patch walls (fix tribo/wall) belong to the patch model; the condenser charges its walls itself
-    charged = (bool(getattr(params, "tribo", False)) and params.wall != "none"
-               and getattr(params, "charging", "patch") == "patch")
-    if not charged:
+    if not wall_is_charged(params):
         return {"wall_charged": False, "end_walls_charged": False}
     return {
         "wall_charged": True,

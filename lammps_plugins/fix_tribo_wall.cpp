@@ -80,6 +80,10 @@ FixTriboWall::FixTriboWall(LAMMPS *lmp, int narg, char **arg) :
     error->all(FLERR, "Fix tribo/wall: cylinder walls are 3D only (dimension 3); in 2D give the wall "
                "as a region (region REGION-ID)");
   if (region_id.empty()) {
+    const double count = WallTessellation::patch_count(cyl, patch_area);
+    if (!(count <= WallTessellation::MAX_PATCHES))
+      error->all(FLERR, "Fix tribo/wall: patch_area {} gives {:.3g} patches on this cylinder, more than {:.0e}: "
+                 "use a larger patch_area", patch_area, count, WallTessellation::MAX_PATCHES);
     auto cyl_surface = std::make_unique<CylinderSurface>(cyl, patch_area);
     cylinder = cyl_surface.get();
     surface = std::move(cyl_surface);

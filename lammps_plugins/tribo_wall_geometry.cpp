@@ -76,6 +76,12 @@ int nearest_wall_point(const WallCylinder &cyl, const double *x, WallPoint &p)
 
 /* ---------------------------------------------------------------------- */
 
+double WallTessellation::patch_count(const WallCylinder &cyl, double area)
+{
+  const double caps = (cyl.cap[0] ? 1.0 : 0.0) + (cyl.cap[1] ? 1.0 : 0.0);
+  return (TWO_PI * cyl.radius * (cyl.hi - cyl.lo) + caps * M_PI * cyl.radius * cyl.radius) / area;
+}
+
 void WallTessellation::build(const WallCylinder &cyl, double area)
 {
   lo = cyl.lo;

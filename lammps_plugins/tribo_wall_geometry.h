@@ -56,7 +56,11 @@ int nearest_wall_point(const WallCylinder &cyl, const double *x, WallPoint &p);
 
 class WallTessellation {
  public:
-  // area: requested patch area (> 0)
+  // most patches a wall may have (they are numbered in an int; the caps' annuli are arrays)
+  static constexpr double MAX_PATCHES = 1.0e8;
+  // about how many patches of this area the wall has (before build: its sizes are ints)
+  static double patch_count(const WallCylinder &cyl, double area);
+  // area: requested patch area (> 0), with patch_count(cyl, area) <= MAX_PATCHES
   void build(const WallCylinder &cyl, double area);
   int npatch() const { return ntotal; }
   // patch holding the wall point (part, axial w, radial rho, wall-frame azimuth phi_w)

@@ -73,6 +73,10 @@ CASES = [
     (["tube", "--set", "tube_radius=0.9"], "tube_radius", ""),
     (["recoater", "--set", "length=100000"], "length", ""),
     (["drum", "--preset", "cohesion2d", "--set", "k_n=1e9", "--set", "steps_per_contact=1000"], "run_time", "steps"),
+    (["drum", "--set", "settle_time=10000"], "settle_time", "settling steps"),
+    # a charged wall of more patches than fix tribo/wall numbers (it would overflow an int)
+    (["drum", "--preset", "tribo-wall", "--set", "wall_patch_area=1e-30"], "wall_patch_area", "wall patches"),
+    (["tube", "--set", "wall_patch_area=1e-30"], "wall_patch_area", ""),
     # settings that cannot give a result, refused before the run
     (["drum", "--set", "dump_interval=10"], "dump_interval", "no result"),
     (["tube", "--set", "thermo_interval=5"], "thermo_interval", ""),
@@ -219,6 +223,22 @@ def test_study_plan_is_bounded(capsys, monkeypatch, tmp_path, tail, words):
     assert not (tmp_path / "runs").exists()
 
 
+@pytest.mark.parametrize("action, extra, words", [
+    ("run", ["--jobs", "0"], "--jobs: '0': must be an integer from 1 to 1024"),
+    ("run", ["--jobs", "-3"], "--jobs: '-3'"),
+    ("run", ["--jobs", "100000"], "--jobs: '100000'"),
+    ("submit", ["--dry-run"], "wall_time '0:00:00': must be longer than 0"),
+], ids=["jobs-0", "jobs-negative", "jobs-huge", "wall-time-0"])
+def test_study_jobs_and_wall_time_are_bounded(capsys, monkeypatch, tmp_path, action, extra, words):
+    path = tmp_path / "s.yaml"
+    path.write_text(STUDY + "sweep:\n  omega_rpm: [20, 40]\ncluster: {wall_time: '0:00:00'}\n"
+                    if action == "submit" else STUDY + "sweep:\n  omega_rpm: [20, 40]\n")
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["study", str(path), action, *extra])
+    assert code == 2, err
+    assert err.startswith("error: ") and words in err.splitlines()[0] and "Traceback" not in err, err
+    assert not (tmp_path / "runs").exists()
+
+
 def test_a_1e9_point_study_is_refused_quickly_through_the_cli(driver_cli, tmp_path):
     path = tmp_path / "huge.yaml"
     path.write_text(STUDY + "sweep:\n" + "".join(f"  {name}: {{start: 0.1, stop: 0.9, num: 1000}}\n"
@@ -238,3 +258,14 @@ def test_study_file_duplicate_keys_and_recursive_aliases_are_refused(capsys, mon
     path.write_text(STUDY + "sweep:\n  omega_rpm: &a [20, *a]\n")
     code, err = run_main(capsys, monkeypatch, tmp_path, ["study", str(path), "plan"])
     assert code == 2 and "recursive YAML alias" in err and "Traceback" not in err
+
+
+def test_render_only_warns_of_a_deck_whose_run_analyze_would_refuse(capsys, monkeypatch, tmp_path):
+    """--render-only skips the analysis checks (a deck for speed runs or hand edits) but says so."""
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["drum", "--render-only", "--out", "deck",
+                                                         "--set", "dump_interval=10"])
+    assert code == 0 and (tmp_path / "deck" / "in.drum.lmp").is_file()
+    assert err.startswith("warning: dump_interval = 10") and err.count("\n") == 1 and "analyze" in err, err
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["drum", "--render-only", "--no-analysis", "--out", "deck2",
+                                                         "--set", "dump_interval=10"])
+    assert code == 0 and err == "", err

@@ -126,6 +126,49 @@ def test_a_folder_that_is_not_a_finished_run_is_refused(tmp_path):
     assert done.returncode == 2 and "did not finish" in done.stderr
 
 
+def _damaged_copy(run: Path, folder: Path, damage) -> Path:
+    """A copy of the finished run with its dump, params or deck values changed by damage(copy)."""
+    import shutil
+
+    copy = folder / "run"
+    shutil.copytree(run, copy, ignore=shutil.ignore_patterns("movie_*", "*.png"))
+    damage(copy)
+    return copy
+
+
+def _cut_dump(copy: Path) -> None:
+    text = (copy / "dump.lammpstrj").read_text()
+    (copy / "dump.lammpstrj").write_text(text[: int(len(text) * 0.7)])  # the writer killed mid-frame
+
+
+def _nan_in_dump(copy: Path) -> None:
+    lines = (copy / "dump.lammpstrj").read_text().splitlines(keepends=True)
+    first_atom = next(k for k, line in enumerate(lines) if line.startswith("ITEM: ATOMS")) + 1
+    lines[first_atom] = " ".join(["nan" if k == 3 else v for k, v in enumerate(lines[first_atom].split())]) + "\n"
+    (copy / "dump.lammpstrj").write_text("".join(lines))
+
+
+def _bad_params(copy: Path) -> None:
+    params = json.loads((copy / "params.json").read_text())
+    (copy / "params.json").write_text(json.dumps({**params, "n_grains": "abc"}))
+
+
+def _bad_deck_values(copy: Path) -> None:
+    (copy / "deck_values.json").write_text('{"deck": "in.drum.lmp"\n "dt": 1}')
+
+
+@pytest.mark.parametrize("damage, words", [(_cut_dump, "truncated"), (_nan_in_dump, "nan in column"),
+                                           (_bad_params, "n_grains = 'abc'"), (_bad_deck_values, "not valid JSON")])
+def test_a_damaged_run_folder_is_refused_in_one_line(tribo_run, tmp_path, damage, words):
+    """What `analyze` refuses (a cut or NaN dump, bad params.json, unreadable deck values), the movie
+    refuses too, with one line and exit 2, before drawing anything."""
+    copy = _damaged_copy(tribo_run, tmp_path, damage)
+    done = movie_cli(str(copy), "--out", str(tmp_path / "m.gif"), "--quiet")
+    assert done.returncode == 2, done.stderr
+    assert words in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "m.gif").exists()
+
+
 def _rendered(tmp_path: Path, *args: str) -> Path:
     """A real run folder of the driver rendered (params.json of the real scenario) without running."""
     tmp_path.mkdir(parents=True, exist_ok=True)

@@ -120,6 +120,21 @@ def test_the_drivers_own_unfinished_run_is_redone_removing_only_its_own_files(tm
     assert render(tmp_path, "empty")[0] == 0 and (tmp_path / "empty" / "in.drum.lmp").is_file()
 
 
+def test_a_deck_edited_by_hand_is_never_replaced_by_a_redo(tmp_path):
+    """The README invites editing a rendered deck: rendering (or running) into that folder again is
+    refused while the deck differs from the one the driver wrote, and nothing is touched."""
+    assert render(tmp_path, "run")[0] == 0
+    folder = tmp_path / "run"
+    assert render(tmp_path, "run")[0] == 0  # unchanged: the driver's own unfinished run, redone
+    deck = folder / "in.drum.lmp"
+    deck.write_text(deck.read_text().replace("variable        mu             equal", "variable        mu   equal"))
+    before = snapshot(folder)
+    code, err = render(tmp_path, "run")
+    assert code == 2 and err.count("\n") == 1, err
+    assert "holds a deck edited since the driver wrote it (in.drum.lmp)" in err and "lmp -in in.drum.lmp" in err, err
+    assert snapshot(folder) == before
+
+
 def test_a_finished_run_stays_finished_after_a_refused_rerun(tmp_path):
     folder = run_folder(tmp_path / "run", finished=True)
     before = snapshot(folder)

@@ -321,6 +321,7 @@ def test_restart_keeps_wall_state(tmp_path):
     ("type insulating", "type metal", "type must be grounded or insulating, got metal"),
     ("patch_area 0.4", "patch_area -1", "patch_area must be > 0"),
     ("patch_area 0.4", "", "keyword patch_area"),
+    ("patch_area 0.4", "patch_area 1e-30", "patch_area 1e-30 gives 1.13e.32 patches on this cylinder, more than 1e.08"),
     ("seed 3", "seed 3 colour red", "unknown keyword colour"),
     ("type insulating rotate v_theta", "type insulating rotate theta", "rotate needs an equal-style variable"),
     ("tp cylinder x 0 0 3.0 -1.5 1.5", "tp cylinder w 0 0 3.0 -1.5 1.5", "axis must be x, y or z, got w"),

@@ -23,6 +23,20 @@ def _description() -> str:
     return doc or ""
 
 
+MAX_JOBS = 1024  # concurrent local runs: each is its own process (or mpirun)
+
+
+def _jobs(text: str) -> int:
+    """--jobs: an integer from 1 to MAX_JOBS (argparse reports the error in one line, exit 2)."""
+    try:
+        jobs = int(text)
+    except ValueError:
+        jobs = 0
+    if not 1 <= jobs <= MAX_JOBS:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer from 1 to {MAX_JOBS}")
+    return jobs
+
+
 def add_parser(sub) -> None:
     """The `study` sub-command (called from cli.make_parser)."""
     p = sub.add_parser("study", help="parameter studies: plan, run, submit, collect, plot",
@@ -32,7 +46,7 @@ def add_parser(sub) -> None:
                    + "; `plan` also takes several files (ACTION first) and prints their total cost")
     p.add_argument("--quick", action="store_true", help="the file's small `quick:` variant")
     p.add_argument("--results", type=Path, help="results folder (overrides the file's `results`)")
-    p.add_argument("--jobs", type=int, help="run: concurrent runs (default: floor(cores / ranks))")
+    p.add_argument("--jobs", type=_jobs, help=f"run: concurrent runs, 1 to {MAX_JOBS} (default: floor(cores / ranks))")
     p.add_argument("--dry-run", action="store_true", help="submit: write the batch scripts, submit nothing")
     p.add_argument("--scheduler", choices=["slurm", "pbs"], help="submit: override cluster.scheduler")
     p.add_argument("--force", action="store_true", help="submit even if an earlier submission is still queued")

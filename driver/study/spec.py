@@ -232,6 +232,8 @@ class ClusterSettings(_Strict):
     def _wall_time(cls, value: str) -> str:
         if value != "auto" and not WALL_TIME.match(value):
             raise ValueError(f"wall_time {value!r}: must be [D-]HH:MM:SS (e.g. 02:00:00, 1-12:00:00) or auto")
+        if value != "auto" and wall_seconds(value) == 0:  # Slurm reads a zero time limit as none
+            raise ValueError(f"wall_time {value!r}: must be longer than 0 (e.g. 02:00:00) or auto")
         return value
 
 
