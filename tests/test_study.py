@@ -242,6 +242,28 @@ def test_plan_cost_comes_from_the_benchmark_figures(tmp_path):
     assert run_rate(run, 1, {})[1].startswith("default")
 
 
+def test_plan_cost_grows_with_the_patch_pairs(tmp_path):
+    """A tribocharged run's estimate follows its patch work: n_patches^2 and the reach of the cut-off
+    against the benchmarked drum's 8 patches and one diameter (the Coulomb share of the step from
+    the benchmark's tribo800_on against tribo800_off)."""
+    from driver.study import run_rate
+
+    cases = {"tribo800_on": {"1": {"atom_steps_per_second": 1.0e6}},
+             "tribo800_off": {"1": {"atom_steps_per_second": 4.0e6}}}
+    base = TINY.replace("preset: granular2d", "preset: tribo-mono").replace("n_grains: 100", "n_grains: 100\n  n_patches: 8")
+
+    def rate(**extra):
+        text = base.replace("  n_patches: 8", "\n".join(f"  {k}: {v}" for k, v in {"n_patches": 8, **extra}.items()))
+        return run_rate(load_study(write(tmp_path, text, "tribo.yaml")).runs[0], 1, cases)
+
+    measured, origin = rate()
+    assert measured == 1.0e6 and "patch work" not in origin
+    many, origin = rate(n_patches=32)  # 16x the patch pairs; the patch forces are 3/4 of the step
+    assert many == pytest.approx(1.0e6 / (0.25 + 0.75 * 16)) and "patch work 16" in origin
+    far, _ = rate(coulomb_cutoff=3.0)  # reach 2 R (1 + c): (4 / 2)^3 = 8x the neighbours
+    assert far == pytest.approx(1.0e6 / (0.25 + 0.75 * 8))
+
+
 # ----------------------------------------------------------------------------- batch scripts
 
 def test_submit_dry_run_writes_a_slurm_array_and_submits_nothing(capsys, tmp_path):
