@@ -199,6 +199,10 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
     if d["thermo_every"] > total:
         raise ConfigError(f"thermo_interval = {params.thermo_interval}: longer than the whole run "
                           f"({total * d['dt']:.4g} s), so it records nothing; must be shorter")
+    if scenario.name == "tube" and d["dump_every"] > total:
+        raise ConfigError(f"dump_interval = {params.dump_interval}: longer than the whole run "
+                          f"({total * d['dt']:.4g} s), so the dump holds the first frame only; must be <= time_limit "
+                          f"= {params.time_limit} s")
     if "analysis_start_step" in d:  # frames at multiples of dump_every; the analysis reads [start, end]
         start, end, every = d["analysis_start_step"], total, d["dump_every"]
         frames = end // every - -(-start // every) + 1

@@ -80,6 +80,8 @@ CASES = [
     # settings that cannot give a result, refused before the run
     (["drum", "--set", "dump_interval=10"], "dump_interval", "no result"),
     (["tube", "--set", "thermo_interval=5"], "thermo_interval", ""),
+    (["tube", "--set", "time_limit=0.05", "--set", "dump_interval=5", "--set", "thermo_interval=0.01"],
+     "dump_interval", ""),
     # input files: duplicate keys, alias bombs, recursion, size
     (["drum", "--config", "dup.yaml"], "--config", "duplicate key"),
     (["drum", "--config", "bomb.yaml"], "--config", "alias bomb"),
