@@ -36,9 +36,12 @@ def add_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def check_folder(folder: Path) -> None:
-    """A run folder whose simulation finished, with valid parameters and complete, finite dumps (the
-    checks of `analyze`, session.read_run_params and check_dumps); ConfigError else."""
+def check_folder(folder: Path) -> dict:
+    """A run folder whose simulation finished, with valid parameters and deck values and complete,
+    finite dumps (the checks of `analyze`: session.read_run_params, check_dumps); its parameters, or
+    ConfigError."""
+    from analysis.deck_values import read_deck_values
+
     from .config import ConfigError
     from .folders import PARAMS, STATUS, read_json
     from .scenarios import SCENARIOS
@@ -52,7 +55,13 @@ def check_folder(folder: Path) -> None:
     if not simulation_finished(status) and not ran_to_end_by_hand(folder):
         raise ConfigError(f"{folder}: its simulation did not finish (status {status.get('state', 'unknown')}); "
                           "a movie is made of finished runs only")
-    check_dumps(folder, SCENARIOS[read_run_params(folder)["scenario"]])
+    params = read_run_params(folder)
+    check_dumps(folder, SCENARIOS[params["scenario"]])
+    try:
+        read_deck_values(folder)
+    except ValueError as exc:
+        raise ConfigError(f"cannot make a movie of {folder}: {one_line(exc)}") from None
+    return params
 
 
 def check_target(folder: Path, out: Path) -> None:
@@ -91,22 +100,19 @@ def main(args: argparse.Namespace) -> int:
 
     from .config import ConfigError
     from .console import is_rank_zero
-    from .folders import PARAMS, read_json
 
     if not is_rank_zero():
         return EXIT_OK
     folder = Path(args.folder)
     try:
-        check_folder(folder)
-        colour = args.color or ("charge" if read_json(folder / PARAMS).get("tribo") else "speed")
+        params = check_folder(folder)
+        colour = args.color or ("charge" if params.get("tribo") else "speed")
         out = args.out or default_movie_path(folder, colour)
         check_target(folder, out)
         options = MovieOptions(colour=colour, fps=args.fps, patches=args.patches, slice_d=args.slice, dpi=args.dpi)
         path = render(folder, out, options, args.quiet)
     except (ConfigError, MovieError) as exc:
         return error(exc, EXIT_USAGE)
-    except ValueError as exc:  # the deck's own values (deck_values.json) unreadable: as `analyze` says it
-        return error(f"cannot make a movie of {folder}: {one_line(exc)}", EXIT_USAGE)
     except (OSError, RuntimeError) as exc:
         return error(f"movie of {folder} failed: {one_line(exc)}", EXIT_FAILED)
     print(f"movie: {path}")

@@ -89,8 +89,8 @@ def run_seconds(run: Run, ranks: int, cases: dict) -> float:
 
 
 def local_slots(ranks: int, jobs: int | None = None) -> int:
-    if jobs:
-        return max(1, jobs)
+    if jobs:  # --jobs: 1 to MAX_JOBS (command._jobs)
+        return jobs
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     return max(1, cores // ranks)
 
