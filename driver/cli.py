@@ -73,12 +73,12 @@ def make_parser() -> argparse.ArgumentParser:
     for scenario in SCENARIOS.values():
         p = sub.add_parser(scenario.name, help=scenario.summary, description=scenario.summary,
                            epilog=parameter_table(scenario), formatter_class=argparse.RawDescriptionHelpFormatter)
-        p.add_argument("--preset", help=f"named parameter set (default: {scenario.default_preset}); "
+        p.add_argument("--preset", action=Once, help=f"named parameter set (default: {scenario.default_preset}); "
                                         f"one of {', '.join(scenario.presets)}, or 'none' for the plain defaults")
-        p.add_argument("--config", type=Path, help="YAML or TOML file of parameter = value")
+        p.add_argument("--config", type=Path, action=Once, help="YAML or TOML file of parameter = value")
         p.add_argument("--set", dest="assignments", action="append", default=[], metavar="KEY=VALUE",
                        help="set one parameter (repeatable); null clears n_grains, radius or fill")
-        p.add_argument("--out", help="run folder: new, empty, or this driver's own unfinished run "
+        p.add_argument("--out", action=Once, help="run folder: new, empty, or this driver's own unfinished run "
                                      "(default: runs/<scenario>-<preset>-<time>)")
         p.add_argument("--quiet", action="store_true", help="no progress bar (batch jobs)")
         p.add_argument("--no-analysis", action="store_true", help="stop after the simulation")
@@ -93,6 +93,17 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Once(argparse.Action):
+    """An option that may be given once: a second --preset / --config / --out is refused, not
+    silently taking the place of the first (argparse's default)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        earlier = getattr(namespace, self.dest, None)
+        if earlier is not None:
+            raise argparse.ArgumentError(self, f"given twice ({str(earlier)!r}, then {str(values)!r}); give it once")
+        setattr(namespace, self.dest, values)
+
+
 def resolve_parameters(scenario: Scenario, args: argparse.Namespace, *, analysis: bool = True):
     if args.preset == "none":
         preset_name = None
@@ -103,7 +114,16 @@ def resolve_parameters(scenario: Scenario, args: argparse.Namespace, *, analysis
     if args.config:
         layers.append(load_file(args.config))
     layers.append(parse_assignments(args.assignments))
-    return scenario.resolve(*layers, analysis=analysis), preset_name
+    given = {name for layer in layers[1:] for name in layer}  # what the user set (not the preset)
+    return scenario.resolve(*layers, analysis=analysis), preset_name, given
+
+
+def warn_of_inert(params, given: set[str]) -> None:
+    """One `warning:` line naming the parameters the user set that have no effect here."""
+    inert = params.inert()
+    dropped = [f"{name} (needs {inert[name]})" for name in sorted(given) if name in inert]
+    if dropped:
+        error("set, but without effect in this run: " + ", ".join(dropped), prefix="warning: ")
 
 
 def warn_if_not_analysable(scenario: Scenario, params) -> None:
@@ -152,7 +172,8 @@ def _main(argv: list[str] | None) -> int:
     from .session import default_out_folder
 
     try:
-        params, preset = resolve_parameters(scenario, args, analysis=not (args.no_analysis or args.render_only))
+        params, preset, given = resolve_parameters(scenario, args,
+                                                   analysis=not (args.no_analysis or args.render_only))
         if args.out is None:
             out = default_out_folder(scenario.name, preset) if not args.render_only else \
                 Path("runs") / f"{scenario.name}-{preset or 'custom'}-deck"
@@ -161,6 +182,7 @@ def _main(argv: list[str] | None) -> int:
         plan = check_out(out, scenario.name)  # read-only, every rank, before MPI starts
     except ConfigError as exc:
         return error(exc)
+    warn_of_inert(params, given)  # rank 0 prints it
     if args.render_only:
         if not is_rank_zero():
             return EXIT_OK

@@ -89,6 +89,16 @@ class Bounded(BaseModel):
             raise ValueError(f"a number in {range_text(field_info)}, not {str(value).lower()}")
         return value
 
+    def inert(self) -> dict[str, str]:
+        """{parameter: what it needs} of the parameters that have no effect with the other values
+        (`size_ratio` without `bidisperse`): the CLI warns of those a user set, a study refuses to
+        sweep them. Each schema adds its own rules (cooperatively, through super())."""
+        return {}
+
+
+def _needs(names, condition: str) -> dict[str, str]:
+    return {name: condition for name in names}
+
 
 class GrainParameters(Bounded):
     """Grain material and contact mechanics shared by every scenario (docs/model.md, "Contacts",
@@ -173,6 +183,24 @@ class TriboParameters(Bounded):
                              f"(charging = patch); with charging = {self.charging} use coulomb_every = 1")
         return self
 
+    def inert(self) -> dict[str, str]:
+        out = super().inert()
+        if not self.tribo:
+            return {**out, **_needs((n for n in TriboParameters.model_fields if n != "tribo"), "tribo = true")}
+        if self.charging != "patch":  # one charge per grain: no patches, no patch kernel
+            out |= _needs(("p", "n_patches", "dq", "q_max", "transfer_rule", "patch_softening", "coulomb_precision"),
+                          "charging = patch")
+        if self.charging != "condenser":
+            out |= _needs(("work_function", "work_function_2", "wall_work_function", "z0"), "charging = condenser")
+        if self.charging != "trapped":
+            out |= _needs(("rho_H", "rho_H_2", "e_q"), "charging = trapped")
+        if not self.coulomb:
+            out |= _needs(("coulomb_cutoff", "screening", "debye_length", "patch_softening", "coulomb_every",
+                           "coulomb_precision"), "coulomb = true")
+        elif self.screening not in ("screened", "yukawa"):
+            out |= _needs(("debye_length",), "screening = screened")
+        return out
+
     @model_validator(mode="after")
     def _quantum(self) -> "TriboParameters":
         ratio = self.q_max / self.dq
@@ -199,6 +227,12 @@ class WallParameters(Bounded):
     wall_softening: float = field(
         0.5, "R", "Plummer softening of the wall-patch and image forces, in grain radii (0 = point charges, "
         "whose image diverges at the wall)", ge=0, le=10)
+
+    def inert(self) -> dict[str, str]:
+        out = super().inert()
+        if self.wall == "none":
+            out |= _needs(("p_D", "wall_patch_area", "wall_softening"), "wall = insulating or grounded")
+        return out
 
 
 class DrumParameters(WallParameters, TriboParameters, GrainParameters):
@@ -253,6 +287,16 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
         if self.transient_time >= self.run_time:
             raise ValueError(f"transient_time = {self.transient_time}: must be < run_time = {self.run_time} s")
         return self
+
+    def inert(self) -> dict[str, str]:
+        out = super().inert()
+        if not self.bidisperse:
+            out |= _needs(("size_ratio", "work_function_2", "rho_H_2"), "bidisperse = true")
+        if self.dimension == 2:
+            out |= _needs(("width", "ends"), "dimension = 3")
+        if self.shape != "star":
+            out |= _needs(("star_ratio", "star_spikes"), "shape = star")
+        return out
 
     # ----- derived quantities (not stored: computed from the fields) -----
 
@@ -369,7 +413,11 @@ def parse_assignments(items: list[str]) -> dict[str, Any]:
         if "=" not in item:
             raise ConfigError(f"--set {item!r}: expected key=value, e.g. --set omega_rpm=20")
         key, _, value = item.partition("=")
-        out[key.strip()] = parse_value(value.strip())
+        key, value = key.strip(), parse_value(value.strip())
+        if key in out and out[key] != value:  # the first would be silently dropped
+            raise ConfigError(f"--set {item!r}: {key} is already set to {out[key]!r} by an earlier --set; "
+                              "give each parameter once")
+        out[key] = value
     return out
 
 
@@ -448,8 +496,10 @@ def describe_error(exc: ValidationError, schema: type[BaseModel]) -> str:
         unit = (info.json_schema_extra or {}).get("unit", "") if info else ""
         allowed = err["msg"].removeprefix("Input should be ").removeprefix("Value error, ")
         interval = range_text(info) if info is not None else ""
+        if err["type"] == "int_parsing_size":  # more digits than Python converts (sys.get_int_max_str_digits)
+            allowed = "an integer"
         if interval and err["type"] in ("finite_number", "float_type", "float_parsing", "int_type", "int_parsing",
-                                        "int_from_float"):
+                                        "int_parsing_size", "int_from_float"):
             allowed += f", in {interval}"
         lines.append(f"{loc} = {_shown(value)}: must be {allowed}" + (f" [{unit}]" if unit not in ("", "-") else ""))
     return "; ".join(lines)
@@ -575,11 +625,7 @@ class RecoaterParameters(WallParameters, TriboParameters, GrainParameters):
         return round(area * geometry.BED_PACKING[2] / grain)
 
     def resolved(self) -> "RecoaterParameters":
-        """A copy with gap, speed and heap_grains filled in; ConfigError if a phase is shorter than a time step."""
-        dt = self.contact().time_step(self.min_radius, self.steps_per_contact)
-        for name in ("lower_time", "rest_time"):
-            if getattr(self, name) < dt:
-                raise ConfigError(f"{name} = {getattr(self, name):g} s: must be >= one time step dt = {dt:.3g} s")
+        """A copy with gap, speed and heap_grains filled in; ConfigError if the grains or the box exceed the limits."""
         out = self.model_copy()
         if self.gap is None:
             object.__setattr__(out, "gap", self.length / 10)

@@ -278,12 +278,13 @@ def check_out(text: str | os.PathLike, scenario: str) -> OutPlan:
 # ----------------------------------------------------------------------------------------------
 
 class FolderLock:
-    """An exclusive flock on FOLDER/.tribodem-lock, held until `release()` or the process ends."""
+    """An exclusive flock on FOLDER/.tribodem-lock, held until `release()` or the process ends.
+    `label` starts the one-line refusal (`--out run` for a run, the folder itself for `analyze`)."""
 
-    def __init__(self, folder: Path, shown: str | None = None, wait: float = LOCK_WAIT):
+    def __init__(self, folder: Path, label: str | None = None, wait: float = LOCK_WAIT):
         self.folder = Path(folder)
         self.fd: int | None = None
-        shown = shown or str(folder)
+        label = label or str(folder)
         path = self.folder / LOCK
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         deadline = time.monotonic() + wait
@@ -301,8 +302,8 @@ class FolderLock:
                     except ValueError:
                         holder = {}
                     os.close(fd)
-                    raise _refuse(shown, f"in use by another run ({_holder_text(holder)}); "
-                                         "wait for it or choose another folder") from None
+                    raise ConfigError(f"{label}: in use by another run ({_holder_text(holder)}); "
+                                      "wait for it or choose another folder") from None
                 time.sleep(0.1)
         record = json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
                              "since": _dt.datetime.now().isoformat(timespec="seconds")}).encode()
@@ -336,7 +337,7 @@ def claim(plan: OutPlan) -> FolderLock:
     except OSError as exc:
         raise _refuse(plan.shown, f"cannot create it: {exc.strerror or exc}") from None
     try:
-        lock = FolderLock(folder, plan.shown)
+        lock = FolderLock(folder, f"--out {plan.shown}")
     except OSError as exc:
         raise _refuse(plan.shown, f"cannot lock it: {exc.strerror or exc}") from None
     try:
@@ -361,7 +362,7 @@ def claim(plan: OutPlan) -> FolderLock:
 def lock_run_folder(folder: Path) -> FolderLock:
     """The lock of an existing run folder (for `analyze`); ConfigError if another process holds it."""
     try:
-        return FolderLock(folder, str(folder))
+        return FolderLock(folder, str(folder))  # analyze names the folder: it has no --out
     except OSError as exc:
         raise ConfigError(f"{folder}: cannot lock it: {exc.strerror or exc}") from None
 

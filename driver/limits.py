@@ -63,16 +63,17 @@ def lattice_site_estimate(*, dimension: int, drum_radius: float, width: float, m
     return per_layer * (max(1.0, width / (a * math.sqrt(2 / 3))) + 1)
 
 
-def check_run_size(params, *, grains: float, grains_name: str, steps: float, duration_name: str, frames: float,
-                   thermo_lines: float, patches_per_grain: float = 0.0) -> None:
+def check_run_size(params, *, grains: float, grains_name: str, steps: float, duration_name: str, shorten: str,
+                   frames: float, thermo_lines: float, patches_per_grain: float = 0.0) -> None:
     """Refuse a run whose grains, steps, atom-steps, frames, dump size or memory exceed the limits.
 
     Each message names the parameter to change: `grains_name` for the grain count, `duration_name`
-    for the step count, dump_interval and thermo_interval for the outputs."""
+    for the step count (`shorten` says how to change it), dump_interval and thermo_interval for the
+    outputs."""
     value = lambda name: getattr(params, name, None)  # noqa: E731
     check(grains_name, value(grains_name), grains, MAX_GRAINS, "gives grains:")
     check(duration_name, value(duration_name), steps, MAX_STEPS, "gives time steps:",
-          f"a shorter {duration_name}, a smaller steps_per_contact, or larger / softer grains")
+          f"{shorten}, a smaller steps_per_contact, or larger / softer grains")
     check(duration_name, value(duration_name), grains * steps, MAX_ATOM_STEPS,
           f"with {_fmt(grains)} grains gives atom-steps (grains x steps):", "fewer grains or a shorter run")
     check("dump_interval", value("dump_interval"), frames, MAX_FRAMES, "gives dump frames:",

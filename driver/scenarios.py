@@ -171,6 +171,41 @@ SCENARIOS: dict[str, Scenario[Any]] = {
 }
 
 
+def check_durations(params: Any, dt: float) -> None:
+    """ConfigError unless every duration (a field in seconds) is 0 or at least one time step: the deck
+    counts phases and intervals in whole steps, so a shorter one would silently become 1 step (or 0)."""
+    from .config import ConfigError
+
+    for name, info in type(params).model_fields.items():
+        value = getattr(params, name)
+        if (info.json_schema_extra or {}).get("unit") == "s" and 0 < value < dt:
+            allowed = "0 or " if _allows_zero(info) else ""
+            raise ConfigError(f"{name} = {value:g} s: shorter than one time step; must be {allowed}>= dt = {dt:.3g} s "
+                              "(the time step follows from the grains' stiffness, mass and steps_per_contact)")
+
+
+def _allows_zero(info) -> bool:
+    from .config import value_range
+
+    lower, _ = value_range(info)
+    return lower is None or lower[0] < 0 or (lower[0] == 0 and lower[1])
+
+
+def longest_phase(scenario: str, derived: dict[str, Any]) -> tuple[str, str]:
+    """(parameter, how to shorten it) of the phase with the most time steps: the one a too long run
+    should change (a recoater's passes are few; their fill, strokes or rest make the steps)."""
+    if scenario == "tube":
+        return "time_limit", "a shorter time_limit"
+    if scenario == "drum":
+        if derived["settle_steps"] > derived["run_steps"]:
+            return "settle_time", "a shorter settle_time"
+        return "run_time", "a shorter run_time"
+    phases = {"fill_time": derived["fill_steps"], "speed": 2 * derived["stroke_steps"],
+              "rest_time": derived["rest_steps"]}
+    name = max(phases, key=phases.__getitem__)
+    return name, ("a faster speed" if name == "speed" else f"a shorter {name}") + " or fewer n_layers"
+
+
 def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> None:
     """Arithmetic checks of a resolved run before anything is written: step, frame and grain counts
     within driver/limits.py, at least one thermo record, and (drum) at least one dump frame in the
@@ -179,6 +214,7 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
     from .limits import check_run_size
 
     d = scenario.module.derived(params)
+    check_durations(params, d["dt"])
     total = d.get("settle_steps", 0) + d["run_steps"]
     grains = d.get("n_grains", getattr(params, "n_grains", 0)) or 0
     if scenario.name == "recoater":
@@ -187,12 +223,10 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
     patches = 0.0
     if getattr(params, "tribo", False):
         patches = params.n_patches * (params.size_ratio**2 if getattr(params, "bidisperse", False) else 1.0)
-    duration = "time_limit" if scenario.name == "tube" else "run_time" if scenario.name == "drum" else "n_layers"
-    if scenario.name == "drum" and d.get("settle_steps", 0) > d["run_steps"]:
-        duration = "settle_time"  # the longer of the two phases is the one to shorten
+    duration, shorten = longest_phase(scenario.name, d)
     grains_name = "heap_grains" if scenario.name == "recoater" else "n_grains"
     check_run_size(params, grains=grains, grains_name=grains_name, steps=total, duration_name=duration,
-                   frames=total / d["dump_every"] + 1, thermo_lines=total / d["thermo_every"] + 1,
+                   shorten=shorten, frames=total / d["dump_every"] + 1, thermo_lines=total / d["thermo_every"] + 1,
                    patches_per_grain=patches)
     if not analysis:
         return

@@ -74,6 +74,16 @@ CASES = [
     (["recoater", "--set", "length=100000"], "length", ""),
     (["drum", "--preset", "cohesion2d", "--set", "k_n=1e9", "--set", "steps_per_contact=1000"], "run_time", "steps"),
     (["drum", "--set", "settle_time=10000"], "settle_time", "settling steps"),
+    # durations shorter than one time step (the deck counts whole steps)
+    (["drum", "--set", "settle_time=1e-300"], "settle_time", "sub-step"),
+    (["drum", "--set", "transient_time=1e-9"], "transient_time", ""),
+    (["tube", "--set", "rest_window=1e-300"], "rest_window", ""),
+    (["recoater", "--set", "rest_time=1e-9"], "rest_time", ""),
+    # a recoater too long in steps: the message names the phase that makes the steps, not n_layers
+    (["recoater", "--set", "speed=1e-9"], "speed = 1e-09: gives time steps", ""),
+    (["recoater", "--set", "fill_time=1e4"], "fill_time = 10000.0: gives time steps", ""),
+    # more digits than Python converts to an integer: still the range
+    (["drum", "--set", "seed=" + "9" * 5000], "must be an integer, in [1, 2147483647]", ""),
     # a charged wall of more patches than fix tribo/wall numbers (it would overflow an int)
     (["drum", "--preset", "tribo-wall", "--set", "wall_patch_area=1e-30"], "wall_patch_area", "wall patches"),
     (["tube", "--set", "wall_patch_area=1e-30"], "wall_patch_area", ""),
@@ -98,6 +108,10 @@ CASES = [
     (["drum", "--out", "done"], "--out", "out finished"),
     # the command line itself
     (["drum", "--bogus", "mu=1"], "unrecognized arguments", "argument"),
+    # a parameter or an option given twice: refused, not the last silently winning
+    (["drum", "--set", "seed=5", "--set", "seed=6"], "seed is already set to 5", "given twice"),
+    (["drum", "--preset", "granular2d", "--preset", "cohesion2d"], "--preset: given twice", ""),
+    (["drum", "--out", "a", "--out", "b"], "--out: given twice", ""),
     # Coulomb keywords the styles would refuse (checked by their own parser, parse_coulomb): a
     # screening length or softening that underflows to a subnormal number in the deck
     (["drum", "--preset", "tribo-mono", "--set", "screening=screened", "--set", "debye_length=1e-320"],
@@ -230,11 +244,13 @@ def test_study_plan_is_bounded(capsys, monkeypatch, tmp_path, tail, words):
     ("run", ["--jobs", "-3"], "--jobs: '-3'"),
     ("run", ["--jobs", "100000"], "--jobs: '100000'"),
     ("submit", ["--dry-run"], "wall_time '0:00:00': must be longer than 0"),
-], ids=["jobs-0", "jobs-negative", "jobs-huge", "wall-time-0"])
-def test_study_jobs_and_wall_time_are_bounded(capsys, monkeypatch, tmp_path, action, extra, words):
+    ("plan", ["--results", ""], "--results: '': must name a folder"),
+    ("plan", [], "results = '': must name a folder"),
+], ids=["jobs-0", "jobs-negative", "jobs-huge", "wall-time-0", "results-option-empty", "results-key-empty"])
+def test_study_jobs_wall_time_and_results_are_checked(capsys, monkeypatch, tmp_path, action, extra, words):
     path = tmp_path / "s.yaml"
-    path.write_text(STUDY + "sweep:\n  omega_rpm: [20, 40]\ncluster: {wall_time: '0:00:00'}\n"
-                    if action == "submit" else STUDY + "sweep:\n  omega_rpm: [20, 40]\n")
+    tail = {"submit": "cluster: {wall_time: '0:00:00'}\n", "plan": "results: ''\n" if not extra else ""}
+    path.write_text(STUDY + "sweep:\n  omega_rpm: [20, 40]\n" + tail.get(action, ""))
     code, err = run_main(capsys, monkeypatch, tmp_path, ["study", str(path), action, *extra])
     assert code == 2, err
     assert err.startswith("error: ") and words in err.splitlines()[0] and "Traceback" not in err, err

@@ -99,8 +99,35 @@ def test_config_file_yaml_and_toml_and_precedence(tmp_path):
 
     (tmp_path / "a.toml").write_text("omega_rpm = 12.5\nbond = 1.0\n")
     args = make_parser().parse_args(["drum", "--config", str(tmp_path / "a.toml"), "--set", "bond=3"])
-    params, preset = resolve_parameters(SCENARIOS["drum"], args)
+    params, preset, given = resolve_parameters(SCENARIOS["drum"], args)
     assert (params.omega_rpm, params.bond, preset) == (12.5, 3.0, SCENARIOS["drum"].default_preset)
+    assert given == {"omega_rpm", "bond"}  # the file's and --set's names, not the preset's
+
+
+@pytest.mark.parametrize("args, warned", [
+    (["drum", "--preset", "cohesion2d", "--set", "size_ratio=3", "--set", "width=0.02"],
+     "size_ratio (needs bidisperse = true), width (needs dimension = 3)"),
+    (["drum", "--preset", "granular3d", "--set", "p=0.3"], "p (needs tribo = true)"),
+    (["drum", "--preset", "tribo-mono", "--set", "debye_length=2"], "debye_length (needs screening = screened)"),
+    (["drum", "--preset", "tribo-mono", "--set", "coulomb=false", "--set", "coulomb_every=10"],
+     "coulomb_every (needs coulomb = true)"),
+    (["drum", "--preset", "trapped-bi", "--set", "n_patches=4", "--set", "z0=1e-6"],
+     "n_patches (needs charging = patch), z0 (needs charging = condenser)"),
+    (["tube", "--set", "wall=grounded", "--set", "rho_H=5"], "rho_H (needs charging = trapped)"),
+    (["drum", "--preset", "tribo-bi", "--set", "size_ratio=1.5"], None),  # all in effect: no warning
+    (["drum", "--preset", "cohesion2d"], None),  # the preset's own inert values are not the user's
+])
+def test_a_setting_without_effect_is_named_in_one_warning(capsys, monkeypatch, tmp_path, args, warned):
+    from driver.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main([*args, "--render-only", "--out", "deck"]) == 0
+    err = capsys.readouterr().err
+    if warned is None:
+        assert "without effect" not in err, err
+    else:
+        line = next(line for line in err.splitlines() if "without effect" in line)
+        assert line == f"warning: set, but without effect in this run: {warned}", err
 
 
 def test_help_lists_scenarios_presets_and_parameters_with_units(driver_cli):

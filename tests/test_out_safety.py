@@ -244,6 +244,9 @@ def test_the_lock_file_is_released_when_the_holder_ends(tmp_path):
     with folders.FolderLock(folder):
         with pytest.raises(folders.ConfigError, match="in use by another run"):
             folders.FolderLock(folder, wait=0.2)
+        with pytest.raises(folders.ConfigError) as refused:  # analyze: the folder is named, it has no --out
+            folders.lock_run_folder(folder)
+        assert str(refused.value).startswith(f"{folder}: in use by another run"), refused.value
     with folders.FolderLock(folder, wait=0.2):
         pass
     code = textwrap.dedent(f"""

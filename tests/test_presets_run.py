@@ -61,7 +61,8 @@ class Case:
     options: tuple[str, ...] = ()  # --set assignments beyond the shrinking ones
 
     def argv(self) -> list[str]:
-        shrink = SHRINK[self.scenario](self)
+        own = {item.partition("=")[0] for item in self.options}  # a case's option replaces its shrinking value
+        shrink = [item for item in SHRINK[self.scenario](self) if item.partition("=")[0] not in own]
         sets = [a for item in (*shrink, *self.options) for a in ("--set", item)]
         return [self.scenario, "--preset", self.preset, *sets]
 

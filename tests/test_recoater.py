@@ -15,6 +15,7 @@ from driver import recoater
 from driver.config import ConfigError, RecoaterParameters, build
 from driver.render import render
 from driver.run import deck_commands
+from driver.scenarios import SCENARIOS
 
 # A short machine for real runs: 40 d container, one layer, large grains (long time step), fast sweep.
 SHORT_LAYER = ["--preset", "cohesive", "--set", "length=40", "--set", "depth=6", "--set", "gap=8",
@@ -54,8 +55,8 @@ def test_bad_machine_is_a_config_error(key, value, words):
 
 
 def test_a_phase_shorter_than_a_time_step_is_refused():
-    with pytest.raises(ConfigError, match=r"lower_time = 1e-07 s: must be >= one time step dt = "):
-        params(lower_time=1e-7)
+    with pytest.raises(ConfigError, match=r"lower_time = 1e-07 s: shorter than one time step; must be >= dt = "):
+        SCENARIOS["recoater"].resolve({"lower_time": 1e-7})
 
 
 @pytest.mark.parametrize("setting, name", [("gap=0.5", "gap"), ("layer_thickness=0.5", "layer_thickness"),

@@ -185,6 +185,10 @@ def test_toml_study_files_work_too(tmp_path):
     (lambda t: t.replace("  omega_rpm: [20, 40]\n", "  seed: [1, 2]\n"), "seed: [1, 2]", "not sweepable"),
     (lambda t: t.replace("  omega_rpm: [20, 40]\n", "  n_grains: [50, 60]\n"), "n_grains: [50",
      "both in base"),
+    # a 2D drum without tribocharging: its points would differ only in their seeds
+    (lambda t: t.replace("  omega_rpm: [20, 40]\n", "  size_ratio: [1.5, 2]\n"), "size_ratio: [1.5",
+     "size_ratio: swept, but it has no effect at any point (needs bidisperse = true)"),
+    (lambda t: t.replace("  omega_rpm: [20, 40]\n", "  p: [0.2, 0.8]\n"), "p: [0.2", "needs tribo = true"),
 ])
 def test_bad_study_files_are_rejected_at_plan_with_file_and_line(capsys, tmp_path, edit, needle, reason):
     path = write(tmp_path, edit(TINY))
@@ -202,6 +206,13 @@ def test_the_command_line_reports_a_bad_file_on_stderr_with_exit_2(driver_cli, t
     out = driver_cli("study", str(path), "submit", "--results", str(tmp_path / "res"))
     assert out.returncode == 2 and out.stderr.startswith(f"error: {path}:{line_of(path, '-40')}: omega_rpm = -40")
     assert not (tmp_path / "res").exists()
+
+
+def test_a_parameter_in_effect_at_some_points_may_be_swept(tmp_path):
+    points = ("  points:\n    - {bidisperse: false, size_ratio: 1.0}\n"
+              "    - {bidisperse: true, size_ratio: 1.2}\n")
+    study = load_study(write(tmp_path, TINY.replace("  omega_rpm: [20, 40]\n", points)))
+    assert [r.swept["size_ratio"] for r in study.runs] == [1.0, 1.0, 1.2, 1.2]
 
 
 def test_every_bad_point_is_reported_once(tmp_path):

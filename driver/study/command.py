@@ -37,6 +37,13 @@ def _jobs(text: str) -> int:
     return jobs
 
 
+def _results(text: str) -> Path:
+    """--results: a folder name (an empty one would silently mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r}: must name a folder")
+    return Path(text)
+
+
 def add_parser(sub) -> None:
     """The `study` sub-command (called from cli.make_parser)."""
     p = sub.add_parser("study", help="parameter studies: plan, run, submit, collect, plot",
@@ -45,7 +52,7 @@ def add_parser(sub) -> None:
                    help="a study file (.yaml/.yml/.toml) and one of " + ", ".join(ACTIONS)
                    + "; `plan` also takes several files (ACTION first) and prints their total cost")
     p.add_argument("--quick", action="store_true", help="the file's small `quick:` variant")
-    p.add_argument("--results", type=Path, help="results folder (overrides the file's `results`)")
+    p.add_argument("--results", type=_results, help="results folder (overrides the file's `results`)")
     p.add_argument("--jobs", type=_jobs, help=f"run: concurrent runs, 1 to {MAX_JOBS} (default: floor(cores / ranks))")
     p.add_argument("--dry-run", action="store_true", help="submit: write the batch scripts, submit nothing")
     p.add_argument("--scheduler", choices=["slurm", "pbs"], help="submit: override cluster.scheduler")

@@ -337,6 +337,13 @@ class StudySettings(_Strict):
     def _sweep_table(cls, value: Any) -> Any:
         return {} if value is None else value  # `sweep:` with nothing under it: reported as empty
 
+    @field_validator("results")
+    @classmethod
+    def _results_named(cls, value: str | None) -> str | None:
+        if value is not None and not value.strip():  # refused as `--results ""` is, not taken for the default
+            raise ValueError("must name a folder (omit `results` for the default runs/study-NAME)")
+        return value
+
     @field_validator("scenario")
     @classmethod
     def _known_scenario(cls, value: str) -> str:
@@ -680,6 +687,8 @@ def expand(source: Source, settings: StudySettings, quick: bool = False) -> Stud
                          "(driver/limits.py); split the study or sweep fewer values")
     runs: list[Run] = []
     seen: dict[str, int] = {}
+    swept = {name for f in factors for name in f.names}
+    inert: dict[str, str] | None = None  # swept parameters without effect at every point so far
     for p_index, combo in enumerate(itertools.product(*(range(len(f.rows)) for f in factors))):
         point: dict[str, Any] = {}
         lines: dict[str, int] = {}
@@ -696,6 +705,8 @@ def expand(source: Source, settings: StudySettings, quick: bool = False) -> Stud
                     errors.append(error)
                 break  # the other repeats differ only in their seed
             params, resolved = checked
+            here = resolved.inert()
+            inert = {n: here[n] for n in swept if n in here and (inert is None or n in inert)}
             full = {"scenario": scenario.name, **resolved.model_dump(), **scenario.module.derived(resolved)}
             run_id = canonical_hash(full)[:12]
             if run_id in seen:
@@ -707,6 +718,10 @@ def expand(source: Source, settings: StudySettings, quick: bool = False) -> Stud
                             params.model_dump(), full))
         if len(errors) >= MAX_ERRORS:
             break
+    if not errors:  # (a point that failed was never asked; its points would differ only in their seeds)
+        for name in sorted(inert or {}):
+            errors.append(f"{source.where(('sweep', name))}: {name}: swept, "
+                          f"but it has no effect at any point (needs {inert[name]})")
     if errors:
         more = "" if len(errors) < MAX_ERRORS else f"\n(stopped after {MAX_ERRORS} errors)"
         raise StudyError("\n".join(errors[:MAX_ERRORS]) + more)
