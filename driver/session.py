@@ -195,6 +195,7 @@ def run_scenario(scenario: Scenario, params: GrainParameters, plan: OutPlan, *, 
                     code = _analysis_step(folder, plan, interrupts)
             else:
                 code = None
+            wait_idle(comm)  # the other ranks sleep through rank 0's analysis instead of spinning in MPI
             code = comm.bcast(code, root=0)
             if rank == 0 and code == EXIT_OK and not quiet:
                 print(f"run folder: {folder}")
@@ -202,6 +203,14 @@ def run_scenario(scenario: Scenario, params: GrainParameters, plan: OutPlan, *, 
         finally:
             if lock is not None:
                 lock.release()
+
+
+def wait_idle(comm, poll: float = 0.02) -> None:
+    """A barrier that sleeps while it waits: MPI's own waits spin at full speed, which on a shared
+    machine takes a core from other work for the whole of rank 0's analysis (seconds to minutes)."""
+    request = comm.Ibarrier()
+    while not request.Test():
+        time.sleep(poll)
 
 
 def _record_simulation(folder: Path, plan: OutPlan, outcome: str, detail: str, signum: int | None,

@@ -208,6 +208,9 @@ def test_bash_example_commands_are_accepted(block, tmp_path, monkeypatch, capsys
             continue
         assert argv[0] in SCENARIOS, f"{block.id}: unknown scenario {argv[0]!r}"
         out = tmp_path / f"cmd{k}"
+        if "--out" in argv:  # the example's own folder is replaced by a temporary one (--out is given once)
+            at = argv.index("--out")
+            argv = argv[:at] + argv[at + 2:]
         code = main([*argv, "--render-only", "--out", str(out)])
         assert code == 0, f"{block.id}: {' '.join(words)}: exit {code}\n{capsys.readouterr().err}"
         assert SCENARIOS[argv[0]].deck_path(out).is_file() and (out / "params.json").is_file()

@@ -93,7 +93,8 @@ def test_a_killed_run_leaves_no_summary_and_is_redone(driver_cli, tmp_path, mpir
     assert not (folder / "summary.json").exists()
     assert json.loads((folder / "status.json").read_text())["state"] == "running"
     # the same command again redoes the unfinished run
-    out = driver_cli("drum", *small_drum_args, "--quiet", "--set", "run_time=0.3", "--set", "transient_time=0.1",
-                     "--out", "killed", nprocs=2)
+    shorter = [a.replace("run_time=0.6", "run_time=0.3").replace("transient_time=0.2", "transient_time=0.1")
+               for a in small_drum_args]  # (a parameter given twice would be refused)
+    out = driver_cli("drum", *shorter, "--quiet", "--out", "killed", nprocs=2)
     assert out.returncode == 0, out.stderr
     assert (folder / "summary.json").exists()

@@ -44,3 +44,28 @@ def test_a_halted_run_ends_the_run_command_and_the_deck_goes_on(lmp):
     execute_deck(lmp, DECK.format(halt=halt, steps=5000, upto=""), chunk=64)
     assert 200 <= lmp.get_thermo("step") <= 210
     assert lmp.extract_variable("after") == 42
+
+
+IDLE_WAIT = """
+import time
+from mpi4py import MPI
+from driver.session import wait_idle
+
+comm = MPI.COMM_WORLD
+comm.Barrier()
+wall, cpu = time.perf_counter(), time.process_time()
+if comm.Get_rank() == 0:
+    time.sleep(2.0)  # rank 0 busy elsewhere (the analysis), the other rank waiting for it
+wait_idle(comm)
+wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+if comm.Get_rank() == 1:
+    print(f"{wall:.3f} {cpu:.3f}")
+"""
+
+
+def test_the_other_ranks_sleep_while_rank_0_analyses(mpi_python):
+    """run_scenario's wait for rank 0's analysis: an MPI barrier spins a core at full speed for as
+    long as rank 0 works (its CPU time equals the wait); wait_idle sleeps through it."""
+    wall, cpu = map(float, mpi_python(IDLE_WAIT, nprocs=2).stdout.split())
+    assert wall >= 1.9  # it did wait for rank 0
+    assert cpu < 0.3 * wall, (wall, cpu)
