@@ -119,9 +119,11 @@ def resolve_parameters(scenario: Scenario, args: argparse.Namespace, *, analysis
 
 
 def warn_of_inert(params, given: set[str]) -> None:
-    """One `warning:` line naming the parameters the user set that have no effect here."""
-    inert = params.inert()
-    dropped = [f"{name} (needs {inert[name]})" for name in sorted(given) if name in inert]
+    """One `warning:` line naming the parameters the user set, away from their defaults, that have
+    no effect here (a study run's --config holds every parameter: only the changed ones count)."""
+    inert, fields = params.inert(), type(params).model_fields
+    dropped = [f"{name} (needs {inert[name]})" for name in sorted(given)
+               if name in inert and getattr(params, name) != fields[name].default]
     if dropped:
         error("set, but without effect in this run: " + ", ".join(dropped), prefix="warning: ")
 

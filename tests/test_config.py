@@ -116,6 +116,7 @@ def test_config_file_yaml_and_toml_and_precedence(tmp_path):
     (["tube", "--set", "wall=grounded", "--set", "rho_H=5"], "rho_H (needs charging = trapped)"),
     (["drum", "--preset", "tribo-bi", "--set", "size_ratio=1.5"], None),  # all in effect: no warning
     (["drum", "--preset", "cohesion2d"], None),  # the preset's own inert values are not the user's
+    (["drum", "--preset", "cohesion2d", "--set", "size_ratio=2.0"], None),  # its default: nothing changed
 ])
 def test_a_setting_without_effect_is_named_in_one_warning(capsys, monkeypatch, tmp_path, args, warned):
     from driver.cli import main
