@@ -114,13 +114,15 @@ def resolve_parameters(scenario: Scenario, args: argparse.Namespace, *, analysis
     if args.config:
         layers.append(load_file(args.config))
     layers.append(parse_assignments(args.assignments))
-    given = {name for layer in layers[1:] for name in layer}  # what the user set (not the preset)
+    # what the user set, for the warning of settings without effect: not the preset's values, nor a
+    # file that sets every parameter (a record such as a study run's request.yaml, not typed settings)
+    given = {name for layer in layers[1:] if set(layer) < set(scenario.schema.model_fields) for name in layer}
     return scenario.resolve(*layers, analysis=analysis), preset_name, given
 
 
 def warn_of_inert(params, given: set[str]) -> None:
     """One `warning:` line naming the parameters the user set, away from their defaults, that have
-    no effect here (a study run's --config holds every parameter: only the changed ones count)."""
+    no effect here."""
     inert, fields = params.inert(), type(params).model_fields
     dropped = [f"{name} (needs {inert[name]})" for name in sorted(given)
                if name in inert and getattr(params, name) != fields[name].default]

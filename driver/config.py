@@ -96,8 +96,10 @@ class Bounded(BaseModel):
         return {}
 
 
-def _needs(names, condition: str) -> dict[str, str]:
-    return {name: condition for name in names}
+def _needs(out: dict[str, str], names, condition: str) -> None:
+    """Note in `out` that each of `names` needs `condition` (joined with what it already needs)."""
+    for name in names:
+        out[name] = f"{out[name]} and {condition}" if name in out else condition
 
 
 class GrainParameters(Bounded):
@@ -186,19 +188,23 @@ class TriboParameters(Bounded):
     def inert(self) -> dict[str, str]:
         out = super().inert()
         if not self.tribo:
-            return {**out, **_needs((n for n in TriboParameters.model_fields if n != "tribo"), "tribo = true")}
+            _needs(out, (n for n in TriboParameters.model_fields if n != "tribo"), "tribo = true")
+            return out
         if self.charging != "patch":  # one charge per grain: no patches, no patch kernel
-            out |= _needs(("p", "n_patches", "dq", "q_max", "transfer_rule", "patch_softening", "coulomb_precision"),
-                          "charging = patch")
+            _needs(out, ("p", "n_patches", "dq", "q_max", "transfer_rule", "patch_softening", "coulomb_precision"),
+                   "charging = patch")
         if self.charging != "condenser":
-            out |= _needs(("work_function", "work_function_2", "wall_work_function", "z0"), "charging = condenser")
+            _needs(out, ("work_function", "work_function_2", "wall_work_function", "z0"), "charging = condenser")
         if self.charging != "trapped":
-            out |= _needs(("rho_H", "rho_H_2", "e_q"), "charging = trapped")
+            _needs(out, ("rho_H", "rho_H_2", "e_q"), "charging = trapped")
+        if not getattr(self, "bidisperse", False):  # type 2's material (driver/tribo.py per_type)
+            _needs(out, ("work_function_2", "rho_H_2"),
+                   "bidisperse = true" if "bidisperse" in type(self).model_fields else "two grain types (a bidisperse drum)")
         if not self.coulomb:
-            out |= _needs(("coulomb_cutoff", "screening", "debye_length", "patch_softening", "coulomb_every",
-                           "coulomb_precision"), "coulomb = true")
+            _needs(out, ("coulomb_cutoff", "screening", "debye_length", "patch_softening", "coulomb_every",
+                         "coulomb_precision"), "coulomb = true")
         elif self.screening not in ("screened", "yukawa"):
-            out |= _needs(("debye_length",), "screening = screened")
+            _needs(out, ("debye_length",), "screening = screened")
         return out
 
     @model_validator(mode="after")
@@ -229,9 +235,16 @@ class WallParameters(Bounded):
         "whose image diverges at the wall)", ge=0, le=10)
 
     def inert(self) -> dict[str, str]:
+        from .wall import wall_is_charged
+
         out = super().inert()
+        if not wall_is_charged(self):  # the patch wall of fix tribo/wall
+            _needs(out, ("p_D", "wall_patch_area", "wall_softening"),
+                   "a patch wall (tribo = true, charging = patch, wall = insulating or grounded)")
+        elif not getattr(self, "coulomb", True):  # fix tribo/wall's electrostatics off
+            _needs(out, ("wall_softening",), "coulomb = true")
         if self.wall == "none":
-            out |= _needs(("p_D", "wall_patch_area", "wall_softening"), "wall = insulating or grounded")
+            _needs(out, ("wall_work_function",), "wall = insulating or grounded")
         return out
 
 
@@ -290,12 +303,14 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
 
     def inert(self) -> dict[str, str]:
         out = super().inert()
-        if not self.bidisperse:
-            out |= _needs(("size_ratio", "work_function_2", "rho_H_2"), "bidisperse = true")
+        if self.bidisperse:  # two sizes, R and size_ratio R (driver/geometry.py grain_radii)
+            _needs(out, ("polydispersity",), "bidisperse = false")
+        else:
+            _needs(out, ("size_ratio",), "bidisperse = true")
         if self.dimension == 2:
-            out |= _needs(("width", "ends"), "dimension = 3")
+            _needs(out, ("width", "ends"), "dimension = 3")
         if self.shape != "star":
-            out |= _needs(("star_ratio", "star_spikes"), "shape = star")
+            _needs(out, ("star_ratio", "star_spikes"), "shape = star")
         return out
 
     # ----- derived quantities (not stored: computed from the fields) -----
@@ -623,6 +638,12 @@ class RecoaterParameters(WallParameters, TriboParameters, GrainParameters):
         area = self.length * self.layer_thickness * self.diameter**2
         grain = math.pi * self.radius**2 * (1 + self.polydispersity**2 / 3)
         return round(area * geometry.BED_PACKING[2] / grain)
+
+    def inert(self) -> dict[str, str]:
+        out = super().inert()
+        if self.heap_grains is not None:
+            _needs(out, ("heap_factor",), "heap_grains = null")
+        return out
 
     def resolved(self) -> "RecoaterParameters":
         """A copy with gap, speed and heap_grains filled in; ConfigError if the grains or the box exceed the limits."""

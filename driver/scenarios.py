@@ -8,12 +8,13 @@ A scenario's code is a module (driver/drum.py, driver/recoater.py, driver/tube.p
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Generic, Protocol, TypeVar
 
 from . import drum, recoater, tube
-from .config import DrumParameters, GrainParameters, RecoaterParameters, TubeParameters
+from .config import ConfigError, DrumParameters, GrainParameters, RecoaterParameters, TubeParameters, value_range
 
 P = TypeVar("P", bound=GrainParameters)
 P_contra = TypeVar("P_contra", bound=GrainParameters, contravariant=True)
@@ -57,8 +58,6 @@ class Scenario(Generic[P]):
 
     def preset(self, name: str | None) -> dict[str, Any]:
         """The preset's values; None means the default preset (an empty name is refused, not defaulted)."""
-        from .config import ConfigError
-
         name = self.default_preset if name is None else name
         if name is None:
             return {}
@@ -174,19 +173,22 @@ SCENARIOS: dict[str, Scenario[Any]] = {
 def check_durations(params: Any, dt: float) -> None:
     """ConfigError unless every duration (a field in seconds) is 0 or at least one time step: the deck
     counts phases and intervals in whole steps, so a shorter one would silently become 1 step (or 0)."""
-    from .config import ConfigError
-
     for name, info in type(params).model_fields.items():
         value = getattr(params, name)
-        if (info.json_schema_extra or {}).get("unit") == "s" and 0 < value < dt:
+        if (info.json_schema_extra or {}).get("unit") == "s" and isinstance(value, (int, float)) and 0 < value < dt:
             allowed = "0 or " if _allows_zero(info) else ""
-            raise ConfigError(f"{name} = {value:g} s: shorter than one time step; must be {allowed}>= dt = {dt:.3g} s "
-                              "(the time step follows from the grains' stiffness, mass and steps_per_contact)")
+            raise ConfigError(f"{name} = {value:g} s: shorter than one time step; must be {allowed}>= "
+                              f"{_rounded_up(dt):g} s (dt = {dt:.5g} s, from the grains' stiffness and mass and "
+                              "steps_per_contact)")
+
+
+def _rounded_up(x: float, digits: int = 3) -> float:
+    """x rounded up to `digits` significant digits: a bound the user can type and that holds."""
+    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return float(f"{math.ceil(x / scale) * scale:.{digits}g}")
 
 
 def _allows_zero(info) -> bool:
-    from .config import value_range
-
     lower, _ = value_range(info)
     return lower is None or lower[0] < 0 or (lower[0] == 0 and lower[1])
 
@@ -210,7 +212,6 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
     """Arithmetic checks of a resolved run before anything is written: step, frame and grain counts
     within driver/limits.py, at least one thermo record, and (drum) at least one dump frame in the
     part of the run the analysis uses."""
-    from .config import ConfigError
     from .limits import check_run_size
 
     d = scenario.module.derived(params)

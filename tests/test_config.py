@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 
@@ -117,8 +118,15 @@ def test_config_file_yaml_and_toml_and_precedence(tmp_path):
     (["drum", "--preset", "tribo-bi", "--set", "size_ratio=1.5"], None),  # all in effect: no warning
     (["drum", "--preset", "cohesion2d"], None),  # the preset's own inert values are not the user's
     (["drum", "--preset", "cohesion2d", "--set", "size_ratio=2.0"], None),  # its default: nothing changed
+    (["drum", "--preset", "trapped-bi"], None),  # the preset's p = 0.3 has no effect, but the user did not set it
+    (["drum", "--preset", "trapped-bi", "--set", "p=0.2"], "p (needs charging = patch)"),
+    (["drum", "--preset", "granular3d", "--set", "work_function_2=4"], "work_function_2 (needs tribo = true)"),
+    (["drum", "--preset", "condenser-wall", "--set", "p_D=0.3"],
+     "p_D (needs a patch wall (tribo = true, charging = patch, wall = insulating or grounded))"),
+    (["recoater", "--set", "heap_grains=500", "--set", "heap_factor=2"], "heap_factor (needs heap_grains = null)"),
 ])
 def test_a_setting_without_effect_is_named_in_one_warning(capsys, monkeypatch, tmp_path, args, warned):
+    """Only what the user set: --set, or a --config of some parameters (not the preset's values)."""
     from driver.cli import main
 
     monkeypatch.chdir(tmp_path)
@@ -137,3 +145,31 @@ def test_help_lists_scenarios_presets_and_parameters_with_units(driver_cli):
     sub = driver_cli("drum", "--help")
     for text in ("omega_rpm", "[rpm]", "drum_radius", "[m]", "granular3d", "bond"):
         assert text in sub.stdout
+
+
+@pytest.mark.parametrize("scenario, name", [("drum", "settle_time"), ("drum", "transient_time"),
+                                            ("tube", "rest_window"), ("recoater", "rest_time")])
+def test_a_duration_below_one_time_step_is_refused_with_a_bound_that_holds(scenario, name):
+    with pytest.raises(ConfigError) as info:
+        SCENARIOS[scenario].resolve({name: 1e-9})
+    bound = float(re.search(r"must be (?:0 or )?>= ([0-9.e+-]+) s \(dt = ", str(info.value)).group(1))
+    SCENARIOS[scenario].resolve({name: bound})  # the bound the message gives is accepted
+    with pytest.raises(ConfigError, match="shorter than one time step"):
+        SCENARIOS[scenario].resolve({name: 0.99 * bound})  # and it is within 1 % of one time step
+
+
+def test_a_complete_parameter_file_is_a_record_and_warns_of_nothing(capsys, monkeypatch, tmp_path):
+    """A study run is `--preset none --config request.yaml` with every parameter in the file: its
+    inert values (a disk's star_ratio in a zip) were the study's to check (at plan), not each run's."""
+    import yaml
+
+    from driver.cli import main
+
+    record = build(DrumParameters, SCENARIOS["drum"].preset("cohesion2d"), {"star_ratio": 1.0})  # as a study writes it
+    (tmp_path / "request.yaml").write_text(yaml.safe_dump(record.model_dump()))
+    (tmp_path / "some.yaml").write_text("star_ratio: 1.0\n")
+    monkeypatch.chdir(tmp_path)
+    assert main(["drum", "--preset", "none", "--config", "request.yaml", "--render-only", "--out", "a"]) == 0
+    assert "without effect" not in capsys.readouterr().err
+    assert main(["drum", "--preset", "cohesion2d", "--config", "some.yaml", "--render-only", "--out", "b"]) == 0
+    assert "star_ratio (needs shape = star)" in capsys.readouterr().err

@@ -55,7 +55,8 @@ def test_bad_machine_is_a_config_error(key, value, words):
 
 
 def test_a_phase_shorter_than_a_time_step_is_refused():
-    with pytest.raises(ConfigError, match=r"lower_time = 1e-07 s: shorter than one time step; must be >= dt = "):
+    with pytest.raises(ConfigError, match=r"lower_time = 1e-07 s: shorter than one time step; must be >= "
+                                          r"[0-9.e-]+ s \(dt = "):
         SCENARIOS["recoater"].resolve({"lower_time": 1e-7})
 
 

@@ -719,8 +719,9 @@ def expand(source: Source, settings: StudySettings, quick: bool = False) -> Stud
         if len(errors) >= MAX_ERRORS:
             break
     if not errors:  # (a point that failed was never asked; its points would differ only in their seeds)
+        first_line = {name: f.lines[0][name] for f in factors for name in f.names}
         for name in sorted(inert or {}):
-            errors.append(f"{source.where(('sweep', name))}: {name}: swept, "
+            errors.append(f"{source.path}:{first_line[name]}: {name}: swept, "
                           f"but it has no effect at any point (needs {inert[name]})")
     if errors:
         more = "" if len(errors) < MAX_ERRORS else f"\n(stopped after {MAX_ERRORS} errors)"
