@@ -25,6 +25,7 @@ MAX_DUMP_BYTES = 20e9              # estimated size of the dump file (~120 bytes
 MAX_MEMORY_BYTES = 4 * 2**30       # estimated memory of the grains' per-atom arrays (patches included)
 MAX_QUANTA = 1_000_000             # q_max / dq: charge quanta of a saturated patch (an integer in the deck)
 MAX_WALL_PATCHES = 100_000_000     # patches of a charged cylinder wall (fix tribo/wall's own limit)
+MAX_PATCHES_PER_GRAIN = 4096       # patches of one grain, large grains included (fix tribo/patch's own limit)
 DUMP_BYTES_PER_GRAIN = 120.0
 MEMORY_BYTES_PER_GRAIN = 2048.0    # LAMMPS atom, neighbour and contact-history arrays, roughly
 MEMORY_BYTES_PER_PATCH = 16.0      # fix tribo/patch's per-atom patch columns (value + ghost copy)

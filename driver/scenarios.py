@@ -222,7 +222,14 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
         grains *= params.n_layers + 1  # every pass tops the heap up again
     grains *= d.get("spheres_per_grain", 1)  # star clumps: LAMMPS holds every sphere (driver/star.py)
     patches = 0.0
-    if getattr(params, "tribo", False):
+    if getattr(params, "tribo", False) and params.charging == "patch":
+        from .limits import MAX_PATCHES_PER_GRAIN, check
+        from .tribo import patch_counts
+
+        largest = max(patch_counts(params).values())
+        check("n_patches", params.n_patches, largest, MAX_PATCHES_PER_GRAIN,
+              "gives a grain patches:" if largest == params.n_patches else
+              f"with size_ratio = {params.size_ratio:g} gives the large grains patches:")
         patches = params.n_patches * (params.size_ratio**2 if getattr(params, "bidisperse", False) else 1.0)
     duration, shorten = longest_phase(scenario.name, d)
     grains_name = "heap_grains" if scenario.name == "recoater" else "n_grains"

@@ -78,7 +78,12 @@ void FixTriboTrapped::settle_new_grains()
 {
   for (int i = 0; i < atom->nlocal; i++) {
     if (state[i][START] != PENDING || !(atom->mask[i] & groupbit)) continue;
-    state[i][LEFT] = state[i][START] = static_cast<double>(trapped_reservoir(rho_h[atom->type[i]], atom->radius[i]));
+    const double rho = rho_h[atom->type[i]], size = trapped_reservoir_size(rho, atom->radius[i]);
+    if (!(size <= MAX_TRAPPED_ELECTRONS))
+      error->one(FLERR, "Fix tribo/trapped: rho_H {} of type {} gives grain {} (radius {}) {:.3g} high-energy "
+                 "electrons, more than {:.0e} (counted exactly only that far): use a smaller rho_H", rho,
+                 atom->type[i], atom->tag[i], atom->radius[i], size, MAX_TRAPPED_ELECTRONS);
+    state[i][LEFT] = state[i][START] = static_cast<double>(trapped_reservoir(rho, atom->radius[i]));
   }
 }
 

@@ -347,7 +347,12 @@ void FixTriboWall::find_proposals()
       touched[c.part] = 1;
       ncontact_local++;
       double anchor[3];
-      const long long w = surface->patch_at(c, anchor);
+      long long w = -1;
+      try {
+        w = surface->patch_at(c, anchor);
+      } catch (std::exception &e) {
+        error->one(FLERR, "Fix tribo/wall: {} (grain {})", e.what(), atom->tag[i]);
+      }
       if (w < 0 || proposed) continue;    // one wall transfer per grain and step: the others retry
       // touching grain patch: direction from the centre to the wall, in the body frame
       const double out[3] = {-c.n[0], -c.n[1], -c.n[2]};

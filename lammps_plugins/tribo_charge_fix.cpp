@@ -19,6 +19,7 @@
 #include "tribo_charge_fix.h"
 
 #include "tribo_clump_ids.h"
+#include "tribo_patch_settings.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -73,9 +74,11 @@ FixTriboCharge::~FixTriboCharge()
 int FixTriboCharge::parse_common(int narg, char **arg, int iarg)
 {
   if (strcmp(arg[iarg], "maxcontact") == 0) {
-    if (iarg + 2 > narg) error->all(FLERR, "Fix {}: maxcontact needs a value (integer >= 1)", style);
-    maxcontact = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
-    if (maxcontact < 1) error->all(FLERR, "Fix {}: maxcontact must be an integer >= 1", style);
+    const char *word = iarg + 1 < narg ? arg[iarg + 1] : "";
+    long long n;
+    if (!integer_in(word, 1, MAX_CONTACTS, n))
+      error->all(FLERR, "Fix {}: maxcontact must be an integer in [1, {}], got '{}'", style, MAX_CONTACTS, word);
+    maxcontact = static_cast<int>(n);
     return 2;
   }
   if (strcmp(arg[iarg], "wall") == 0) {

@@ -49,6 +49,8 @@ std::string law_words()
   return words;
 }
 
+constexpr double MAX_SOFTENING = 1.0e100;
+
 }    // namespace
 
 int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, int iarg,
@@ -95,6 +97,10 @@ int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, 
     double value;
     const int used = number_after(narg, arg, iarg, 0, false, key.c_str(), value, error);
     if (used < 0) return used;
+    if (value > MAX_SOFTENING) {    // its square enters every force: it must stay finite
+      error = key + " must be <= 1e100, got " + arg[iarg + 1];
+      return -1;
+    }
     s.soften = key == "soften" ? value : 0.0;
     s.soften_factor = key == "soften" ? 0.0 : value;
     return used;

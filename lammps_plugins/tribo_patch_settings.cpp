@@ -7,8 +7,11 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace TriboDEM {
 
@@ -35,6 +38,19 @@ bool whole_word_integer(const char *w, long long &v)
   return errno == 0 && *end == '\0';
 }
 
+std::string range_text(long long lo, long long hi)
+{
+  return "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+}
+
+// a number as the deck would write it (%g), not std::to_string's fixed 6 decimals
+std::string number_text(double x)
+{
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
 bool yes_no(const std::string &w, bool &v)
 {
   if (w == "yes" || w == "on" || w == "true" || w == "1") return v = true, true;
@@ -58,7 +74,24 @@ bool type_range(const std::string &w, int ntypes, int &lo, int &hi)
   return lo >= 1 && hi <= ntypes && lo <= hi;
 }
 
+// keywords that set the same thing: the later would silently win
+std::string exclusive_keywords(const std::vector<std::string> &keys)
+{
+  const std::vector<std::pair<std::string, std::string>> pairs = {
+      {"npatch/area", "npatch"}, {"npatch/area", "npatch/type"}, {"qmax", "qmax_count"}};
+  auto given = [&](const std::string &key) { return std::find(keys.begin(), keys.end(), key) != keys.end(); };
+  for (const auto &[a, b] : pairs)
+    if (given(a) && given(b)) return a + " and " + b + " both set the " + (a == "qmax" ? "saturation" : "patch counts") +
+        ": give one of them";
+  return "";
+}
+
 }    // namespace
+
+bool integer_in(const char *w, long long lo, long long hi, long long &v)
+{
+  return whole_word_integer(w, v) && v >= lo && v <= hi;
+}
 
 int PatchSettings::max_patches() const
 {
@@ -84,30 +117,33 @@ std::vector<int> PatchSettings::counts_in_use() const
 std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *arg, int ntypes)
 {
   s.npatch_type.assign(ntypes + 1, 0);
+  std::vector<std::string> keys;    // the keywords given, in order
   int iarg = 0;
   while (iarg < narg) {
     const std::string key = arg[iarg];
+    keys.push_back(key);
     auto value = [&](int k) -> std::string { return iarg + k < narg ? arg[iarg + k] : ""; };
     auto bad = [&](const std::string &what) { return key + " " + what + ", got '" + value(1) + "'"; };
     double x;
     long long n;
     bool flag;
+    const std::string patches = range_text(1, MAX_PATCHES);
     if (key == "npatch") {
-      if (!whole_word_integer(value(1).c_str(), n) || n < 1) return bad("must be >= 1 (an integer)");
+      if (!integer_in(value(1).c_str(), 1, MAX_PATCHES, n)) return bad("must be " + patches);
       s.npatch = static_cast<int>(n);
       iarg += 2;
     } else if (key == "npatch/type") {
       int lo, hi;
       if (!type_range(value(1), ntypes, lo, hi))
         return key + " needs a type or type range within 1.." + std::to_string(ntypes) + ", got '" + value(1) + "'";
-      if (!whole_word_integer(value(2).c_str(), n) || n < 1)
-        return key + " count must be >= 1 (an integer), got '" + value(2) + "'";
+      if (!integer_in(value(2).c_str(), 1, MAX_PATCHES, n))
+        return key + " count must be " + patches + ", got '" + value(2) + "'";
       for (int t = lo; t <= hi; t++) s.npatch_type[t] = static_cast<int>(n);
       iarg += 3;
     } else if (key == "npatch/area") {
       if (!whole_word_number(value(1).c_str(), x) || x <= 0.0) return bad("patch area must be > 0");
-      if (!whole_word_integer(value(2).c_str(), n) || n < 1)
-        return key + " nmax must be >= 1 (an integer), got '" + value(2) + "'";
+      if (!integer_in(value(2).c_str(), 1, MAX_PATCHES, n))
+        return key + " nmax must be " + patches + ", got '" + value(2) + "'";
       s.patch_area = x;
       s.area_nmax = static_cast<int>(n);
       iarg += 3;
@@ -121,7 +157,7 @@ std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *
       s.dq = x;
       iarg += 2;
     } else if (key == "qmax_count") {
-      if (!whole_word_integer(value(1).c_str(), n) || n < 1) return bad("must be >= 1 (an integer)");
+      if (!integer_in(value(1).c_str(), 1, MAX_QUANTA, n)) return bad("must be " + range_text(1, MAX_QUANTA));
       s.cap = static_cast<int>(n);
       s.qmax = 0.0;
       iarg += 2;
@@ -147,7 +183,7 @@ std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *
       (key == "presaturate" ? s.presaturate : key == "electrostatics" ? s.electrostatics : s.log_contacts) = flag;
       iarg += 2;
     } else if (key == "maxcontact") {
-      if (!whole_word_integer(value(1).c_str(), n) || n < 1) return bad("must be >= 1 (an integer)");
+      if (!integer_in(value(1).c_str(), 1, MAX_CONTACTS, n)) return bad("must be " + range_text(1, MAX_CONTACTS));
       s.maxcontact = static_cast<int>(n);
       iarg += 2;
     } else if (key == "log") {
@@ -159,7 +195,7 @@ std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *
     }
   }
   if (s.log_contacts && s.logfile.empty()) return "log/contacts yes needs a log file (keyword log)";
-  return "";
+  return exclusive_keywords(keys);
 }
 
 std::string resolve_cap(PatchSettings &s, std::string &warning)
@@ -168,11 +204,14 @@ std::string resolve_cap(PatchSettings &s, std::string &warning)
   if (s.qmax <= 0.0) return "";
   // q_max must hold a whole number of quanta: the cap is a transfer count
   const double ratio = s.qmax / s.dq;
+  if (!(ratio <= MAX_QUANTA))
+    return "qmax " + number_text(s.qmax) + " is " + number_text(ratio) + " quanta of dq = " + number_text(s.dq) +
+        ", more than " + std::to_string(MAX_QUANTA) + ": use a larger dq or a smaller qmax";
   s.cap = static_cast<int>(std::floor(ratio + 1.0e-9));
-  if (s.cap < 1) return "qmax " + std::to_string(s.qmax) + " is smaller than dq " + std::to_string(s.dq);
+  if (s.cap < 1) return "qmax " + number_text(s.qmax) + " is smaller than dq " + number_text(s.dq);
   if (std::fabs(ratio - s.cap) > 1.0e-6 * ratio)
-    warning = "qmax/dq = " + std::to_string(ratio) + " is not an integer; using a cap of " + std::to_string(s.cap) +
-        " transfers (q_max = " + std::to_string(s.cap * s.dq) + ")";
+    warning = "qmax/dq = " + number_text(ratio) + " is not an integer; using a cap of " + std::to_string(s.cap) +
+        " transfers (q_max = " + number_text(s.cap * s.dq) + ")";
   return "";
 }
 

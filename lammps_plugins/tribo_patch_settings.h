@@ -14,6 +14,12 @@
 
 namespace TriboDEM {
 
+// Bounds of the per-grain counts (docs/fix_tribo_patch.md, "Syntax"): every per-atom array is this
+// wide and patch placement costs ~n^2 per grain, so an input cannot make either unbounded.
+constexpr int MAX_PATCHES = 4096;        // patches of one grain (npatch, npatch/type, npatch/area nmax)
+constexpr int MAX_CONTACTS = 1024;       // contacts remembered per grain (maxcontact)
+constexpr int MAX_QUANTA = 1000000000;   // quanta of a saturated patch (qmax_count, qmax / dq)
+
 struct PatchSettings {
   int npatch = 8;                  // patches of a grain of a type without npatch/type
   std::vector<int> npatch_type;    // per atom type 1..ntypes (index 0 unused; 0: npatch)
@@ -39,6 +45,10 @@ struct PatchSettings {
   // the distinct patch counts in use (for the d0 feasibility check)
   std::vector<int> counts_in_use() const;
 };
+
+// Whether the whole word w is an integer in [lo, hi] (into v); a word beyond the range of the
+// type it is stored in (2147483648 for an int) is refused, never wrapped.
+bool integer_in(const char *w, long long lo, long long hi, long long &v);
 
 // Parses the keywords arg[0 .. narg) for ntypes atom types. Returns "" or one line naming the
 // keyword and its allowed values.

@@ -16,7 +16,11 @@ namespace TriboDEM {
 
 // high-energy electrons of a grain of radius r, density rho_h per area (dim 2: a disc's
 // perimeter area is not used: the grains are spheres in both cases)
-inline long long trapped_reservoir(double rho_h, double r) { return std::llround(rho_h * 4.0 * M_PI * r * r); }
+inline double trapped_reservoir_size(double rho_h, double r) { return rho_h * 4.0 * M_PI * r * r; }
+inline long long trapped_reservoir(double rho_h, double r) { return std::llround(trapped_reservoir_size(rho_h, r)); }
+
+// most electrons of one grain: the count is held in a double, exact up to 2^53 ~ 9e15
+constexpr double MAX_TRAPPED_ELECTRONS = 1.0e15;
 
 // the onset of a contact between grains holding nh_a and nh_b high-energy electrons:
 // packets given by a and by b (0 or 1 each); a's net packet count changes by give_a - give_b

@@ -7,6 +7,7 @@
 #include "region.h"
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 using LAMMPS_NS::Region;
@@ -78,7 +79,14 @@ long long RegionSurface::patch_at(const WallContact &c, double *anchor) const
 {
   for (int d = 0; d < 3; d++) anchor[d] = c.at[d];
   to_region_frame(anchor);
-  return lattice_cell_key(anchor, side);
+  const long long key = lattice_cell_key(anchor, side);
+  if (key < 0) {    // beyond the key range: charging would silently stop there
+    char text[160];
+    std::snprintf(text, sizeof text, "a wall contact lies more than 2^20 patch sides (side %g) from the origin; "
+                  "use a larger patch_area", side);
+    throw std::runtime_error(text);
+  }
+  return key;
 }
 
 void RegionSurface::patch_position(long long, const double *anchor, double *x) const

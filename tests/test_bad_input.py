@@ -87,6 +87,10 @@ CASES = [
     # a charged wall of more patches than fix tribo/wall numbers (it would overflow an int)
     (["drum", "--preset", "tribo-wall", "--set", "wall_patch_area=1e-30"], "wall_patch_area", "wall patches"),
     (["tube", "--set", "wall_patch_area=1e-30"], "wall_patch_area", ""),
+    # more patches on a large grain than fix tribo/patch places (its per-atom arrays are that wide)
+    (["drum", "--preset", "tribo-bi", "--set", "n_patches=1000", "--set", "size_ratio=2.1",
+      "--set", "n_grains=30"],
+     "n_patches = 1000: with size_ratio = 2.1 gives the large grains patches: 4,410", ""),
     # settings that cannot give a result, refused before the run
     (["drum", "--set", "dump_interval=10"], "dump_interval", "no result"),
     (["tube", "--set", "thermo_interval=5"], "thermo_interval", ""),

@@ -395,7 +395,16 @@ def test_bidisperse_signs(lmp, p, large_sign):
 @pytest.mark.parametrize("change,message", [
     ("atom_style atomic", "requires atom style sphere"),
     ("p 1.5", "p must be in [0,1]"),
-    ("npatch 0", "npatch must be >= 1"),
+    ("npatch 0", "npatch must be an integer in [1, 4096], got '0'"),
+    # counts that would overflow an int, or make the per-atom arrays and placement unbounded
+    ("npatch 2147483648", "npatch must be an integer in [1, 4096], got '2147483648'"),
+    ("npatch/type 1 100000", "npatch/type count must be an integer in [1, 4096], got '100000'"),
+    ("maxcontact 100000000", "maxcontact must be an integer in [1, 1024], got '100000000'"),
+    ("qmax_count 2147483648", "qmax_count must be an integer in [1, 1000000000]"),
+    ("qmax 1e12", "qmax 1e.12 is 1e.14 quanta of dq = 0.01, more than 1000000000"),
+    # keywords that set the same thing: the later would silently win
+    ("npatch/area 0.4 32", "npatch/area and npatch both set the patch counts"),
+    ("qmax 10 qmax_count 10", "qmax and qmax_count both set the saturation"),
     ("dq 0", "dq must be > 0"),
     ("dq -1", "dq must be > 0"),
     ("d0 3.0", "is infeasible"),

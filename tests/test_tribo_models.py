@@ -367,6 +367,10 @@ def test_restart_continues(mpi_python, tmp_path, model):
     ("fix tc all tribo/trapped rho_H 1 -1", "rho_H must be >= 0"),
     ("fix tc all tribo/trapped rho_H 1 1 e_q 0", "e_q must be > 0"),
     ("fix tc all tribo/trapped rho_H 1 1 colour red", "unknown keyword colour"),
+    ("fix tc all tribo/condenser work_function 4.5 4.5 maxcontact 100000000",
+     r"maxcontact must be an integer in \[1, 1024\], got '100000000'"),
+    # a reservoir beyond what a double counts exactly (it overflowed the integer count)
+    ("fix tc all tribo/trapped rho_H 1 1e308", r"rho_H 1e\+308 of type 2 gives grain"),
 ])
 def test_bad_parameters(lmp, fix, message):
     deck = gas_deck("", n_side=2)

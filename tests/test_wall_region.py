@@ -176,6 +176,14 @@ def test_rotating_region_drum_same_transfers_on_1_and_2_ranks(mpi_python, tmp_pa
     assert np.array_equal(res[0]["charges"], res[1]["charges"])
 
 
+def test_region_wall_patches_too_small_for_their_lattice_are_an_error(lmp):
+    """Region-wall patches are cells of a lattice 2^20 cells from the origin on each axis; a contact
+    beyond (patches far too small for the container) was silently left uncharged."""
+    lmp.commands_string(poured_deck(REGIONS["cone"], "insulating").replace("patch_area 0.4", "patch_area 1e-14"))
+    with pytest.raises(Exception, match=r"more than 2\^20 patch sides .* use a larger patch_area"):
+        lmp.command("run 3000")
+
+
 @pytest.mark.parametrize("wall_args,message", [
     ("region nowhere pD 0.5 patch_area 0.5", "region nowhere does not exist"),
     ("region can pD 0.5 patch_area 0.5 rotate v_theta", "rotate is for cylinder walls"),
