@@ -7,6 +7,7 @@
 ------------------------------------------------------------------------- */
 
 #include "fix_tribo_condenser.h"
+#include "tribo_args.h"
 
 #include "tribo_condenser.h"
 
@@ -24,6 +25,7 @@ namespace {
 constexpr double EV_PER_KELVIN = 8.617333262e-5;    // Boltzmann's constant in eV/K
 constexpr double Z0_DEFAULT_ANGSTROM = 5000.0;      // 500 nm
 constexpr int MAXPART = RegionSurface::MAXPART;
+constexpr double MAX_WORK_FUNCTION = 100.0;    // eV: every real one is below 10
 }    // namespace
 
 FixTriboCondenser::FixTriboCondenser(LAMMPS *lmp, int narg, char **arg) :
@@ -39,18 +41,19 @@ FixTriboCondenser::FixTriboCondenser(LAMMPS *lmp, int narg, char **arg) :
     } else if (strcmp(arg[iarg], "work_function") == 0) {
       if (iarg + 1 + ntypes > narg)
         error->all(FLERR, "Fix tribo/condenser: work_function needs one value (eV) per atom type ({})", ntypes);
-      for (int t = 1; t <= ntypes; t++) phi[t] = utils::numeric(FLERR, arg[iarg + t], false, lmp);
+      for (int t = 1; t <= ntypes; t++)
+        phi[t] = number_arg(error, "Fix tribo/condenser", "work_function (eV)", arg[iarg + t], 0.0, MAX_WORK_FUNCTION);
       phi_set = true;
       iarg += 1 + ntypes;
     } else if (strcmp(arg[iarg], "wall_work_function") == 0) {
       if (iarg + 2 > narg) error->all(FLERR, "Fix tribo/condenser: wall_work_function needs a value (eV)");
-      phi_wall = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      phi_wall = number_arg(error, "Fix tribo/condenser", "wall_work_function (eV)", arg[iarg + 1], 0.0,
+                            MAX_WORK_FUNCTION);
       phi_wall_set = true;
       iarg += 2;
     } else if (strcmp(arg[iarg], "z0") == 0) {
       if (iarg + 2 > narg) error->all(FLERR, "Fix tribo/condenser: z0 needs a value (distance > 0)");
-      z0 = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (!(z0 > 0.0)) error->all(FLERR, "Fix tribo/condenser: z0 must be > 0 (distance units), got {}", z0);
+      z0 = number_arg(error, "Fix tribo/condenser", "z0 (distance units)", arg[iarg + 1], 0.0, INFINITY, true);
       iarg += 2;
     } else {
       error->all(FLERR, "Fix tribo/condenser: unknown keyword {} (allowed: work_function, wall_work_function, "
@@ -62,6 +65,9 @@ FixTriboCondenser::FixTriboCondenser(LAMMPS *lmp, int narg, char **arg) :
                ntypes);
   if (!walls.empty() && !phi_wall_set)
     error->all(FLERR, "Fix tribo/condenser: a wall needs wall_work_function PHI (eV)");
+  if (walls.empty() && phi_wall_set)
+    error->all(FLERR, "Fix tribo/condenser: wall_work_function without a wall (keyword wall REGION-ID "
+               "grounded|insulating) has no effect");
   // 1 eV in the deck's energy units over e in its charge units
   volt = force->boltz / EV_PER_KELVIN / force->qelectron;
   nstate = static_cast<int>(walls.size()) * MAXPART;

@@ -7,6 +7,7 @@
 ------------------------------------------------------------------------- */
 
 #include "fix_tribo_trapped.h"
+#include "tribo_args.h"
 
 #include "tribo_trapped.h"
 
@@ -41,15 +42,13 @@ FixTriboTrapped::FixTriboTrapped(LAMMPS *lmp, int narg, char **arg) :
       if (iarg + 1 + ntypes > narg)
         error->all(FLERR, "Fix tribo/trapped: rho_H needs one value (>= 0, per area) per atom type ({})", ntypes);
       for (int t = 1; t <= ntypes; t++) {
-        rho_h[t] = utils::numeric(FLERR, arg[iarg + t], false, lmp);
-        if (!(rho_h[t] >= 0.0)) error->all(FLERR, "Fix tribo/trapped: rho_H must be >= 0, got {}", rho_h[t]);
+        rho_h[t] = number_arg(error, "Fix tribo/trapped", "rho_H (per area)", arg[iarg + t], 0.0, INFINITY);
       }
       rho_set = true;
       iarg += 1 + ntypes;
     } else if (strcmp(arg[iarg], "e_q") == 0) {
       if (iarg + 2 > narg) error->all(FLERR, "Fix tribo/trapped: e_q needs a value (charge > 0)");
-      e_q = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (!(e_q > 0.0)) error->all(FLERR, "Fix tribo/trapped: e_q must be > 0 (charge units), got {}", e_q);
+      e_q = number_arg(error, "Fix tribo/trapped", "e_q (charge units)", arg[iarg + 1], 0.0, INFINITY, true);
       iarg += 2;
     } else {
       error->all(FLERR, "Fix tribo/trapped: unknown keyword {} (allowed: rho_H, e_q, wall, maxcontact)", arg[iarg]);

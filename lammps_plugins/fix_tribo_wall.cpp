@@ -34,6 +34,7 @@
 ------------------------------------------------------------------------- */
 
 #include "fix_tribo_wall.h"
+#include "tribo_args.h"
 
 #include "tribo_contact_model.h"
 #include "tribo_patch_geometry.h"
@@ -159,15 +160,11 @@ void FixTriboWall::parse_args(int narg, char **arg)
       iarg += used;
     } else if (key == "pD") {
       need(1, "pD");
-      pD = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (pD < 0.0 || pD > 1.0)
-        error->all(FLERR, "Fix tribo/wall: wall donor density pD must be in [0,1], got {}", pD);
+      pD = number_arg(error, "Fix tribo/wall", "wall donor density pD", arg[iarg + 1], 0.0, 1.0);
       iarg += 2;
     } else if (key == "patch_area") {
       need(1, "patch_area");
-      patch_area = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (patch_area <= 0.0)
-        error->all(FLERR, "Fix tribo/wall: patch_area must be > 0, got {}", patch_area);
+      patch_area = number_arg(error, "Fix tribo/wall", "patch_area", arg[iarg + 1], 0.0, INFINITY, true);
       iarg += 2;
     } else if (key == "type") {
       need(1, "type");
@@ -181,15 +178,14 @@ void FixTriboWall::parse_args(int narg, char **arg)
       if (!region_id.empty())
         error->all(FLERR, "Fix tribo/wall: rotate is for cylinder walls; a region wall moves and turns "
                    "with its region (region ... move/rotate)");
-      if (!utils::strmatch(arg[iarg + 1], "^v_"))
+      if (!utils::strmatch(arg[iarg + 1], "^v_."))
         error->all(FLERR, "Fix tribo/wall: rotate needs an equal-style variable v_NAME (wall angle "
                    "in radians about +axis), got {}", arg[iarg + 1]);
       theta_name = arg[iarg + 1] + 2;
       iarg += 2;
     } else if (key == "seed") {
       need(1, "seed");
-      seed = utils::bnumeric(FLERR, arg[iarg + 1], false, lmp);
-      if (seed <= 0) error->all(FLERR, "Fix tribo/wall: seed must be a positive integer, got {}", seed);
+      seed = integer_arg(error, "Fix tribo/wall", "seed", arg[iarg + 1], 1, MAXBIGINT);
       iarg += 2;
     } else if (key == "electrostatics") {
       need(1, "electrostatics");
@@ -226,10 +222,9 @@ int FixTriboWall::parse_geometry(int narg, char **arg)
   cyl.axis = dim[0] - 'x';
   // C1 C2 as in region cylinder: the first and second of the other coordinates in x, y, z order
   const int other[3][2] = {{1, 2}, {0, 2}, {0, 1}};
-  cyl.centre[other[cyl.axis][0]] = utils::numeric(FLERR, arg[6], false, lmp);
-  cyl.centre[other[cyl.axis][1]] = utils::numeric(FLERR, arg[7], false, lmp);
-  cyl.radius = utils::numeric(FLERR, arg[8], false, lmp);
-  if (cyl.radius <= 0.0) error->all(FLERR, "Fix tribo/wall: cylinder radius must be > 0, got {}", cyl.radius);
+  cyl.centre[other[cyl.axis][0]] = number_arg(error, "Fix tribo/wall", "cylinder C1", arg[6], -INFINITY, INFINITY);
+  cyl.centre[other[cyl.axis][1]] = number_arg(error, "Fix tribo/wall", "cylinder C2", arg[7], -INFINITY, INFINITY);
+  cyl.radius = number_arg(error, "Fix tribo/wall", "cylinder RADIUS", arg[8], 0.0, INFINITY, true);
   parse_bound(arg[9], 0);
   parse_bound(arg[10], 1);
   if (cyl.hi <= cyl.lo)
@@ -245,7 +240,8 @@ void FixTriboWall::parse_bound(const char *arg, int end)
     value = end ? domain->boxhi[cyl.axis] : domain->boxlo[cyl.axis];
     cyl.cap[end] = false;
   } else {
-    value = utils::numeric(FLERR, arg, false, lmp);
+    value = number_arg(error, "Fix tribo/wall", end ? "cylinder HI (a number, INF or EDGE)" :
+                       "cylinder LO (a number, INF or EDGE)", arg, -INFINITY, INFINITY);
     cyl.cap[end] = true;
   }
 }

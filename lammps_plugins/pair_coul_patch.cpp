@@ -28,6 +28,7 @@
 ------------------------------------------------------------------------- */
 
 #include "pair_coul_patch.h"
+#include "tribo_args.h"
 
 #include "fix_coul_patch_hold.h"
 
@@ -50,6 +51,10 @@
 
 using namespace LAMMPS_NS;
 using namespace TriboDEM;
+
+namespace {
+constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hold the patch forces
+}    // namespace
 
 /* ---------------------------------------------------------------------- */
 
@@ -118,8 +123,7 @@ void PairCoulPatch::settings(int narg, char **arg)
       iarg += used;
     } else if (strcmp(arg[iarg], "every") == 0) {
       if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: every needs a step count");
-      every = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
-      if (every < 1) error->all(FLERR, "Pair coul/patch: every must be >= 1, got {}", every);
+      every = static_cast<int>(integer_arg(error, "Pair coul/patch", "every", arg[iarg + 1], 1, MAX_EVERY));
       iarg += 2;
     } else if (strcmp(arg[iarg], "precision") == 0) {
       const std::string value = iarg + 1 < narg ? arg[iarg + 1] : "nothing";

@@ -19,6 +19,7 @@
 #include "tribo_charge_fix.h"
 
 #include "tribo_clump_ids.h"
+#include "tribo_args.h"
 #include "tribo_patch_settings.h"
 
 #include "atom.h"
@@ -74,11 +75,8 @@ FixTriboCharge::~FixTriboCharge()
 int FixTriboCharge::parse_common(int narg, char **arg, int iarg)
 {
   if (strcmp(arg[iarg], "maxcontact") == 0) {
-    const char *word = iarg + 1 < narg ? arg[iarg + 1] : "";
-    long long n;
-    if (!integer_in(word, 1, MAX_CONTACTS, n))
-      error->all(FLERR, "Fix {}: maxcontact must be an integer in [1, {}], got '{}'", style, MAX_CONTACTS, word);
-    maxcontact = static_cast<int>(n);
+    maxcontact = static_cast<int>(integer_arg(error, fmt::format("Fix {}", style), "maxcontact",
+                                              iarg + 1 < narg ? arg[iarg + 1] : "", 1, MAX_CONTACTS));
     return 2;
   }
   if (strcmp(arg[iarg], "wall") == 0) {
@@ -88,6 +86,8 @@ int FixTriboCharge::parse_common(int narg, char **arg, int iarg)
     const std::string kind = arg[iarg + 2];
     if (kind != "grounded" && kind != "insulating")
       error->all(FLERR, "Fix {}: wall kind must be grounded or insulating, got {}", style, kind);
+    for (const auto &wall : walls)    // the same region twice would charge its contacts twice
+      if (wall.region_id == arg[iarg + 1]) error->all(FLERR, "Fix {}: wall {} is given twice", style, arg[iarg + 1]);
     walls.push_back({arg[iarg + 1], kind == "grounded", std::make_unique<RegionSurface>(nullptr, 1.0)});
     return 3;
   }

@@ -4,9 +4,9 @@
 
 #include "tribo_coulomb_settings.h"
 
-#include <cerrno>
-#include <cmath>
-#include <cstdlib>
+#include "tribo_words.h"
+
+#include <string>
 
 namespace TriboDEM {
 
@@ -14,22 +14,12 @@ const char *const COULOMB_KEYWORDS = "cutoff, rcut, rcut/diameter, soften, softe
 
 namespace {
 
-// a whole word that is a finite number
-bool to_number(const char *word, double &value)
-{
-  if (!word || !*word) return false;
-  char *end = nullptr;
-  errno = 0;
-  value = std::strtod(word, &end);
-  return errno == 0 && end && *end == '\0' && std::isfinite(value);
-}
-
 // the value of keyword arg[iarg] (at arg[iarg + 1 + offset]) as a number >= 0 (> 0 when positive)
 int number_after(int narg, const char *const *arg, int iarg, int offset, bool positive, const char *what,
                  double &value, std::string &error)
 {
   const int at = iarg + 1 + offset;
-  if (at >= narg || !to_number(arg[at], value) || (positive ? value <= 0.0 : value < 0.0)) {
+  if (at >= narg || !finite_number(arg[at], value) || (positive ? value <= 0.0 : value < 0.0)) {
     error = std::string(what) + (positive ? " must be > 0" : " must be >= 0") + " (a finite number), got " +
         (at < narg ? arg[at] : "nothing");
     return -1;

@@ -4,11 +4,12 @@
 
 #include "tribo_patch_settings.h"
 
+#include "tribo_words.h"
+
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
+#include <climits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -19,24 +20,6 @@ namespace {
 
 const char *const KEYWORDS = "npatch, npatch/type, npatch/area, p, dq, qmax_count, qmax, d0, rule, seed, "
                              "presaturate, electrostatics, maxcontact, log, log/contacts";
-
-bool whole_word_number(const char *w, double &v)
-{
-  if (!w || !*w) return false;
-  char *end = nullptr;
-  errno = 0;
-  v = std::strtod(w, &end);
-  return errno == 0 && *end == '\0' && std::isfinite(v);
-}
-
-bool whole_word_integer(const char *w, long long &v)
-{
-  if (!w || !*w) return false;
-  char *end = nullptr;
-  errno = 0;
-  v = std::strtoll(w, &end, 10);
-  return errno == 0 && *end == '\0';
-}
 
 std::string range_text(long long lo, long long hi)
 {
@@ -64,12 +47,12 @@ bool type_range(const std::string &w, int ntypes, int &lo, int &hi)
   const auto star = w.find('*');
   long long a, b;
   if (star == std::string::npos) {
-    if (!whole_word_integer(w.c_str(), a)) return false;
+    if (!integer_in(w.c_str(), 1, ntypes, a)) return false;
     lo = hi = static_cast<int>(a);
   } else {
     const std::string left = w.substr(0, star), right = w.substr(star + 1);
-    lo = left.empty() ? 1 : (whole_word_integer(left.c_str(), a) ? static_cast<int>(a) : -1);
-    hi = right.empty() ? ntypes : (whole_word_integer(right.c_str(), b) ? static_cast<int>(b) : -1);
+    lo = left.empty() ? 1 : (integer_in(left.c_str(), 1, ntypes, a) ? static_cast<int>(a) : -1);
+    hi = right.empty() ? ntypes : (integer_in(right.c_str(), 1, ntypes, b) ? static_cast<int>(b) : -1);
   }
   return lo >= 1 && hi <= ntypes && lo <= hi;
 }
@@ -87,11 +70,6 @@ std::string exclusive_keywords(const std::vector<std::string> &keys)
 }
 
 }    // namespace
-
-bool integer_in(const char *w, long long lo, long long hi, long long &v)
-{
-  return whole_word_integer(w, v) && v >= lo && v <= hi;
-}
 
 int PatchSettings::max_patches() const
 {
@@ -141,19 +119,19 @@ std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *
       for (int t = lo; t <= hi; t++) s.npatch_type[t] = static_cast<int>(n);
       iarg += 3;
     } else if (key == "npatch/area") {
-      if (!whole_word_number(value(1).c_str(), x) || x <= 0.0) return bad("patch area must be > 0");
+      if (!finite_number(value(1).c_str(), x) || x <= 0.0) return bad("patch area must be > 0");
       if (!integer_in(value(2).c_str(), 1, MAX_PATCHES, n))
         return key + " nmax must be " + patches + ", got '" + value(2) + "'";
       s.patch_area = x;
       s.area_nmax = static_cast<int>(n);
       iarg += 3;
     } else if (key == "p") {
-      if (!whole_word_number(value(1).c_str(), x) || x < 0.0 || x > 1.0)
+      if (!finite_number(value(1).c_str(), x) || x < 0.0 || x > 1.0)
         return "donor probability " + bad("must be in [0,1]");
       s.p = x;
       iarg += 2;
     } else if (key == "dq") {
-      if (!whole_word_number(value(1).c_str(), x) || x <= 0.0) return "charge quantum " + bad("must be > 0");
+      if (!finite_number(value(1).c_str(), x) || x <= 0.0) return "charge quantum " + bad("must be > 0");
       s.dq = x;
       iarg += 2;
     } else if (key == "qmax_count") {
@@ -162,11 +140,11 @@ std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *
       s.qmax = 0.0;
       iarg += 2;
     } else if (key == "qmax") {
-      if (!whole_word_number(value(1).c_str(), x) || x <= 0.0) return bad("must be > 0");
+      if (!finite_number(value(1).c_str(), x) || x <= 0.0) return bad("must be > 0");
       s.qmax = x;
       iarg += 2;
     } else if (key == "d0") {
-      if (!whole_word_number(value(1).c_str(), x) || x < 0.0) return "d0 factor must be >= 0, got '" + value(1) + "'";
+      if (!finite_number(value(1).c_str(), x) || x < 0.0) return "d0 factor must be >= 0, got '" + value(1) + "'";
       s.d0 = x;
       iarg += 2;
     } else if (key == "rule") {
@@ -175,7 +153,7 @@ std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *
       else return bad("must be onset or every-step");
       iarg += 2;
     } else if (key == "seed") {
-      if (!whole_word_integer(value(1).c_str(), n) || n <= 0) return bad("must be a positive integer");
+      if (!integer_in(value(1).c_str(), 1, LLONG_MAX, n)) return bad("must be a positive integer");
       s.seed = n;
       iarg += 2;
     } else if (key == "presaturate" || key == "electrostatics" || key == "log/contacts") {

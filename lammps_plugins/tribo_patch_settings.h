@@ -46,10 +46,6 @@ struct PatchSettings {
   std::vector<int> counts_in_use() const;
 };
 
-// Whether the whole word w is an integer in [lo, hi] (into v); a word beyond the range of the
-// type it is stored in (2147483648 for an int) is refused, never wrapped.
-bool integer_in(const char *w, long long lo, long long hi, long long &v);
-
 // Parses the keywords arg[0 .. narg) for ntypes atom types. Returns "" or one line naming the
 // keyword and its allowed values.
 std::string parse_patch_settings(PatchSettings &s, int narg, const char *const *arg, int ntypes);

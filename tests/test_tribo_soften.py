@@ -166,6 +166,9 @@ def test_pair_soften_radius_and_zero(lmp):
                                        ("soften/radius", "soften/radius must be >= 0 .a finite number., got nothing"),
                                        ("cutoff yukawa 0.5", "now spelled cutoff screened"),
                                        ("cutoff", "cutoff needs hard, shifted or screened"),
+                                       ("soften 1e300", "soften must be <= 1e100, got 1e300"),  # eps^2 overflowed
+                                       ("every 0", r"every must be an integer in \[1, 1000000\], got '0'"),
+                                       ("every 2147483648", r"every must be an integer in \[1, 1000000\]"),
                                        ("softer 1", "unknown keyword softer")])
 def test_pair_soften_errors(lmp, args, word):
     lmp.commands_string("units lj\natom_style sphere\nregion box block -2 2 -2 2 -2 2\ncreate_box 1 box")
