@@ -671,11 +671,11 @@ int FixTriboPatch::patches_for(int i) const
   if (settings.patch_area > 0.0) {
     const double r = atom->radius[i];
     const double area = (domain->dimension == 2) ? 2.0 * M_PI * r : 4.0 * M_PI * r * r;
-    const int n = std::max(1, static_cast<int>(std::lround(area / settings.patch_area)));
-    if (n > maxpatch)
-      error->one(FLERR, "Fix tribo/patch: grain {} of radius {} needs {} patches, more than the "
-                 "npatch/area nmax {}", atom->tag[i], r, n, maxpatch);
-    return n;
+    const double ratio = area / settings.patch_area;    // compared as a double: an int would wrap
+    if (!(ratio < maxpatch + 0.5))
+      error->one(FLERR, "Fix tribo/patch: grain {} of radius {} needs {:.6g} patches, more than the "
+                 "npatch/area nmax {}", atom->tag[i], r, ratio, maxpatch);
+    return std::max(1, static_cast<int>(std::lround(ratio)));
   }
   const int t = atom->type[i];
   return settings.patches_of_type(t);

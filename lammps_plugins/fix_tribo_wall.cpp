@@ -240,8 +240,9 @@ void FixTriboWall::parse_bound(const char *arg, int end)
     value = end ? domain->boxhi[cyl.axis] : domain->boxlo[cyl.axis];
     cyl.cap[end] = false;
   } else {
-    value = number_arg(error, "Fix tribo/wall", end ? "cylinder HI (a number, INF or EDGE)" :
-                       "cylinder LO (a number, INF or EDGE)", arg, -INFINITY, INFINITY);
+    if (!finite_number(arg, value))
+      error->all(FLERR, "Fix tribo/wall: cylinder {} must be a finite number, INF or EDGE, got '{}'",
+                 end ? "HI" : "LO", arg);
     cyl.cap[end] = true;
   }
 }

@@ -20,7 +20,6 @@
 
 #include "tribo_clump_ids.h"
 #include "tribo_args.h"
-#include "tribo_patch_settings.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -75,8 +74,9 @@ FixTriboCharge::~FixTriboCharge()
 int FixTriboCharge::parse_common(int narg, char **arg, int iarg)
 {
   if (strcmp(arg[iarg], "maxcontact") == 0) {
-    maxcontact = static_cast<int>(integer_arg(error, fmt::format("Fix {}", style), "maxcontact",
-                                              iarg + 1 < narg ? arg[iarg + 1] : "", 1, MAX_CONTACTS));
+    if (iarg + 2 > narg) error->all(FLERR, "Fix {}: maxcontact needs a value (integer, 1 to {})", style, MAX_CONTACTS);
+    maxcontact = static_cast<int>(integer_arg(error, fmt::format("Fix {}", style), "maxcontact", arg[iarg + 1], 1,
+                                              MAX_CONTACTS));
     return 2;
   }
   if (strcmp(arg[iarg], "wall") == 0) {

@@ -17,6 +17,10 @@
 
 namespace TriboDEM {
 
+// most contacts remembered per grain (the charging fixes' maxcontact): every grain's memory is this
+// wide, so an input cannot make it unbounded (docs/fix_tribo_patch.md, "Syntax")
+constexpr int MAX_CONTACTS = 1024;
+
 class ContactMemory {
  public:
   explicit ContactMemory(int maxcontact) : maxc(maxcontact) {}

@@ -83,7 +83,11 @@ std::vector<int> PatchSettings::counts_in_use() const
 {
   std::vector<int> counts;
   if (patch_area > 0.0) {
-    for (int n = 1; n <= area_nmax; n++) counts.push_back(n);
+    // every count up to 64, then a doubling sample and nmax: d0 is a fraction of the ideal spacing,
+    // so feasibility changes smoothly with n, and placing all of 1..4096 would take a minute; an
+    // unsampled count that jams is still an error, when a grain needs it
+    for (int n = 1; n <= area_nmax; n = n < 64 ? n + 1 : 2 * n) counts.push_back(n);
+    if (counts.back() != area_nmax) counts.push_back(area_nmax);
     return counts;
   }
   counts.push_back(npatch);

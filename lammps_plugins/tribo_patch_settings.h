@@ -7,6 +7,7 @@
 #ifndef TRIBODEM_TRIBO_PATCH_SETTINGS_H
 #define TRIBODEM_TRIBO_PATCH_SETTINGS_H
 
+#include "tribo_contact_memory.h"    // MAX_CONTACTS
 #include "tribo_transfer.h"
 
 #include <string>
@@ -17,7 +18,6 @@ namespace TriboDEM {
 // Bounds of the per-grain counts (docs/fix_tribo_patch.md, "Syntax"): every per-atom array is this
 // wide and patch placement costs ~n^2 per grain, so an input cannot make either unbounded.
 constexpr int MAX_PATCHES = 4096;        // patches of one grain (npatch, npatch/type, npatch/area nmax)
-constexpr int MAX_CONTACTS = 1024;       // contacts remembered per grain (maxcontact)
 constexpr int MAX_QUANTA = 1000000000;   // quanta of a saturated patch (qmax_count, qmax / dq)
 
 struct PatchSettings {
@@ -42,7 +42,7 @@ struct PatchSettings {
   int max_patches() const;
   // patch count of a grain of this type (npatch/type, npatch)
   int patches_of_type(int type) const { return npatch_type[type] > 0 ? npatch_type[type] : npatch; }
-  // the distinct patch counts in use (for the d0 feasibility check)
+  // the distinct patch counts in use, sampled for npatch/area (for the d0 feasibility check)
   std::vector<int> counts_in_use() const;
 };
 

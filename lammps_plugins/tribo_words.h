@@ -1,7 +1,7 @@
 /* ----------------------------------------------------------------------
    Keyword values as whole words (LAMMPS-free): a number or an integer in a
    range, never a prefix ("1.5x"), never NaN or inf, never an integer wrapped
-   to fit its type (2147483648 for an int). Used by every style's parser.
+   to fit its type (2147483648 for an int). Used by the styles' keyword parsers.
 ------------------------------------------------------------------------- */
 
 #ifndef TRIBODEM_TRIBO_WORDS_H

@@ -390,6 +390,13 @@ def test_bidisperse_signs(lmp, p, large_sign):
     assert np.sign(q_large) == large_sign and abs(q_large) > 100
 
 
+def test_a_patch_count_from_the_area_beyond_an_int_is_an_error(lmp):
+    """npatch/area: a grain's count is compared with nmax as a double; as an int, 3e18 patches
+    wrapped to some count and the grain was silently given it."""
+    with pytest.raises(Exception, match=r"needs 3\.14159e\+18 patches, more than the npatch/area nmax 32"):
+        lmp.commands_string(gas_deck(n_side=2, fix_args="npatch/area 1e-18 32 p 0.5 seed 5 dq 1"))
+
+
 # ------------------------------------------------------------- errors
 
 @pytest.mark.parametrize("change,message", [

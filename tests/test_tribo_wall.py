@@ -320,7 +320,7 @@ def test_restart_keeps_wall_state(tmp_path):
     ("pD 0.7", "pD -0.1", "pD must be a finite number in [0, 1], got '-0.1'"),
     ("pD 0.7", "pD nan", "pD must be a finite number in [0, 1], got 'nan'"),  # LAMMPS' parser named only 'nan'
     ("seed 3", "seed 1e12", "seed must be an integer in [1, 9223372036854775807], got '1e12'"),
-    ("tp cylinder x 0 0 3.0 -1.5 1.5", "tp cylinder x 0 0 3.0 -1.5 pD", "cylinder HI .a number, INF or EDGE. must be"),
+    ("tp cylinder x 0 0 3.0 -1.5 1.5", "tp cylinder x 0 0 3.0 -1.5 pD", "cylinder HI must be a finite number, INF or EDGE, got 'pD'"),
     ("type insulating rotate v_theta", "type insulating rotate v_", "rotate needs an equal-style variable"),
     ("type insulating", "type metal", "type must be grounded or insulating, got metal"),
     ("patch_area 0.4", "patch_area -1", "patch_area must be a finite number in .0, inf., got '-1'"),
