@@ -41,6 +41,17 @@ std::string law_words()
 
 constexpr double MAX_SOFTENING = 1.0e100;
 
+// record that keyword `which` of a pair set a value; false (and the error) if the other one did
+bool given_once(int &recorded, int which, const char *conflict, std::string &error)
+{
+  if (recorded && recorded != which) {
+    error = std::string(conflict) + ": give one of them";
+    return false;
+  }
+  recorded = which;
+  return true;
+}
+
 }    // namespace
 
 int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, int iarg,
@@ -79,6 +90,8 @@ int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, 
     double value;
     const int used = number_after(narg, arg, iarg, 0, true, key.c_str(), value, error);
     if (used < 0) return used;
+    if (!given_once(s.rcut_keyword, key == "rcut" ? 1 : 2, "rcut and rcut/diameter both set the cut-off", error))
+      return -1;
     s.rcut = key == "rcut" ? value : 0.0;
     s.rcut_factor = key == "rcut" ? 0.0 : value;
     return used;
@@ -91,6 +104,9 @@ int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, 
       error = key + " must be <= 1e100, got " + arg[iarg + 1];
       return -1;
     }
+    if (!given_once(s.soften_keyword, key == "soften" ? 1 : 2, "soften and soften/radius both set the softening",
+                    error))
+      return -1;
     s.soften = key == "soften" ? value : 0.0;
     s.soften_factor = key == "soften" ? 0.0 : value;
     return used;

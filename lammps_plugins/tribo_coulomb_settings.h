@@ -29,6 +29,9 @@ struct CoulombSettings {
   double rcut_factor = 1.0;    // cut-off = factor x (R_i + R_j)
   double soften = 0.0;         // absolute softening length, or
   double soften_factor = 0.0;  // softening = factor x (R_i + R_j) / 2
+  // which keyword set the cut-off and the softening (0: none yet): the other of each pair is then
+  // refused, where the later would silently win
+  int rcut_keyword = 0, soften_keyword = 0;
 
   double cutoff(double radi, double radj) const
   {

@@ -169,6 +169,8 @@ def test_pair_soften_radius_and_zero(lmp):
                                        ("soften 1e300", "soften must be <= 1e100, got 1e300"),  # eps^2 overflowed
                                        ("every 0", r"every must be an integer in \[1, 1000000\], got '0'"),
                                        ("every 2147483648", r"every must be an integer in \[1, 1000000\]"),
+                                       ("rcut 2 rcut/diameter 1", "rcut and rcut/diameter both set the cut-off"),
+                                       ("soften 0.1 soften/radius 0.5", "soften and soften/radius both set"),
                                        ("softer 1", "unknown keyword softer")])
 def test_pair_soften_errors(lmp, args, word):
     lmp.commands_string("units lj\natom_style sphere\nregion box block -2 2 -2 2 -2 2\ncreate_box 1 box")
