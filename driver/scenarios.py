@@ -212,7 +212,8 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
     """Arithmetic checks of a resolved run before anything is written: step, frame and grain counts
     within driver/limits.py, at least one thermo record, and (drum) at least one dump frame in the
     part of the run the analysis uses."""
-    from .limits import check_run_size
+    from .limits import MAX_PATCHES_PER_GRAIN, check, check_run_size
+    from .tribo import patch_counts
 
     d = scenario.module.derived(params)
     check_durations(params, d["dt"])
@@ -223,9 +224,6 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
     grains *= d.get("spheres_per_grain", 1)  # star clumps: LAMMPS holds every sphere (driver/star.py)
     patches = 0.0
     if getattr(params, "tribo", False) and params.charging == "patch":
-        from .limits import MAX_PATCHES_PER_GRAIN, check
-        from .tribo import patch_counts
-
         largest = max(patch_counts(params).values())
         check("n_patches", params.n_patches, largest, MAX_PATCHES_PER_GRAIN,
               "gives a grain patches:" if largest == params.n_patches else
