@@ -45,6 +45,8 @@ from pathlib import Path
 
 BIN = Path(sys.executable).parent
 LOOP = re.compile(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+# pair coul/patch names the code of its patch forces (docs/pair_coul_patch.md, "Kernels")
+KERNEL = re.compile(r"Pair coul/patch: patch forces by the (.+) kernel")
 
 # name -> (preset, overrides): the default drums of the driver, rotation phase measured
 CASES = {
@@ -174,6 +176,9 @@ def speed(deck: Path, ranks: int) -> dict:
     seconds, steps, atoms = float(seconds), int(steps), int(atoms)
     result = {"ranks": ranks, "atoms": atoms, "steps": steps, "loop_seconds": seconds,
               "atom_steps_per_second": atoms * steps / seconds}
+    kernel = KERNEL.search(log)
+    if kernel:
+        result["kernel"] = kernel.group(1)
     if "c_coul_multirate[2]" in log:
         thermo = last_thermo(log)
         result.update({measure: thermo[column] for column, measure, _ in MULTIRATE_ERRORS if column in thermo})
@@ -362,7 +367,20 @@ def star_ratios(results: dict, rate) -> dict:
 
 def machine() -> dict:
     return {"host": platform.node(), "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
-            "python": platform.python_version(), "date": dt.datetime.now().isoformat(timespec="seconds")}
+            "cpu_model": cpu_model(), "python": platform.python_version(),
+            "date": dt.datetime.now().isoformat(timespec="seconds")}
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux), which decides the kernel of the patch forces and their speed."""
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown"
 
 
 def main(argv=None) -> int:
@@ -447,7 +465,8 @@ def main(argv=None) -> int:
                  "{force,torque}_error_{rms,max}_every<K>: the multi-rate's error at the end of a hold (at each "
                  "refresh the held forces against the exact ones of the same configuration; mean over the "
                  "refreshes of the measured run, 1 rank; averaged over the hold it is between a half and two "
-                 "thirds of it).",
+                 "thirds of it). A run with patch forces lists the kernel that computed them (`kernel`: avx512, "
+                 "avx2, generic or avx512 mixed-precision; the widest the CPU has).",
         "flow": "flow_<mode>: the driver's tribo-mono drum as it stands (100 grains of 2 mm, 6 s at 60 rpm), run "
                 "and analysed for seeds 1..--flow-seeds, 1 rank; mode exact (double kernel every step), "
                 f"every{MULTIRATE_EVERY} (coulomb_every={MULTIRATE_EVERY}), mixed (coulomb_precision=mixed). "

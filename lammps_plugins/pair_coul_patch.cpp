@@ -41,6 +41,7 @@
 #include "neigh_list.h"
 #include "neighbor.h"
 #include "update.h"
+#include "utils.h"
 
 #include <algorithm>
 #include <cmath>
@@ -60,7 +61,7 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
-    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, use_avx512(false),
+    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
     mixed(false), use_mixed(false)
 {
   single_enable = 1;
@@ -175,23 +176,21 @@ void PairCoulPatch::init_style()
     hold = dynamic_cast<FixCoulPatchHold *>(modify->get_fix_by_id(hold_id));
     if (!hold) hold = dynamic_cast<FixCoulPatchHold *>(modify->add_fix(hold_id + " all COUL/PATCH/HOLD"));
   }
-  // AVX-512 kernel where the CPU has it; TRIBODEM_GENERIC_KERNEL=1 forces the generic code
-  // (tests compare both)
-#if TRIBODEM_AVX512_PATH
-  const char *generic = std::getenv("TRIBODEM_GENERIC_KERNEL");
-  use_avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
-               __builtin_cpu_supports("avx512dq") && !(generic && generic[0] == '1');
+  // the widest vector code the CPU has (AVX-512, AVX2, else the generic code), at most the one
+  // named by TRIBODEM_KERNEL (generic, avx2 or avx512; the tests compare them)
+  kernel_path = choose_kernel_path(std::getenv("TRIBODEM_KERNEL"));
   // the mixed kernel is AVX-512 code for the hard and shifted laws; elsewhere the double kernel
   bool vector_law = false;
   with_law(coulomb.law, [&](auto law) { vector_law = LawOf<decltype(law)::value>::type::vector; });
-  use_mixed = mixed && use_avx512 && vector_law;
-#else
-  use_avx512 = false;
-  use_mixed = false;
-#endif
+  use_mixed = mixed && kernel_path == KernelPath::avx512 && vector_law;
   if (mixed && !use_mixed && comm->me == 0)
     error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX-512 and the hard or shifted cut-off; "
                    "using the double kernel");
+  // which code computes the patch forces, in the log once (and again if it changes)
+  const std::string code = use_mixed ? "avx512 mixed-precision" : vector_law ? kernel_name(kernel_path) : "generic";
+  const std::string note = "Pair coul/patch: patch forces by the " + code + " kernel\n";
+  if (comm->me == 0 && note != kernel_note) utils::logmesg(lmp, note);
+  kernel_note = note;
   last_refresh = -1;    // a run starts with fresh patch forces
   nstale = 0;           // and new means of their change (pvector[1..])
   stale_last = 0.0;
@@ -363,19 +362,52 @@ double PairCoulPatch::pair_energies(int i, int nreach, int newton_pair)
   return energy;
 }
 
+const char *PairCoulPatch::kernel_name(KernelPath path)
+{
+  return path == KernelPath::avx512 ? "avx512" : path == KernelPath::avx2 ? "avx2" : "generic";
+}
+
+// the widest vector code this CPU runs, but no wider than widest_allowed (the environment
+// variable TRIBODEM_KERNEL: generic, avx2 or avx512; null or empty: no limit)
+PairCoulPatch::KernelPath PairCoulPatch::choose_kernel_path(const char *widest_allowed) const
+{
+  KernelPath widest = KernelPath::generic;
+#if TRIBODEM_VECTOR_PATHS
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) widest = KernelPath::avx2;
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq"))
+    widest = KernelPath::avx512;
+#endif
+  if (!widest_allowed || !*widest_allowed) return widest;
+  const std::string word(widest_allowed);
+  KernelPath allowed;
+  if (word == "generic")
+    allowed = KernelPath::generic;
+  else if (word == "avx2")
+    allowed = KernelPath::avx2;
+  else if (word == "avx512")
+    allowed = KernelPath::avx512;
+  else
+    error->all(FLERR, "Pair coul/patch: environment variable TRIBODEM_KERNEL must be generic, avx2 or avx512, "
+               "got '{}'", word);
+  return std::min(allowed, widest);
+}
+
 /* ----------------------------------------------------------------------
    all grains of the neighbour list into the patch forces; returns the
    energy of this rank's pairs
 ------------------------------------------------------------------------- */
 
-// the vectorised kernel of one grain: AVX-512 intrinsics where the CPU has them (laws with
-// `vector`, tribo_coulomb.h), else the generic code (tribo_patch_kernel.h)
+// the vectorised kernel of one grain: AVX-512 or AVX2 intrinsics where the CPU has them (laws
+// with `vector`, tribo_coulomb.h), else the generic code (tribo_patch_kernel.h)
 template <int STYLE, bool SOFT, bool EFLAG>
 PairCoulPatch::GrainKernel PairCoulPatch::kernel_for() const
 {
-#if TRIBODEM_AVX512_PATH
-  if constexpr (LawOf<STYLE>::type::vector)
-    if (use_avx512) return &grain_patch_forces_avx512<STYLE, SOFT, EFLAG>;
+#if TRIBODEM_VECTOR_PATHS
+  if constexpr (LawOf<STYLE>::type::vector) {
+    if (kernel_path == KernelPath::avx512)
+      return &avx512::grain_patch_forces_vec<VecDouble, STYLE, SOFT, EFLAG>;
+    if (kernel_path == KernelPath::avx2) return &avx2::grain_patch_forces_vec<VecDouble4, STYLE, SOFT, EFLAG>;
+  }
 #endif
   return &grain_patch_forces<STYLE, SOFT, EFLAG>;
 }
@@ -408,7 +440,7 @@ template <int STYLE, bool SOFT>
 double PairCoulPatch::loop_grains_mixed(int newton_pair)
 {
   double energy = 0.0;
-#if TRIBODEM_AVX512_PATH
+#if TRIBODEM_VECTOR_PATHS
   if constexpr (LawOf<STYLE>::type::vector) {
     const int inum = list->inum;
     const int *ilist = list->ilist;

@@ -68,7 +68,12 @@ class PairCoulPatch : public Pair {
   std::vector<TriboDEM::PatchBlock> blocks;
   std::vector<TriboDEM::ForceBlock> fblocks;
   std::vector<int> bstart;
-  bool use_avx512;    // see init_style()
+  // the double kernel's code (init_style()): the widest vectors the CPU has, at most TRIBODEM_KERNEL
+  enum class KernelPath { generic, avx2, avx512 };
+  KernelPath kernel_path;
+  KernelPath choose_kernel_path(const char *widest_allowed) const;
+  static const char *kernel_name(KernelPath path);
+  std::string kernel_note;    // the kernel line last written to the log
   bool mixed;         // keyword precision: mixed (float32 lanes, tribo_patch_kernel_mixed.h) or double
   bool use_mixed;     // mixed asked for and possible here (init_style())
   std::vector<TriboDEM::PatchBlockF> blocks_f;    // the same patches as offsets from their centres

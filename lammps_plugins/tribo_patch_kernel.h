@@ -38,13 +38,15 @@
 // the same arithmetic in every clone.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(TRIBODEM_NO_CLONES)
 #define TRIBODEM_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#define TRIBODEM_AVX512_PATH 1
+#define TRIBODEM_VECTOR_PATHS 1
 // the AVX-512 code: its 512-bit operations, and 256-bit ones with masks (the mixed kernel); the
 // caller checks the CPU for the three AVX-512 parts (pair_coul_patch.cpp; they imply AVX2 and FMA)
 #define TRIBODEM_AVX512 __attribute__((target("avx512f,avx512vl,avx512dq,avx2,fma")))
+// the AVX2 code (x86-64-v3: AVX2 and FMA, e.g. AMD Zen 1-3 and Intel CPUs without AVX-512)
+#define TRIBODEM_AVX2 __attribute__((target("avx2,fma")))
 #include <immintrin.h>
 #else
-#define TRIBODEM_AVX512_PATH 0
+#define TRIBODEM_VECTOR_PATHS 0
 #define TRIBODEM_CLONES
 #endif
 
@@ -205,18 +207,21 @@ TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, For
   add_row_forces(forces, ib0, ib1, acc);
 }
 
-#if TRIBODEM_AVX512_PATH
-// The AVX-512 operations the vector laws need, for one register type: double (8 lanes of 512 bits,
-// the double kernel) and float (8 lanes of 256 bits, the mixed kernel, tribo_patch_kernel_mixed.h),
-// so that each law is written once for both (vector_law below).
+#if TRIBODEM_VECTOR_PATHS
+// The vector operations the rows need (tribo_patch_rows.h), for one register type each: double in
+// 8 lanes of 512 bits (AVX-512, the double kernel), double in 4 lanes of 256 bits (AVX2, the
+// double kernel on CPUs without AVX-512), float in 8 lanes of 256 bits (AVX-512VL, the mixed
+// kernel, tribo_patch_kernel_mixed.h); each law is written once for all (vector_law).
 struct VecDouble {
   using scalar = double;
   using reg = __m512d;
   using mask = __mmask16;    // (8 lanes used)
+  static constexpr int WIDTH = 8;
   static inline TRIBODEM_AVX512 reg load(const scalar *p) { return _mm512_load_pd(p); }
   static inline TRIBODEM_AVX512 void store(scalar *p, reg a) { _mm512_store_pd(p, a); }
   static inline TRIBODEM_AVX512 mask less(reg a, reg b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
   static inline TRIBODEM_AVX512 mask not_greater(reg a, reg b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
+  static inline TRIBODEM_AVX512 unsigned bits(mask m) { return m & 0xFFu; }
   static inline TRIBODEM_AVX512 reg set1(double v) { return _mm512_set1_pd(v); }
   static inline TRIBODEM_AVX512 reg zero() { return _mm512_setzero_pd(); }
   static inline TRIBODEM_AVX512 reg add(reg a, reg b) { return _mm512_add_pd(a, b); }
@@ -243,14 +248,40 @@ struct VecDouble {
   }
 };
 
+struct VecDouble4 {
+  using scalar = double;
+  using reg = __m256d;
+  using mask = __m256d;    // all bits set in the lanes that hold
+  static constexpr int WIDTH = 4;
+  static inline TRIBODEM_AVX2 reg load(const scalar *p) { return _mm256_load_pd(p); }
+  static inline TRIBODEM_AVX2 void store(scalar *p, reg a) { _mm256_store_pd(p, a); }
+  static inline TRIBODEM_AVX2 mask less(reg a, reg b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
+  static inline TRIBODEM_AVX2 mask not_greater(reg a, reg b) { return _mm256_cmp_pd(a, b, _CMP_LE_OQ); }
+  static inline TRIBODEM_AVX2 unsigned bits(mask m) { return static_cast<unsigned>(_mm256_movemask_pd(m)); }
+  static inline TRIBODEM_AVX2 reg set1(double v) { return _mm256_set1_pd(v); }
+  static inline TRIBODEM_AVX2 reg zero() { return _mm256_setzero_pd(); }
+  static inline TRIBODEM_AVX2 reg add(reg a, reg b) { return _mm256_add_pd(a, b); }
+  static inline TRIBODEM_AVX2 reg sub(reg a, reg b) { return _mm256_sub_pd(a, b); }
+  static inline TRIBODEM_AVX2 reg mul(reg a, reg b) { return _mm256_mul_pd(a, b); }
+  static inline TRIBODEM_AVX2 reg fmadd(reg a, reg b, reg c) { return _mm256_fmadd_pd(a, b, c); }
+  static inline TRIBODEM_AVX2 reg fnmadd(reg a, reg b, reg c) { return _mm256_fnmadd_pd(a, b, c); }
+  static inline TRIBODEM_AVX2 mask positive(reg a) { return _mm256_cmp_pd(a, _mm256_setzero_pd(), _CMP_GT_OQ); }
+  static inline TRIBODEM_AVX2 reg maskz(mask m, reg a) { return _mm256_and_pd(m, a); }
+  // 1/sqrt(s2) by the square root and one division (correctly rounded each): AVX2 has no double
+  // estimate, and an estimate from the bits with four Newton steps was ~20 % slower on AMD Zen 3
+  static inline TRIBODEM_AVX2 reg rsqrt(reg s2) { return _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_sqrt_pd(s2)); }
+};
+
 struct VecFloat8 {
   using scalar = float;
   using reg = __m256;
   using mask = __mmask8;
+  static constexpr int WIDTH = 8;
   static inline TRIBODEM_AVX512 reg load(const scalar *p) { return _mm256_load_ps(p); }
   static inline TRIBODEM_AVX512 void store(scalar *p, reg a) { _mm256_store_ps(p, a); }
   static inline TRIBODEM_AVX512 mask less(reg a, reg b) { return _mm256_cmp_ps_mask(a, b, _CMP_LT_OQ); }
   static inline TRIBODEM_AVX512 mask not_greater(reg a, reg b) { return _mm256_cmp_ps_mask(a, b, _CMP_LE_OQ); }
+  static inline TRIBODEM_AVX512 unsigned bits(mask m) { return m; }
   static inline TRIBODEM_AVX512 reg set1(double v) { return _mm256_set1_ps(static_cast<float>(v)); }
   static inline TRIBODEM_AVX512 reg zero() { return _mm256_setzero_ps(); }
   static inline TRIBODEM_AVX512 reg add(reg a, reg b) { return _mm256_add_ps(a, b); }
@@ -268,153 +299,18 @@ struct VecFloat8 {
   }
 };
 
-// The hard and shifted laws of tribo_coulomb.h on a vector of patch pairs: from r^2 and ke q_a q_b,
-// the force per unit separation fs (F = fs d) and the energy e, lanes outside the cut-off
-// included (the caller masks them). shift: the grain pair's shifted-force terms.
-template <class V, int STYLE, bool SOFT>
-TRIBODEM_AVX512 inline void vector_law(typename V::reg r2, typename V::reg eps2,
-                                                          typename V::reg kq, const ShiftTerms &shift,
-                                                          typename V::reg &fs, typename V::reg &e)
-{
-  using reg = typename V::reg;
-  const reg s2 = SOFT ? V::add(r2, eps2) : r2;
-  const reg sinv = V::rsqrt(s2);
-  if (STYLE == CUT_HARD) {
-    e = V::mul(kq, sinv);
-    fs = V::mul(e, V::mul(sinv, sinv));
-    return;
-  }
-  // shifted: F = kq (1/s^3 - fc/r), U = kq (1/s - uc + (r - rc) fc)
-  reg rinv, r;
-  if (SOFT) {
-    // r = 0: the direction is 0, so is the force (finite fscale), as in patch_kernel
-    rinv = V::maskz(V::positive(r2), V::rsqrt(r2));
-    r = V::mul(r2, rinv);
-  } else {
-    rinv = sinv;
-    r = V::mul(s2, sinv);
-  }
-  const reg fc = V::set1(shift.fc);
-  const reg s3 = V::mul(sinv, V::mul(sinv, sinv));
-  fs = V::mul(kq, V::fnmadd(fc, rinv, s3));
-  e = V::mul(kq, V::fmadd(V::sub(r, V::set1(shift.rc)), fc, V::sub(sinv, V::set1(shift.uc))));
-}
+// the rows, once per instruction set (tribo_patch_rows.h)
+namespace avx512 {
+#define TRIBODEM_VEC_TARGET TRIBODEM_AVX512
+#include "tribo_patch_rows.h"
+#undef TRIBODEM_VEC_TARGET
+}    // namespace avx512
 
-// which of a block's patches (ax, ay, az) lie within reach (reach2: its square) of a centre
-// (cx, cy, cz), one bit per lane; unused lanes are far: never. For the double and the mixed kernel.
-template <class V>
-TRIBODEM_AVX512 inline unsigned reach_mask(typename V::reg ax, typename V::reg ay, typename V::reg az,
-                                           typename V::reg cx, typename V::reg cy, typename V::reg cz,
-                                           typename V::reg reach2)
-{
-  const typename V::reg ex = V::sub(ax, cx), ey = V::sub(ay, cy), ez = V::sub(az, cz);
-  return V::not_greater(V::fmadd(ez, ez, V::fmadd(ey, ey, V::mul(ex, ex))), reach2);
-}
-
-// the sum of a vector's lanes, in double and in lane order
-template <class V>
-TRIBODEM_AVX512 inline double lane_sum(typename V::reg v)
-{
-  alignas(64) typename V::scalar lanes[LANES];
-  V::store(lanes, v);
-  double sum = 0.0;
-  for (int l = 0; l < LANES; l++) sum += lanes[l];
-  return sum;
-}
-
-// One row of the AVX-512 kernels: patch a (position ax, ay, az; kq = k_e q_a) against a block of j
-// (positions bx, by, bz, charges bq) in the lanes of V. The force on the block's patches is
-// subtracted from fbx, fby, fbz, the force on a added lane by lane to acc[0..2] (LANES values
-// each), with EFLAG the energies inside the cut-off added to el. For the double and the mixed kernel.
-template <class V, int STYLE, bool SOFT, bool EFLAG>
-TRIBODEM_AVX512 inline void patch_row(typename V::scalar ax, typename V::scalar ay, typename V::scalar az,
-                                      typename V::scalar kq, typename V::reg bx, typename V::reg by,
-                                      typename V::reg bz, typename V::reg bq, typename V::reg rc2,
-                                      typename V::reg eps2, const ShiftTerms &shift, typename V::reg &fbx,
-                                      typename V::reg &fby, typename V::reg &fbz, typename V::scalar *const (&acc)[3],
-                                      typename V::reg &el)
-{
-  using reg = typename V::reg;
-  const reg dx = V::sub(V::set1(ax), bx), dy = V::sub(V::set1(ay), by), dz = V::sub(V::set1(az), bz);
-  const reg r2 = V::fmadd(dz, dz, V::fmadd(dy, dy, V::mul(dx, dx)));
-  const typename V::mask inside = V::less(r2, rc2);
-  reg fs, e;
-  vector_law<V, STYLE, SOFT>(r2, eps2, V::mul(V::set1(kq), bq), shift, fs, e);
-  const reg f = V::maskz(inside, fs);
-  fbx = V::fnmadd(f, dx, fbx);
-  fby = V::fnmadd(f, dy, fby);
-  fbz = V::fnmadd(f, dz, fbz);
-  V::store(acc[0], V::fmadd(f, dx, V::load(acc[0])));
-  V::store(acc[1], V::fmadd(f, dy, V::load(acc[1])));
-  V::store(acc[2], V::fmadd(f, dz, V::load(acc[2])));
-  if (EFLAG) el = V::add(el, V::maskz(inside, e));
-}
-
-// the rows of the AVX-512 kernel for one neighbour (terms t): the patches la of block pa in
-// in_reach (kq[la]: their ke q) against each block of the neighbour, 8 of its patches per vector.
-// The force on la adds up lane by lane in acc[la]; that on the block's patches in registers, from
-// and back to forces[] once per block (the same sums, term by term, as one read-modify-write per
-// row); with EFLAG each row's energy is added to *epair_r
-template <int STYLE, bool SOFT, bool EFLAG>
-TRIBODEM_AVX512 inline void neighbour_rows_avx512(const PatchBlock *__restrict blocks,
-                                                                     ForceBlock *__restrict forces,
-                                                                     const PatchBlock &pa, unsigned in_reach,
-                                                                     const double *kq, const ReachTerms &t,
-                                                                     ForceBlock *__restrict acc, double *epair_r)
-{
-  const PairLaw &law = *t.law;
-  const __m512d rc2 = _mm512_set1_pd(law.rc2), eps2 = _mm512_set1_pd(law.eps2);
-  __m512d el[LANES];
-  if (EFLAG)
-    for (int la = 0; la < LANES; la++) el[la] = _mm512_setzero_pd();
-  for (int B = t.b0; B < t.b1; B++) {
-    const PatchBlock &pb = blocks[B];
-    const __m512d bx = _mm512_load_pd(pb.x), by = _mm512_load_pd(pb.y), bz = _mm512_load_pd(pb.z);
-    const __m512d bq = _mm512_load_pd(pb.q);
-    ForceBlock &fb = forces[B];
-    __m512d fbx = _mm512_load_pd(fb.x), fby = _mm512_load_pd(fb.y), fbz = _mm512_load_pd(fb.z);
-    for (unsigned m = in_reach; m; m &= m - 1) {
-      const int la = __builtin_ctz(m);
-      double *const fa[3] = {acc[la].x, acc[la].y, acc[la].z};
-      patch_row<VecDouble, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx, by, bz, bq, rc2, eps2,
-                                               law.shift, fbx, fby, fbz, fa, el[la]);
-    }
-    _mm512_store_pd(fb.x, fbx);
-    _mm512_store_pd(fb.y, fby);
-    _mm512_store_pd(fb.z, fbz);
-  }
-  if (EFLAG)
-    for (unsigned m = in_reach; m; m &= m - 1) *epair_r += lane_sum<VecDouble>(el[__builtin_ctz(m)]);
-}
-
-// The same forces as grain_patch_forces for the hard and shifted cut-offs, with AVX-512
-// intrinsics and VecDouble::rsqrt in place of the square root and division (the divider's
-// throughput bounded the generic code). The patches of a block of i in reach of a neighbour are
-// found as one mask (8 patches per vector operation), and every force and energy receives its
-// terms in the generic code's order. The caller checks the
-// CPU (__builtin_cpu_supports: avx512f, avx512vl, avx512dq).
-template <int STYLE, bool SOFT, bool EFLAG>
-TRIBODEM_AVX512 void grain_patch_forces_avx512(
-    const PatchBlock *__restrict blocks, ForceBlock *__restrict forces, int ib0, int ib1,
-    const ReachTerms *__restrict reach, int nreach, double ke, double, double *__restrict epair, KernelScratch &)
-{
-  static_assert(STYLE == CUT_HARD || STYLE == CUT_SHIFTED, "yukawa: generic code only");
-  for (int A = ib0; A < ib1; A++) {
-    const PatchBlock &pa = blocks[A];
-    const __m512d ax = _mm512_load_pd(pa.x), ay = _mm512_load_pd(pa.y), az = _mm512_load_pd(pa.z);
-    ForceBlock acc[LANES];
-    for (int la = 0; la < LANES; la++) acc[la] = ForceBlock{};
-    alignas(64) double kq[LANES];
-    _mm512_store_pd(kq, _mm512_mul_pd(_mm512_set1_pd(ke), _mm512_load_pd(pa.q)));
-    for (int r = 0; r < nreach; r++) {
-      const ReachTerms &t = reach[r];
-      const unsigned in_reach = reach_mask<VecDouble>(ax, ay, az, _mm512_set1_pd(t.cx), _mm512_set1_pd(t.cy),
-                                                      _mm512_set1_pd(t.cz), _mm512_set1_pd(t.law->reach2));
-      if (in_reach) neighbour_rows_avx512<STYLE, SOFT, EFLAG>(blocks, forces, pa, in_reach, kq, t, acc, epair + r);
-    }
-    add_patch_sums(acc, forces[A]);
-  }
-}
+namespace avx2 {
+#define TRIBODEM_VEC_TARGET TRIBODEM_AVX2
+#include "tribo_patch_rows.h"
+#undef TRIBODEM_VEC_TARGET
+}    // namespace avx2
 #endif
 
 }    // namespace TriboDEM

@@ -39,7 +39,7 @@ struct alignas(32) LaneForceF {
   float x[LANES], y[LANES], z[LANES];
 };
 
-#if TRIBODEM_AVX512_PATH
+#if TRIBODEM_VECTOR_PATHS
 // Forces between the patches of grain i (float blocks ib0..ib1-1, centre xi) and those of its
 // neighbours reach[0..nreach-1] (their centres in double), added in double to forces[] (+F on
 // i's patches, -F on the neighbours'); with EFLAG the grain-pair energies go to epair[r]. Hard and
@@ -63,7 +63,7 @@ TRIBODEM_AVX512 void grain_patch_forces_mixed(const PatchBlockF *__restrict bloc
       const PairLaw &law = *t.law;
       // j's centre relative to i's, in double, then rounded: the patch separations keep ~1e-7 R
       const __m256 cx = V::set1(t.cx - xi[0]), cy = V::set1(t.cy - xi[1]), cz = V::set1(t.cz - xi[2]);
-      const unsigned in_reach = reach_mask<V>(ax, ay, az, cx, cy, cz, V::set1(law.reach2));
+      const unsigned in_reach = avx512::reach_mask<V>(ax, ay, az, cx, cy, cz, V::set1(law.reach2));
       if (!in_reach) continue;
       const __m256 rc2 = V::set1(law.rc2), eps2 = V::set1(law.eps2);
       __m256 el = _mm256_setzero_ps();
@@ -77,7 +77,7 @@ TRIBODEM_AVX512 void grain_patch_forces_mixed(const PatchBlockF *__restrict bloc
         for (unsigned m = in_reach; m; m &= m - 1) {
           const int la = __builtin_ctz(m);
           float *const fa[3] = {acc[la].x, acc[la].y, acc[la].z};
-          patch_row<V, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx, by, bz, bq, rc2, eps2, law.shift,
+          avx512::patch_row<V, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx, by, bz, bq, rc2, eps2, law.shift,
                                            fbx, fby, fbz, fa, el);
         }
         ForceBlock &fb = forces[B];
@@ -85,7 +85,7 @@ TRIBODEM_AVX512 void grain_patch_forces_mixed(const PatchBlockF *__restrict bloc
         _mm512_store_pd(fb.y, _mm512_add_pd(_mm512_load_pd(fb.y), _mm512_cvtps_pd(fby)));
         _mm512_store_pd(fb.z, _mm512_add_pd(_mm512_load_pd(fb.z), _mm512_cvtps_pd(fbz)));
       }
-      if (EFLAG) epair[r] += lane_sum<V>(el);
+      if (EFLAG) epair[r] += avx512::lane_sum<V>(el);
     }
     // each patch of i: its lanes summed in double
     add_patch_sums(acc, forces[A]);

@@ -96,6 +96,52 @@ def test_zero_beyond_cutoff(lmp):
     assert np.abs(forces(lmp)[0]).max() > 0
 
 
+def cpu_flags() -> set[str]:
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("flags"):
+            return set(line.split(":", 1)[1].split())
+    return set()
+
+
+def widest_kernel() -> str:
+    flags = cpu_flags()
+    if {"avx512f", "avx512vl", "avx512dq"} <= flags:
+        return "avx512"
+    return "avx2" if {"avx2", "fma"} <= flags else "generic"
+
+
+@pytest.mark.parametrize("allowed,cutoff,expected", [
+    ("", "", "widest"), ("avx2", "", "avx2"), ("generic", "", "generic"), ("avx512", "", "widest"),
+    ("", "cutoff screened 0.4", "generic")])
+def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, monkeypatch, allowed, cutoff,
+                                                                    expected):
+    """docs/pair_coul_patch.md, "Kernels": the widest vector code the CPU has, at most TRIBODEM_KERNEL,
+    named once in the log; the screened law has only the generic code."""
+    from driver.lammps_env import new_lammps
+
+    monkeypatch.setenv("TRIBODEM_KERNEL", allowed)
+    if expected == "widest":
+        expected = widest_kernel()
+    elif expected == "avx2" and widest_kernel() == "generic":
+        expected = "generic"
+    log = tmp_path / "log.lammps"
+    lmp = new_lammps(("-screen", "none", "-log", str(log)))
+    lmp.commands_string(two_grain_deck([1.1, 0.0, 0.0], cutoff=cutoff))
+    lmp.command("run 0")
+    lmp.command("run 0")
+    lmp.close()
+    lines = [line for line in log.read_text().splitlines() if "patch forces by the" in line]
+    assert lines == [f"Pair coul/patch: patch forces by the {expected} kernel"]
+
+
+def test_a_tribodem_kernel_value_outside_the_list_is_an_error(lmp, monkeypatch):
+    monkeypatch.setenv("TRIBODEM_KERNEL", "sse2")
+    lmp.commands_string(two_grain_deck([1.1, 0.0, 0.0]))
+    with pytest.raises(Exception, match="environment variable TRIBODEM_KERNEL must be generic, avx2 or avx512, "
+                                        "got 'sse2'"):
+        lmp.command("run 0")
+
+
 @pytest.mark.parametrize("cutoff", ["cutoff hard", "cutoff shifted", "cutoff screened 0.4"])
 def test_energy_consistent_with_force_and_single(lmp, cutoff):
     seed = find_seed_with_signs(1, 0)
@@ -254,8 +300,10 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
 @pytest.mark.parametrize("style,cut,newton,kernel,npatch2", [
     ("hard", "rcut/diameter 1.0", "on", "auto", 16),
     ("hard", "rcut/diameter 1.0", "on", "generic", 16),
+    ("hard", "rcut/diameter 1.0", "on", "avx2", 16),
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "auto", 16),
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "generic", 16),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5", "on", "avx2", 16),
     ("hard", "rcut/diameter 1.0 soften/radius 0.5", "on", "auto", 16),
     ("yukawa", "cutoff screened 0.3 rcut/diameter 1.2", "on", "auto", 16),
     ("hard", "rcut/diameter 1.0 every 4", "on", "auto", 16),
@@ -264,16 +312,18 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     ("hard", "rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto", 16),
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto", 16),
     ("hard", "rcut/diameter 1.0 precision mixed", "off", "auto", 16),
-    ("hard", "rcut/diameter 1.0", "on", "auto", 72)])
+    ("hard", "rcut/diameter 1.0", "on", "auto", 72),
+    ("hard", "rcut/diameter 1.0", "on", "avx2", 72)])
 def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel,
                                                npatch2):
     """Mixed 8- and 16-patch grains (one and two blocks of the vectorised kernel; 72 patches: nine
-    blocks, which the AVX-512 kernel takes one at a time against all neighbours), both kernel
-    paths: `auto` is the AVX-512 code where the CPU has it, `generic` the portable one; and the
+    blocks, which the vector kernels take one at a time against all neighbours), every kernel
+    path: `auto` is the widest vector code the CPU has (AVX-512 or AVX2), `avx2` the AVX2 code
+    (TRIBODEM_KERNEL caps the width), `generic` the portable one; and the
     mixed-precision kernel (`precision mixed`) within its stated tolerance
     (docs/pair_coul_patch.md, "Precision": MIXED_TOLERANCE of the largest force and torque)."""
-    if kernel == "generic":
-        monkeypatch.setenv("TRIBODEM_GENERIC_KERNEL", "1")
+    if kernel != "auto":
+        monkeypatch.setenv("TRIBODEM_KERNEL", kernel)
     results = {}
     script = (MANY_GRAINS.replace("CUTOFF", cut).replace("CREATE", jittered_lattice())
               .replace("NEWTON", f"newton {newton}").replace("npatch/type 2 16", f"npatch/type 2 {npatch2}"))

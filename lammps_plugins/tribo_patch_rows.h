@@ -1,0 +1,169 @@
+/* ----------------------------------------------------------------------
+   The vector rows of the patch kernels, written once over the operations
+   of a vector type V (VecDouble, VecDouble4, VecFloat8 in
+   tribo_patch_kernel.h) and compiled once per instruction set:
+   tribo_patch_kernel.h includes this file in namespace avx512 and in
+   namespace avx2, with TRIBODEM_VEC_TARGET the target attribute of each
+   (as Google Highway re-includes a file per target). So it has no include
+   guard, includes nothing, and uses the types of the enclosing namespace.
+
+   A block of LANES patches is taken V::WIDTH lanes at a time (the AVX-512
+   types: the whole block; VecDouble4: two halves, each with its own
+   registers). Every lane receives its terms in the same order whatever
+   the width, so the forces do not depend on it (only the law's 1/sqrt
+   does: docs/pair_coul_patch.md, "Kernels").
+------------------------------------------------------------------------- */
+
+// The hard and shifted laws of tribo_coulomb.h on a vector of patch pairs: from r^2 and ke q_a q_b,
+// the force per unit separation fs (F = fs d) and the energy e, lanes outside the cut-off
+// included (the caller masks them). shift: the grain pair's shifted-force terms.
+template <class V, int STYLE, bool SOFT>
+TRIBODEM_VEC_TARGET inline void vector_law(typename V::reg r2, typename V::reg eps2, typename V::reg kq,
+                                           const ShiftTerms &shift, typename V::reg &fs, typename V::reg &e)
+{
+  using reg = typename V::reg;
+  const reg s2 = SOFT ? V::add(r2, eps2) : r2;
+  const reg sinv = V::rsqrt(s2);
+  if (STYLE == CUT_HARD) {
+    e = V::mul(kq, sinv);
+    fs = V::mul(e, V::mul(sinv, sinv));
+    return;
+  }
+  // shifted: F = kq (1/s^3 - fc/r), U = kq (1/s - uc + (r - rc) fc)
+  reg rinv, r;
+  if (SOFT) {
+    // r = 0: the direction is 0, so is the force (finite fscale), as in patch_kernel
+    rinv = V::maskz(V::positive(r2), V::rsqrt(r2));
+    r = V::mul(r2, rinv);
+  } else {
+    rinv = sinv;
+    r = V::mul(s2, sinv);
+  }
+  const reg fc = V::set1(shift.fc);
+  const reg s3 = V::mul(sinv, V::mul(sinv, sinv));
+  fs = V::mul(kq, V::fnmadd(fc, rinv, s3));
+  e = V::mul(kq, V::fmadd(V::sub(r, V::set1(shift.rc)), fc, V::sub(sinv, V::set1(shift.uc))));
+}
+
+// which of V::WIDTH patches (ax, ay, az) lie within reach (reach2: its square) of a centre
+// (cx, cy, cz), one bit per lane; unused lanes are far: never
+template <class V>
+TRIBODEM_VEC_TARGET inline unsigned reach_mask(typename V::reg ax, typename V::reg ay, typename V::reg az,
+                                               typename V::reg cx, typename V::reg cy, typename V::reg cz,
+                                               typename V::reg reach2)
+{
+  const typename V::reg ex = V::sub(ax, cx), ey = V::sub(ay, cy), ez = V::sub(az, cz);
+  return V::bits(V::not_greater(V::fmadd(ez, ez, V::fmadd(ey, ey, V::mul(ex, ex))), reach2));
+}
+
+// the sum of a vector's lanes, in double and in lane order
+template <class V>
+TRIBODEM_VEC_TARGET inline double lane_sum(typename V::reg v)
+{
+  alignas(64) typename V::scalar lanes[V::WIDTH];
+  V::store(lanes, v);
+  double sum = 0.0;
+  for (int l = 0; l < V::WIDTH; l++) sum += lanes[l];
+  return sum;
+}
+
+// One row: patch a (position ax, ay, az; kq = k_e q_a) against V::WIDTH patches of a block of j
+// (positions bx, by, bz, charges bq). The force on j's patches is subtracted from fbx, fby, fbz,
+// the force on a added lane by lane to acc[0..2] (V::WIDTH values each), with EFLAG the energies
+// inside the cut-off added to el. For the double and the mixed kernels.
+template <class V, int STYLE, bool SOFT, bool EFLAG>
+TRIBODEM_VEC_TARGET inline void patch_row(typename V::scalar ax, typename V::scalar ay, typename V::scalar az,
+                                          typename V::scalar kq, typename V::reg bx, typename V::reg by,
+                                          typename V::reg bz, typename V::reg bq, typename V::reg rc2,
+                                          typename V::reg eps2, const ShiftTerms &shift, typename V::reg &fbx,
+                                          typename V::reg &fby, typename V::reg &fbz,
+                                          typename V::scalar *const (&acc)[3], typename V::reg &el)
+{
+  using reg = typename V::reg;
+  const reg dx = V::sub(V::set1(ax), bx), dy = V::sub(V::set1(ay), by), dz = V::sub(V::set1(az), bz);
+  const reg r2 = V::fmadd(dz, dz, V::fmadd(dy, dy, V::mul(dx, dx)));
+  const typename V::mask inside = V::less(r2, rc2);
+  reg fs, e;
+  vector_law<V, STYLE, SOFT>(r2, eps2, V::mul(V::set1(kq), bq), shift, fs, e);
+  const reg f = V::maskz(inside, fs);
+  fbx = V::fnmadd(f, dx, fbx);
+  fby = V::fnmadd(f, dy, fby);
+  fbz = V::fnmadd(f, dz, fbz);
+  V::store(acc[0], V::fmadd(f, dx, V::load(acc[0])));
+  V::store(acc[1], V::fmadd(f, dy, V::load(acc[1])));
+  V::store(acc[2], V::fmadd(f, dz, V::load(acc[2])));
+  if (EFLAG) el = V::add(el, V::maskz(inside, e));
+}
+
+// the rows of the double kernel for one neighbour (terms t): the patches la of block pa in
+// in_reach (kq[la]: their ke q) against each block of the neighbour, V::WIDTH of its patches per
+// vector. The force on la adds up lane by lane in acc[la]; that on the block's patches in
+// registers, from and back to forces[] once per block and part (the same sums, term by term, as
+// one read-modify-write per row); with EFLAG each row's energy is added to *epair_r
+template <class V, int STYLE, bool SOFT, bool EFLAG>
+TRIBODEM_VEC_TARGET inline void neighbour_rows(const PatchBlock *__restrict blocks, ForceBlock *__restrict forces,
+                                               const PatchBlock &pa, unsigned in_reach, const double *kq,
+                                               const ReachTerms &t, ForceBlock *__restrict acc, double *epair_r)
+{
+  using reg = typename V::reg;
+  const PairLaw &law = *t.law;
+  const reg rc2 = V::set1(law.rc2), eps2 = V::set1(law.eps2);
+  reg el[LANES];
+  if (EFLAG)
+    for (int la = 0; la < LANES; la++) el[la] = V::zero();
+  for (int B = t.b0; B < t.b1; B++) {
+    const PatchBlock &pb = blocks[B];
+    ForceBlock &fb = forces[B];
+    for (int o = 0; o < LANES; o += V::WIDTH) {
+      const reg bx = V::load(pb.x + o), by = V::load(pb.y + o), bz = V::load(pb.z + o), bq = V::load(pb.q + o);
+      reg fbx = V::load(fb.x + o), fby = V::load(fb.y + o), fbz = V::load(fb.z + o);
+      for (unsigned m = in_reach; m; m &= m - 1) {
+        const int la = __builtin_ctz(m);
+        double *const fa[3] = {acc[la].x + o, acc[la].y + o, acc[la].z + o};
+        patch_row<V, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx, by, bz, bq, rc2, eps2,
+                                         law.shift, fbx, fby, fbz, fa, el[la]);
+      }
+      V::store(fb.x + o, fbx);
+      V::store(fb.y + o, fby);
+      V::store(fb.z + o, fbz);
+    }
+  }
+  if (EFLAG)
+    for (unsigned m = in_reach; m; m &= m - 1) *epair_r += lane_sum<V>(el[__builtin_ctz(m)]);
+}
+
+// The same forces as grain_patch_forces for the hard and shifted cut-offs, in the vectors of V,
+// with V::rsqrt for the square root and division. The patches of a block of i in reach of a
+// neighbour are found as one mask (V::WIDTH patches per vector operation), and every force and
+// energy receives its terms in the generic code's order. The caller checks the CPU.
+template <class V, int STYLE, bool SOFT, bool EFLAG>
+TRIBODEM_VEC_TARGET void grain_patch_forces_vec(const PatchBlock *__restrict blocks, ForceBlock *__restrict forces,
+                                                int ib0, int ib1, const ReachTerms *__restrict reach, int nreach,
+                                                double ke, double, double *__restrict epair, KernelScratch &)
+{
+  static_assert(STYLE == CUT_HARD || STYLE == CUT_SHIFTED, "yukawa: generic code only");
+  using reg = typename V::reg;
+  constexpr int PARTS = LANES / V::WIDTH;
+  for (int A = ib0; A < ib1; A++) {
+    const PatchBlock &pa = blocks[A];
+    reg ax[PARTS], ay[PARTS], az[PARTS];
+    for (int p = 0; p < PARTS; p++) {
+      ax[p] = V::load(pa.x + p * V::WIDTH);
+      ay[p] = V::load(pa.y + p * V::WIDTH);
+      az[p] = V::load(pa.z + p * V::WIDTH);
+    }
+    ForceBlock acc[LANES];
+    for (int la = 0; la < LANES; la++) acc[la] = ForceBlock{};
+    alignas(64) double kq[LANES];
+    for (int la = 0; la < LANES; la++) kq[la] = ke * pa.q[la];
+    for (int r = 0; r < nreach; r++) {
+      const ReachTerms &t = reach[r];
+      const reg cx = V::set1(t.cx), cy = V::set1(t.cy), cz = V::set1(t.cz), reach2 = V::set1(t.law->reach2);
+      unsigned in_reach = 0;
+      for (int p = 0; p < PARTS; p++)
+        in_reach |= reach_mask<V>(ax[p], ay[p], az[p], cx, cy, cz, reach2) << (p * V::WIDTH);
+      if (in_reach) neighbour_rows<V, STYLE, SOFT, EFLAG>(blocks, forces, pa, in_reach, kq, t, acc, epair + r);
+    }
+    add_patch_sums(acc, forces[A]);
+  }
+}
