@@ -97,15 +97,16 @@ TRIBODEM_VEC_TARGET inline void patch_row(typename V::scalar ax, typename V::sca
 
 // the rows of the double kernel for one neighbour (terms t): the patches la of block pa in
 // in_reach (kq[la]: their ke q) against each block of the neighbour, V::WIDTH of its patches per
-// vector. The force on la adds up lane by lane in acc[la]; that on the block's patches in
-// registers, from and back to forces[] once per block and part (the same sums, term by term, as
-// one read-modify-write per row); with EFLAG each row's energy is added to *epair_r
+// vector (a block in PARTS vectors). The force on la adds up lane by lane in acc[la]; that on the
+// block's patches in registers, from and back to forces[] once per block (the same sums, term by
+// term, as one read-modify-write per row); with EFLAG each row's energy is added to *epair_r
 template <class V, int STYLE, bool SOFT, bool EFLAG>
 TRIBODEM_VEC_TARGET inline void neighbour_rows(const PatchBlock *__restrict blocks, ForceBlock *__restrict forces,
                                                const PatchBlock &pa, unsigned in_reach, const double *kq,
                                                const ReachTerms &t, ForceBlock *__restrict acc, double *epair_r)
 {
   using reg = typename V::reg;
+  constexpr int PARTS = LANES / V::WIDTH;
   const PairLaw &law = *t.law;
   const reg rc2 = V::set1(law.rc2), eps2 = V::set1(law.eps2);
   reg el[LANES];
@@ -114,18 +115,26 @@ TRIBODEM_VEC_TARGET inline void neighbour_rows(const PatchBlock *__restrict bloc
   for (int B = t.b0; B < t.b1; B++) {
     const PatchBlock &pb = blocks[B];
     ForceBlock &fb = forces[B];
-    for (int o = 0; o < LANES; o += V::WIDTH) {
-      const reg bx = V::load(pb.x + o), by = V::load(pb.y + o), bz = V::load(pb.z + o), bq = V::load(pb.q + o);
-      reg fbx = V::load(fb.x + o), fby = V::load(fb.y + o), fbz = V::load(fb.z + o);
-      for (unsigned m = in_reach; m; m &= m - 1) {
-        const int la = __builtin_ctz(m);
+    reg bx[PARTS], by[PARTS], bz[PARTS], bq[PARTS], fbx[PARTS], fby[PARTS], fbz[PARTS];
+    for (int p = 0; p < PARTS; p++) {
+      const int o = p * V::WIDTH;
+      bx[p] = V::load(pb.x + o), by[p] = V::load(pb.y + o), bz[p] = V::load(pb.z + o), bq[p] = V::load(pb.q + o);
+      fbx[p] = V::load(fb.x + o), fby[p] = V::load(fb.y + o), fbz[p] = V::load(fb.z + o);
+    }
+    for (unsigned m = in_reach; m; m &= m - 1) {
+      const int la = __builtin_ctz(m);
+      for (int p = 0; p < PARTS; p++) {
+        const int o = p * V::WIDTH;
         double *const fa[3] = {acc[la].x + o, acc[la].y + o, acc[la].z + o};
-        patch_row<V, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx, by, bz, bq, rc2, eps2,
-                                         law.shift, fbx, fby, fbz, fa, el[la]);
+        patch_row<V, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx[p], by[p], bz[p], bq[p], rc2,
+                                         eps2, law.shift, fbx[p], fby[p], fbz[p], fa, el[la]);
       }
-      V::store(fb.x + o, fbx);
-      V::store(fb.y + o, fby);
-      V::store(fb.z + o, fbz);
+    }
+    for (int p = 0; p < PARTS; p++) {
+      const int o = p * V::WIDTH;
+      V::store(fb.x + o, fbx[p]);
+      V::store(fb.y + o, fby[p]);
+      V::store(fb.z + o, fbz[p]);
     }
   }
   if (EFLAG)
@@ -152,8 +161,14 @@ TRIBODEM_VEC_TARGET void grain_patch_forces_vec(const PatchBlock *__restrict blo
       ay[p] = V::load(pa.y + p * V::WIDTH);
       az[p] = V::load(pa.z + p * V::WIDTH);
     }
+    // zeroed by vector stores: the compiler's memset of each (rep stos) cost ~10 % of the AVX2 kernel
     ForceBlock acc[LANES];
-    for (int la = 0; la < LANES; la++) acc[la] = ForceBlock{};
+    for (int la = 0; la < LANES; la++)
+      for (int o = 0; o < LANES; o += V::WIDTH) {
+        V::store(acc[la].x + o, V::zero());
+        V::store(acc[la].y + o, V::zero());
+        V::store(acc[la].z + o, V::zero());
+      }
     alignas(64) double kq[LANES];
     for (int la = 0; la < LANES; la++) kq[la] = ke * pa.q[la];
     for (int r = 0; r < nreach; r++) {
