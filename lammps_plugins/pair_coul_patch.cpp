@@ -177,17 +177,19 @@ void PairCoulPatch::init_style()
     if (!hold) hold = dynamic_cast<FixCoulPatchHold *>(modify->add_fix(hold_id + " all COUL/PATCH/HOLD"));
   }
   // the widest vector code the CPU has (AVX-512, AVX2, else the generic code), at most the one
-  // named by TRIBODEM_KERNEL (generic, avx2 or avx512; the tests compare them)
-  kernel_path = choose_kernel_path(std::getenv("TRIBODEM_KERNEL"));
-  // the mixed kernel is AVX-512 code for the hard and shifted laws; elsewhere the double kernel
+  // named by TRIBODEM_KERNEL (generic, avx2 or avx512; the tests compare them); laws without a
+  // vector form have the generic code only. kernel_for() and the log line below read kernel_path.
   bool vector_law = false;
   with_law(coulomb.law, [&](auto law) { vector_law = LawOf<decltype(law)::value>::type::vector; });
-  use_mixed = mixed && kernel_path == KernelPath::avx512 && vector_law;
+  const KernelPath widest = choose_kernel_path(std::getenv("TRIBODEM_KERNEL"));
+  kernel_path = vector_law ? widest : KernelPath::generic;
+  // the mixed kernel is AVX-512 code for the hard and shifted laws; elsewhere the double kernel
+  use_mixed = mixed && kernel_path == KernelPath::avx512;
   if (mixed && !use_mixed && comm->me == 0)
     error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX-512 and the hard or shifted cut-off; "
                    "using the double kernel");
   // which code computes the patch forces, in the log once (and again if it changes)
-  const std::string code = use_mixed ? "avx512 mixed-precision" : vector_law ? kernel_name(kernel_path) : "generic";
+  const std::string code = std::string(kernel_name(kernel_path)) + (use_mixed ? " mixed-precision" : "");
   const std::string note = "Pair coul/patch: patch forces by the " + code + " kernel\n";
   if (comm->me == 0 && note != kernel_note) utils::logmesg(lmp, note);
   kernel_note = note;

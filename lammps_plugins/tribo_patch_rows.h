@@ -56,13 +56,12 @@ TRIBODEM_VEC_TARGET inline unsigned reach_mask(typename V::reg ax, typename V::r
   return V::bits(V::not_greater(V::fmadd(ez, ez, V::fmadd(ey, ey, V::mul(ex, ex))), reach2));
 }
 
-// the sum of a vector's lanes, in double and in lane order
+// sum plus a vector's lanes, in double and in lane order
 template <class V>
-TRIBODEM_VEC_TARGET inline double lane_sum(typename V::reg v)
+TRIBODEM_VEC_TARGET inline double lane_sum(typename V::reg v, double sum = 0.0)
 {
   alignas(64) typename V::scalar lanes[V::WIDTH];
   V::store(lanes, v);
-  double sum = 0.0;
   for (int l = 0; l < V::WIDTH; l++) sum += lanes[l];
   return sum;
 }
@@ -109,9 +108,10 @@ TRIBODEM_VEC_TARGET inline void neighbour_rows(const PatchBlock *__restrict bloc
   constexpr int PARTS = LANES / V::WIDTH;
   const PairLaw &law = *t.law;
   const reg rc2 = V::set1(law.rc2), eps2 = V::set1(law.eps2);
-  reg el[LANES];
+  reg el[LANES][PARTS];    // per patch of i and part: its energies, lane by lane (as the block's 8 lanes)
   if (EFLAG)
-    for (int la = 0; la < LANES; la++) el[la] = V::zero();
+    for (int la = 0; la < LANES; la++)
+      for (int p = 0; p < PARTS; p++) el[la][p] = V::zero();
   for (int B = t.b0; B < t.b1; B++) {
     const PatchBlock &pb = blocks[B];
     ForceBlock &fb = forces[B];
@@ -127,7 +127,7 @@ TRIBODEM_VEC_TARGET inline void neighbour_rows(const PatchBlock *__restrict bloc
         const int o = p * V::WIDTH;
         double *const fa[3] = {acc[la].x + o, acc[la].y + o, acc[la].z + o};
         patch_row<V, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx[p], by[p], bz[p], bq[p], rc2,
-                                         eps2, law.shift, fbx[p], fby[p], fbz[p], fa, el[la]);
+                                         eps2, law.shift, fbx[p], fby[p], fbz[p], fa, el[la][p]);
       }
     }
     for (int p = 0; p < PARTS; p++) {
@@ -138,7 +138,11 @@ TRIBODEM_VEC_TARGET inline void neighbour_rows(const PatchBlock *__restrict bloc
     }
   }
   if (EFLAG)
-    for (unsigned m = in_reach; m; m &= m - 1) *epair_r += lane_sum<V>(el[__builtin_ctz(m)]);
+    for (unsigned m = in_reach; m; m &= m - 1) {
+      double sum = 0.0;    // the row's 8 lanes in order, part by part
+      for (int p = 0; p < PARTS; p++) sum = lane_sum<V>(el[__builtin_ctz(m)][p], sum);
+      *epair_r += sum;
+    }
 }
 
 // The same forces as grain_patch_forces for the hard and shifted cut-offs, in the vectors of V,
