@@ -182,6 +182,9 @@ void PairCoulPatch::init_style()
   bool vector_law = false;
   with_law(coulomb.law, [&](auto law) { vector_law = LawOf<decltype(law)::value>::type::vector; });
   const KernelPath widest = choose_kernel_path(std::getenv("TRIBODEM_KERNEL"));
+  if (std::getenv("TRIBODEM_GENERIC_KERNEL") && comm->me == 0)
+    error->warning(FLERR, "Pair coul/patch: environment variable TRIBODEM_GENERIC_KERNEL is no longer read; "
+                   "TRIBODEM_KERNEL=generic forces the generic kernel");
   kernel_path = vector_law ? widest : KernelPath::generic;
   // the mixed kernel is AVX-512 code for the hard and shifted laws; elsewhere the double kernel
   use_mixed = mixed && kernel_path == KernelPath::avx512;

@@ -134,6 +134,21 @@ def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, mo
     assert lines == [f"Pair coul/patch: patch forces by the {expected} kernel"]
 
 
+def test_the_old_generic_kernel_variable_is_named_with_its_replacement(tmp_path, monkeypatch):
+    """TRIBODEM_GENERIC_KERNEL=1 (earlier versions) no longer forces the generic code: a warning says so."""
+    from driver.lammps_env import new_lammps
+
+    monkeypatch.delenv("TRIBODEM_KERNEL", raising=False)
+    monkeypatch.setenv("TRIBODEM_GENERIC_KERNEL", "1")
+    log = tmp_path / "log.lammps"
+    lmp = new_lammps(("-screen", "none", "-log", str(log)))
+    lmp.commands_string(two_grain_deck([1.1, 0.0, 0.0]))
+    lmp.command("run 0")
+    lmp.close()
+    assert ("WARNING: Pair coul/patch: environment variable TRIBODEM_GENERIC_KERNEL is no longer read; "
+            "TRIBODEM_KERNEL=generic forces the generic kernel") in log.read_text()
+
+
 def test_a_tribodem_kernel_value_outside_the_list_is_an_error(lmp, monkeypatch):
     monkeypatch.setenv("TRIBODEM_KERNEL", "sse2")
     lmp.commands_string(two_grain_deck([1.1, 0.0, 0.0]))
