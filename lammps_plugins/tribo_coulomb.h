@@ -45,8 +45,8 @@ inline ShiftTerms shift_terms(double rc, double eps2)
 // The Coulomb laws. Each is a struct with
 //   template <bool SOFT> static double force(r2, eps2, kq, shift, lambinv, e):
 // the force scale and energy (e) for kq = ke qa qb at squared distance r2 < rc^2, softening eps2
-// (used only when SOFT), screening 1/lambda; and `vector`: whether the AVX-512 kernels
-// (tribo_patch_kernel.h, tribo_patch_kernel_mixed.h) have its formula (else the portable kernel).
+// (used only when SOFT), screening 1/lambda; and `vector`: whether the vector kernels
+// (AVX-512 and AVX2: vector_law in tribo_patch_rows.h) have its formula (else the portable kernel).
 struct HardLaw {
   static constexpr bool vector = true;
   template <bool SOFT>
@@ -74,7 +74,7 @@ struct ShiftedLaw {
 };
 
 struct ScreenedLaw {
-  static constexpr bool vector = false;    // the AVX-512 code has no exponential
+  static constexpr bool vector = false;    // the vector code has no exponential
   template <bool SOFT>
   static double force(double r2, double eps2, double kq, const ShiftTerms &, double lambinv, double &e)
   {
