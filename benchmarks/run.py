@@ -215,8 +215,8 @@ def flow_runs(cases: list[str], seeds: int, quick: bool, tmp: Path) -> dict:
                   file=sys.stderr, flush=True)
             return {name: None for name in FLOW_OBSERVABLES}, True, False
         summary = json.loads((folder / "summary.json").read_text())
-        # `precision mixed` on a CPU without AVX-512 runs the double kernel (with this warning)
-        fallback = "precision mixed needs AVX-512" in (folder / "log.lammps").read_text()
+        # `precision mixed` on a CPU without AVX2 runs the double kernel (with this warning)
+        fallback = "precision mixed needs AVX2 or AVX-512" in (folder / "log.lammps").read_text()
         return {name: summary.get(name) for name in FLOW_OBSERVABLES}, False, fallback
 
     with ThreadPoolExecutor(max_workers=2) as pool:
@@ -466,7 +466,7 @@ def main(argv=None) -> int:
                  "refresh the held forces against the exact ones of the same configuration; mean over the "
                  "refreshes of the measured run, 1 rank; averaged over the hold it is between a half and two "
                  "thirds of it). A run with patch forces lists the kernel that computed them (`kernel`: avx512, "
-                 "avx2, generic or avx512 mixed-precision; the widest the CPU has).",
+                 "avx2, generic, avx512 mixed-precision or avx2 mixed-precision; the widest the CPU has).",
         "flow": "flow_<mode>: the driver's tribo-mono drum as it stands (100 grains of 2 mm, 6 s at 60 rpm), run "
                 "and analysed for seeds 1..--flow-seeds, 1 rank; mode exact (double kernel every step), "
                 f"every{MULTIRATE_EVERY} (coulomb_every={MULTIRATE_EVERY}), mixed (coulomb_precision=mixed). "
@@ -474,7 +474,7 @@ def main(argv=None) -> int:
                 "standard error flow_<obs>_sem_<mode> and the seeds' standard deviation flow_<obs>_sd_<mode>; "
                 "flow_effect_<obs>_<mode>: mean over the seeds of (approximate - exact, same seed), with its "
                 "standard error. Each flow case lists failed_seeds (runs that failed, left out) and "
-                "double_kernel_fallback (mixed ran the double kernel: no AVX-512).",
+                "double_kernel_fallback (mixed ran the double kernel: no AVX2).",
     }
     report = {"machine": machine(), "quick": args.quick, "repeat": args.repeat, "cases": results, "ratios": ratios,
               "notes": notes}

@@ -186,11 +186,12 @@ void PairCoulPatch::init_style()
     error->warning(FLERR, "Pair coul/patch: environment variable TRIBODEM_GENERIC_KERNEL is no longer read; "
                    "TRIBODEM_KERNEL=generic forces the generic kernel");
   kernel_path = vector_law ? widest : KernelPath::generic;
-  // the mixed kernel is AVX-512 code for the hard and shifted laws; elsewhere the double kernel
-  use_mixed = mixed && kernel_path == KernelPath::avx512;
+  // the mixed kernel is vector code (AVX-512 or AVX2) for the hard and shifted laws; elsewhere the
+  // double kernel
+  use_mixed = mixed && kernel_path != KernelPath::generic;
   if (mixed && !use_mixed && comm->me == 0)
-    error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX-512 and the hard or shifted cut-off; "
-                   "using the double kernel");
+    error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX2 or AVX-512 and the hard or shifted "
+                   "cut-off; using the double kernel");
   // which code computes the patch forces, in the log once (and again if it changes)
   const std::string code = std::string(kernel_name(kernel_path)) + (use_mixed ? " mixed-precision" : "");
   const std::string note = "Pair coul/patch: patch forces by the " + code + " kernel\n";
@@ -440,18 +441,31 @@ double PairCoulPatch::loop_grains(int newton_pair)
   return energy;
 }
 
-// the same with the mixed-precision kernel (tribo_patch_kernel_mixed.h; hard and shifted only)
+// the mixed-precision kernel of one grain (tribo_patch_rows.h; hard and shifted only; null where
+// there is none: use_mixed is then false)
+template <int STYLE, bool SOFT, bool EFLAG>
+PairCoulPatch::MixedKernel PairCoulPatch::mixed_kernel_for() const
+{
+#if TRIBODEM_VECTOR_PATHS
+  if constexpr (LawOf<STYLE>::type::vector) {
+    if (kernel_path == KernelPath::avx512) return &avx512::grain_patch_forces_mixed<VecFloat8, STYLE, SOFT, EFLAG>;
+    if (kernel_path == KernelPath::avx2) return &avx2::grain_patch_forces_mixed<VecFloat8Avx2, STYLE, SOFT, EFLAG>;
+  }
+#endif
+  return nullptr;
+}
+
+// the same with the mixed-precision kernel
 template <int STYLE, bool SOFT>
 double PairCoulPatch::loop_grains_mixed(int newton_pair)
 {
   double energy = 0.0;
-#if TRIBODEM_VECTOR_PATHS
-  if constexpr (LawOf<STYLE>::type::vector) {
+  const MixedKernel grain_forces =
+      eflag_either ? mixed_kernel_for<STYLE, SOFT, true>() : mixed_kernel_for<STYLE, SOFT, false>();
+  if (grain_forces) {
     const int inum = list->inum;
     const int *ilist = list->ilist;
     double **x = atom->x;
-    const auto grain_forces = eflag_either ? &grain_patch_forces_mixed<STYLE, SOFT, true>
-                                           : &grain_patch_forces_mixed<STYLE, SOFT, false>;
     for (int ii = 0; ii < inum; ii++) {
       const int i = ilist[ii];
       if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
@@ -462,8 +476,6 @@ double PairCoulPatch::loop_grains_mixed(int newton_pair)
       if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
     }
   }
-#endif
-  (void) newton_pair;
   return energy;
 }
 

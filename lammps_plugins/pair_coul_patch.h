@@ -12,7 +12,6 @@
 #include "tribo_coulomb.h"
 #include "tribo_coulomb_settings.h"
 #include "tribo_patch_kernel.h"
-#include "tribo_patch_kernel_mixed.h"
 #include "tribo_patch_view.h"
 
 #include <string>
@@ -74,7 +73,7 @@ class PairCoulPatch : public Pair {
   KernelPath choose_kernel_path(const char *widest_allowed) const;
   static const char *kernel_name(KernelPath path);
   std::string kernel_note;    // the kernel line last written to the log
-  bool mixed;         // keyword precision: mixed (float32 lanes, tribo_patch_kernel_mixed.h) or double
+  bool mixed;         // keyword precision: mixed (float32 lanes, tribo_patch_rows.h) or double
   bool use_mixed;     // mixed asked for and possible here (init_style())
   std::vector<TriboDEM::PatchBlockF> blocks_f;    // the same patches as offsets from their centres
   std::vector<TriboDEM::ReachTerms> reach;    // neighbours of one grain within reach
@@ -91,6 +90,9 @@ class PairCoulPatch : public Pair {
                               const TriboDEM::ReachTerms *, int, double, double, double *,
                               TriboDEM::KernelScratch &);
   template <int STYLE, bool SOFT, bool EFLAG> GrainKernel kernel_for() const;
+  using MixedKernel = void (*)(const TriboDEM::PatchBlockF *, TriboDEM::ForceBlock *, int, int, const double *,
+                               const TriboDEM::ReachTerms *, int, double, double *);
+  template <int STYLE, bool SOFT, bool EFLAG> MixedKernel mixed_kernel_for() const;
   template <int STYLE, bool SOFT> double loop_grains(int newton_pair);
   template <int STYLE, bool SOFT> double loop_grains_mixed(int newton_pair);
   double pair_energies(int i, int nreach, int newton_pair);

@@ -64,6 +64,18 @@ struct alignas(64) ForceBlock {
   double x[LANES], y[LANES], z[LANES];
 };
 
+// the mixed kernel's blocks: LANES patches as offsets from the grain's centre, float32 (unused
+// lanes: far, q = 0)
+struct alignas(32) PatchBlockF {
+  float x[LANES], y[LANES], z[LANES], q[LANES];
+};
+constexpr float FAR_LANE_F = 1.0e18f;    // squared still finite in float
+
+// the mixed kernel's force on a patch of grain i, lane by lane of its partners' blocks, float32
+struct alignas(32) LaneForceF {
+  float x[LANES], y[LANES], z[LANES];
+};
+
 // the terms of a grain pair that depend only on the two radii
 struct PairLaw {
   double reach2;       // (r_cut + R_j)^2: patches of i farther from j's centre meet none of j's
@@ -210,8 +222,9 @@ TRIBODEM_CLONES void grain_patch_forces(const PatchBlock *__restrict blocks, For
 #if TRIBODEM_VECTOR_PATHS
 // The vector operations the rows need (tribo_patch_rows.h), for one register type each: double in
 // 8 lanes of 512 bits (AVX-512, the double kernel), double in 4 lanes of 256 bits (AVX2, the
-// double kernel on CPUs without AVX-512), float in 8 lanes of 256 bits (AVX-512VL, the mixed
-// kernel, tribo_patch_kernel_mixed.h); each law is written once for all (vector_law).
+// double kernel on CPUs without AVX-512), float in 8 lanes of 256 bits (the mixed kernel: with
+// AVX-512VL's masks and estimate, VecFloat8, or with AVX2's, VecFloat8Avx2); each law is written
+// once for all (vector_law).
 struct VecDouble {
   using scalar = double;
   using reg = __m512d;
@@ -296,6 +309,48 @@ struct VecFloat8 {
   {
     const reg y = _mm256_rsqrt14_ps(s2);
     return mul(y, fnmadd(mul(set1(0.5), s2), mul(y, y), set1(1.5)));
+  }
+  // d[0..7] += the 8 lanes of a, in double
+  static inline TRIBODEM_AVX512 void add_to_doubles(double *d, reg a)
+  {
+    _mm512_store_pd(d, _mm512_add_pd(_mm512_load_pd(d), _mm512_cvtps_pd(a)));
+  }
+};
+
+// float in 8 lanes of 256 bits with AVX2 only (the mixed kernel on CPUs without AVX-512)
+struct VecFloat8Avx2 {
+  using scalar = float;
+  using reg = __m256;
+  using mask = __m256;    // all bits set in the lanes that hold
+  static constexpr int WIDTH = 8;
+  static inline TRIBODEM_AVX2 reg load(const scalar *p) { return _mm256_load_ps(p); }
+  static inline TRIBODEM_AVX2 void store(scalar *p, reg a) { _mm256_store_ps(p, a); }
+  static inline TRIBODEM_AVX2 mask less(reg a, reg b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
+  static inline TRIBODEM_AVX2 mask not_greater(reg a, reg b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
+  static inline TRIBODEM_AVX2 unsigned bits(mask m) { return static_cast<unsigned>(_mm256_movemask_ps(m)); }
+  static inline TRIBODEM_AVX2 reg set1(double v) { return _mm256_set1_ps(static_cast<float>(v)); }
+  static inline TRIBODEM_AVX2 reg zero() { return _mm256_setzero_ps(); }
+  static inline TRIBODEM_AVX2 reg add(reg a, reg b) { return _mm256_add_ps(a, b); }
+  static inline TRIBODEM_AVX2 reg sub(reg a, reg b) { return _mm256_sub_ps(a, b); }
+  static inline TRIBODEM_AVX2 reg mul(reg a, reg b) { return _mm256_mul_ps(a, b); }
+  static inline TRIBODEM_AVX2 reg fmadd(reg a, reg b, reg c) { return _mm256_fmadd_ps(a, b, c); }
+  static inline TRIBODEM_AVX2 reg fnmadd(reg a, reg b, reg c) { return _mm256_fnmadd_ps(a, b, c); }
+  static inline TRIBODEM_AVX2 mask positive(reg a) { return _mm256_cmp_ps(a, _mm256_setzero_ps(), _CMP_GT_OQ); }
+  static inline TRIBODEM_AVX2 reg maskz(mask m, reg a) { return _mm256_and_ps(m, a); }
+  // 1/sqrt(s2) in float32: 12-bit estimate and two Newton steps (relative error ~1e-7, float
+  // rounding; one step would leave ~2e-7 of the estimate's error)
+  static inline TRIBODEM_AVX2 reg rsqrt(reg s2)
+  {
+    const reg hs = mul(set1(0.5), s2), three_halves = set1(1.5);
+    reg y = _mm256_rsqrt_ps(s2);
+    y = mul(y, fnmadd(hs, mul(y, y), three_halves));
+    return mul(y, fnmadd(hs, mul(y, y), three_halves));
+  }
+  // d[0..7] += the 8 lanes of a, in double
+  static inline TRIBODEM_AVX2 void add_to_doubles(double *d, reg a)
+  {
+    _mm256_store_pd(d, _mm256_add_pd(_mm256_load_pd(d), _mm256_cvtps_pd(_mm256_castps256_ps128(a))));
+    _mm256_store_pd(d + 4, _mm256_add_pd(_mm256_load_pd(d + 4), _mm256_cvtps_pd(_mm256_extractf128_ps(a, 1))));
   }
 };
 

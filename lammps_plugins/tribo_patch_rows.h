@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    The vector rows of the patch kernels, written once over the operations
-   of a vector type V (VecDouble, VecDouble4, VecFloat8 in
+   of a vector type V (VecDouble, VecDouble4, VecFloat8, VecFloat8Avx2 in
    tribo_patch_kernel.h) and compiled once per instruction set:
    tribo_patch_kernel.h includes this file in namespace avx512 and in
    namespace avx2, with TRIBODEM_VEC_TARGET the target attribute of each
@@ -183,6 +183,82 @@ TRIBODEM_VEC_TARGET void grain_patch_forces_vec(const PatchBlock *__restrict blo
         in_reach |= reach_mask<V>(ax[p], ay[p], az[p], cx, cy, cz, reach2) << (p * V::WIDTH);
       if (in_reach) neighbour_rows<V, STYLE, SOFT, EFLAG>(blocks, forces, pa, in_reach, kq, t, acc, epair + r);
     }
+    add_patch_sums(acc, forces[A]);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   Mixed-precision patch forces (pair coul/patch `precision mixed`), for V
+   a float type of LANES lanes (VecFloat8, VecFloat8Avx2). The same forces
+   as grain_patch_forces, computed as LAMMPS' INTEL and GPU packages do in
+   mixed mode:
+   - patch positions are offsets from their grain's centre in float32
+     (|offset| = R, so their rounding is ~6e-8 R whatever the box size);
+     the centre distance of a grain pair is taken in double, then rounded:
+     a patch pair's separation is exact to ~1e-7 of the grain radius;
+   - distances and forces in float32, 8 lanes (a patch a of grain i
+     against the 8 patches of a block of j), 1/sqrt by V::rsqrt (an
+     estimate and Newton steps, to float rounding);
+   - sums in float32 only over a few terms (one grain pair's patches, or
+     one lane's few neighbours), then accumulated per patch in double.
+   The error against the double kernel is measured and tested
+   (docs/pair_coul_patch.md, "Precision").
+------------------------------------------------------------------------- */
+
+// Forces between the patches of grain i (float blocks ib0..ib1-1, centre xi) and those of its
+// neighbours reach[0..nreach-1] (their centres in double), added in double to forces[] (+F on
+// i's patches, -F on the neighbours'); with EFLAG the grain-pair energies go to epair[r]. Hard and
+// shifted cut-offs. The double kernel's structure and order in 8 float lanes.
+template <class V, int STYLE, bool SOFT, bool EFLAG>
+TRIBODEM_VEC_TARGET void grain_patch_forces_mixed(const PatchBlockF *__restrict blocks,
+                                                  ForceBlock *__restrict forces, int ib0, int ib1, const double *xi,
+                                                  const ReachTerms *__restrict reach, int nreach, double ke,
+                                                  double *__restrict epair)
+{
+  static_assert(STYLE == CUT_HARD || STYLE == CUT_SHIFTED, "mixed precision: hard and shifted cut-offs");
+  static_assert(V::WIDTH == LANES, "a block per vector");
+  using reg = typename V::reg;
+  for (int A = ib0; A < ib1; A++) {
+    const PatchBlockF &pa = blocks[A];
+    const reg ax = V::load(pa.x), ay = V::load(pa.y), az = V::load(pa.z);
+    alignas(32) float kq[LANES];
+    V::store(kq, V::mul(V::set1(ke), V::load(pa.q)));
+    LaneForceF acc[LANES];    // acc[la]: the force on patch la, lane by lane of its partners' blocks
+    for (int la = 0; la < LANES; la++) {
+      V::store(acc[la].x, V::zero());
+      V::store(acc[la].y, V::zero());
+      V::store(acc[la].z, V::zero());
+    }
+    for (int r = 0; r < nreach; r++) {
+      const ReachTerms &t = reach[r];
+      const PairLaw &law = *t.law;
+      // j's centre relative to i's, in double, then rounded: the patch separations keep ~1e-7 R
+      const reg cx = V::set1(t.cx - xi[0]), cy = V::set1(t.cy - xi[1]), cz = V::set1(t.cz - xi[2]);
+      const unsigned in_reach = reach_mask<V>(ax, ay, az, cx, cy, cz, V::set1(law.reach2));
+      if (!in_reach) continue;
+      const reg rc2 = V::set1(law.rc2), eps2 = V::set1(law.eps2);
+      reg el = V::zero();
+      for (int B = t.b0; B < t.b1; B++) {
+        const PatchBlockF &pb = blocks[B];
+        // j's patches relative to i's centre
+        const reg bx = V::add(V::load(pb.x), cx), by = V::add(V::load(pb.y), cy), bz = V::add(V::load(pb.z), cz);
+        const reg bq = V::load(pb.q);
+        // the force on the block's patches: a float sum over this grain pair's few rows
+        reg fbx = V::zero(), fby = V::zero(), fbz = V::zero();
+        for (unsigned m = in_reach; m; m &= m - 1) {
+          const int la = __builtin_ctz(m);
+          float *const fa[3] = {acc[la].x, acc[la].y, acc[la].z};
+          patch_row<V, STYLE, SOFT, EFLAG>(pa.x[la], pa.y[la], pa.z[la], kq[la], bx, by, bz, bq, rc2, eps2,
+                                           law.shift, fbx, fby, fbz, fa, el);
+        }
+        ForceBlock &fb = forces[B];
+        V::add_to_doubles(fb.x, fbx);
+        V::add_to_doubles(fb.y, fby);
+        V::add_to_doubles(fb.z, fbz);
+      }
+      if (EFLAG) epair[r] += lane_sum<V>(el);
+    }
+    // each patch of i: its lanes summed in double
     add_patch_sums(acc, forces[A]);
   }
 }

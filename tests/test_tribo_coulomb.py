@@ -110,13 +110,20 @@ def widest_kernel() -> str:
     return "avx2" if {"avx2", "fma"} <= flags else "generic"
 
 
+MIXED_FALLBACK = ("Pair coul/patch: precision mixed needs AVX2 or AVX-512 and the hard or shifted cut-off; "
+                  "using the double kernel")
+
+
 @pytest.mark.parametrize("allowed,cutoff,expected", [
     ("", "", "widest"), ("avx2", "", "avx2"), ("generic", "", "generic"), ("avx512", "", "widest"),
-    ("", "cutoff screened 0.4", "generic")])
+    ("", "cutoff screened 0.4", "generic"), ("", "precision mixed", "widest"), ("avx2", "precision mixed", "avx2"),
+    ("generic", "precision mixed", "generic"), ("", "cutoff screened 0.4 precision mixed", "generic")])
 def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, monkeypatch, allowed, cutoff,
                                                                     expected):
     """docs/pair_coul_patch.md, "Kernels": the widest vector code the CPU has, at most TRIBODEM_KERNEL,
-    named once in the log; the screened law has only the generic code."""
+    named once in the log; the screened law has only the generic code. `precision mixed` runs the
+    mixed-precision code of that width, and where it is the generic code, the double kernel with a
+    warning ("Precision")."""
     from driver.lammps_env import new_lammps
 
     monkeypatch.setenv("TRIBODEM_KERNEL", allowed)
@@ -124,14 +131,19 @@ def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, mo
         expected = widest_kernel()
     elif expected == "avx2" and widest_kernel() == "generic":
         expected = "generic"
+    mixed = "precision mixed" in cutoff
+    if mixed and expected != "generic":
+        expected += " mixed-precision"
     log = tmp_path / "log.lammps"
     lmp = new_lammps(("-screen", "none", "-log", str(log)))
     lmp.commands_string(two_grain_deck([1.1, 0.0, 0.0], cutoff=cutoff))
     lmp.command("run 0")
     lmp.command("run 0")
     lmp.close()
-    lines = [line for line in log.read_text().splitlines() if "patch forces by the" in line]
+    text = log.read_text()
+    lines = [line for line in text.splitlines() if "patch forces by the" in line]
     assert lines == [f"Pair coul/patch: patch forces by the {expected} kernel"]
+    assert (MIXED_FALLBACK in text) == (mixed and expected == "generic")
 
 
 def test_the_old_generic_kernel_variable_is_named_with_its_replacement(tmp_path, monkeypatch):
@@ -327,6 +339,8 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     ("hard", "rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto", 16),
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "auto", 16),
     ("hard", "rcut/diameter 1.0 precision mixed", "off", "auto", 16),
+    ("hard", "rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "avx2", 16),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "avx2", 16),
     ("hard", "rcut/diameter 1.0", "on", "auto", 72),
     ("hard", "rcut/diameter 1.0", "on", "avx2", 72)])
 def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel,
@@ -335,7 +349,7 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch
     blocks, which the vector kernels take one at a time against all neighbours), every kernel
     path: `auto` is the widest vector code the CPU has (AVX-512 or AVX2), `avx2` the AVX2 code
     (TRIBODEM_KERNEL caps the width), `generic` the portable one; and the
-    mixed-precision kernel (`precision mixed`) within its stated tolerance
+    mixed-precision kernel (`precision mixed`, AVX-512 or AVX2) within its stated tolerance
     (docs/pair_coul_patch.md, "Precision": MIXED_TOLERANCE of the largest force and torque)."""
     if kernel != "auto":
         monkeypatch.setenv("TRIBODEM_KERNEL", kernel)
