@@ -7,7 +7,7 @@
    (as Google Highway re-includes a file per target). So it has no include
    guard, includes nothing, and uses the types of the enclosing namespace.
 
-   A block of LANES patches is taken V::WIDTH lanes at a time (the AVX-512
+   A block of LANES patches is taken V::WIDTH lanes at a time (the 8-lane
    types: the whole block; VecDouble4: two halves, each with its own
    registers). Every lane receives its terms in the same order whatever
    the width, so the forces do not depend on it (only the law's 1/sqrt
