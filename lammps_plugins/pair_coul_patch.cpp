@@ -418,27 +418,37 @@ PairCoulPatch::GrainKernel PairCoulPatch::kernel_for() const
   return &grain_patch_forces<STYLE, SOFT, EFLAG>;
 }
 
-template <int STYLE, bool SOFT>
-double PairCoulPatch::loop_grains(int newton_pair)
+// grain_forces(i, nreach) for every charged grain i of the neighbour list with neighbours in
+// reach (reach_of); returns the energy of this rank's pairs
+template <class Fn>
+double PairCoulPatch::for_grains_in_reach(int newton_pair, Fn &&grain_forces)
 {
   const int inum = list->inum;
   const int *ilist = list->ilist;
-  const double ke = kernel.ke;
-  const double lambinv = kernel.lambda > 0.0 ? 1.0 / kernel.lambda : 0.0;
-  // chosen once per step: with or without the pair energies
-  const GrainKernel grain_forces = eflag_either ? kernel_for<STYLE, SOFT, true>() : kernel_for<STYLE, SOFT, false>();
   double energy = 0.0;
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
     const int nreach = reach_of(i);
     if (nreach == 0) continue;
-    scratch.reserve(bstart[i + 1] - bstart[i], nreach);
-    grain_forces(blocks.data(), fblocks.data(), bstart[i], bstart[i + 1], reach.data(), nreach, ke, lambinv,
-                 epair.data(), scratch);
+    grain_forces(i, nreach);
     if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
   }
   return energy;
+}
+
+template <int STYLE, bool SOFT>
+double PairCoulPatch::loop_grains(int newton_pair)
+{
+  const double ke = kernel.ke;
+  const double lambinv = kernel.lambda > 0.0 ? 1.0 / kernel.lambda : 0.0;
+  // chosen once per step: with or without the pair energies
+  const GrainKernel grain_forces = eflag_either ? kernel_for<STYLE, SOFT, true>() : kernel_for<STYLE, SOFT, false>();
+  return for_grains_in_reach(newton_pair, [&](int i, int nreach) {
+    scratch.reserve(bstart[i + 1] - bstart[i], nreach);
+    grain_forces(blocks.data(), fblocks.data(), bstart[i], bstart[i + 1], reach.data(), nreach, ke, lambinv,
+                 epair.data(), scratch);
+  });
 }
 
 // the mixed-precision kernel of one grain (tribo_patch_rows.h; hard and shifted only; null where
@@ -459,24 +469,14 @@ PairCoulPatch::MixedKernel PairCoulPatch::mixed_kernel_for() const
 template <int STYLE, bool SOFT>
 double PairCoulPatch::loop_grains_mixed(int newton_pair)
 {
-  double energy = 0.0;
   const MixedKernel grain_forces =
       eflag_either ? mixed_kernel_for<STYLE, SOFT, true>() : mixed_kernel_for<STYLE, SOFT, false>();
-  if (grain_forces) {
-    const int inum = list->inum;
-    const int *ilist = list->ilist;
-    double **x = atom->x;
-    for (int ii = 0; ii < inum; ii++) {
-      const int i = ilist[ii];
-      if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
-      const int nreach = reach_of(i);
-      if (nreach == 0) continue;
-      grain_forces(blocks_f.data(), fblocks.data(), bstart[i], bstart[i + 1], x[i], reach.data(), nreach,
-                   kernel.ke, epair.data());
-      if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
-    }
-  }
-  return energy;
+  if (!grain_forces) return 0.0;
+  double **x = atom->x;
+  return for_grains_in_reach(newton_pair, [&](int i, int nreach) {
+    grain_forces(blocks_f.data(), fblocks.data(), bstart[i], bstart[i + 1], x[i], reach.data(), nreach, kernel.ke,
+                 epair.data());
+  });
 }
 
 // calls fn(style, soft) with compile-time constants for the deck's kernel (the laws of

@@ -93,6 +93,7 @@ class PairCoulPatch : public Pair {
   using MixedKernel = void (*)(const TriboDEM::PatchBlockF *, TriboDEM::ForceBlock *, int, int, const double *,
                                const TriboDEM::ReachTerms *, int, double, double *);
   template <int STYLE, bool SOFT, bool EFLAG> MixedKernel mixed_kernel_for() const;
+  template <class Fn> double for_grains_in_reach(int newton_pair, Fn &&grain_forces);
   template <int STYLE, bool SOFT> double loop_grains(int newton_pair);
   template <int STYLE, bool SOFT> double loop_grains_mixed(int newton_pair);
   double pair_energies(int i, int nreach, int newton_pair);

@@ -94,6 +94,20 @@ TRIBODEM_VEC_TARGET inline void patch_row(typename V::scalar ax, typename V::sca
   if (EFLAG) el = V::add(el, V::maskz(inside, e));
 }
 
+// zeroes the lane-by-lane force sums acc[0..LANES-1] of a block's patches (Acc: ForceBlock, or
+// the mixed kernel's LaneForceF; its scalars those of V) by vector stores: the compiler's memset
+// of each (rep stos) cost ~10 % of the AVX2 kernel
+template <class V, class Acc>
+TRIBODEM_VEC_TARGET inline void zero_lane_sums(Acc *acc)
+{
+  for (int la = 0; la < LANES; la++)
+    for (int o = 0; o < LANES; o += V::WIDTH) {
+      V::store(acc[la].x + o, V::zero());
+      V::store(acc[la].y + o, V::zero());
+      V::store(acc[la].z + o, V::zero());
+    }
+}
+
 // the rows of the double kernel for one neighbour (terms t): the patches la of block pa in
 // in_reach (kq[la]: their ke q) against each block of the neighbour, V::WIDTH of its patches per
 // vector (a block in PARTS vectors). The force on la adds up lane by lane in acc[la]; that on the
@@ -165,14 +179,8 @@ TRIBODEM_VEC_TARGET void grain_patch_forces_vec(const PatchBlock *__restrict blo
       ay[p] = V::load(pa.y + p * V::WIDTH);
       az[p] = V::load(pa.z + p * V::WIDTH);
     }
-    // zeroed by vector stores: the compiler's memset of each (rep stos) cost ~10 % of the AVX2 kernel
     ForceBlock acc[LANES];
-    for (int la = 0; la < LANES; la++)
-      for (int o = 0; o < LANES; o += V::WIDTH) {
-        V::store(acc[la].x + o, V::zero());
-        V::store(acc[la].y + o, V::zero());
-        V::store(acc[la].z + o, V::zero());
-      }
+    zero_lane_sums<V>(acc);
     alignas(64) double kq[LANES];
     for (int la = 0; la < LANES; la++) kq[la] = ke * pa.q[la];
     for (int r = 0; r < nreach; r++) {
@@ -224,11 +232,7 @@ TRIBODEM_VEC_TARGET void grain_patch_forces_mixed(const PatchBlockF *__restrict 
     alignas(32) float kq[LANES];
     V::store(kq, V::mul(V::set1(ke), V::load(pa.q)));
     LaneForceF acc[LANES];    // acc[la]: the force on patch la, lane by lane of its partners' blocks
-    for (int la = 0; la < LANES; la++) {
-      V::store(acc[la].x, V::zero());
-      V::store(acc[la].y, V::zero());
-      V::store(acc[la].z, V::zero());
-    }
+    zero_lane_sums<V>(acc);
     for (int r = 0; r < nreach; r++) {
       const ReachTerms &t = reach[r];
       const PairLaw &law = *t.law;
