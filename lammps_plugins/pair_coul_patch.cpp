@@ -62,7 +62,7 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
-    mixed(false), use_mixed(false)
+    mixed(false), use_mixed(false), list_wanted(true), skin_wanted(-1.0), use_list(false), list_skin(0.0), list_ncalls(-1), nlist_builds(0)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -71,8 +71,8 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
   single_extra = 9;
   svector = new double[single_extra];
   // compute pair coul/patch [1..5]: the multi-rate update's error, the last force change and then
-  // the means (measure_staleness)
-  nextra = 1 + NSTALE;
+  // the means (measure_staleness); [6]: the patch-pair list's builds this run (mean over the ranks)
+  nextra = 1 + NSTALE + 1;
   pvector = new double[nextra];
   std::fill(pvector, pvector + nextra, 0.0);
   comm_reverse = 6;
@@ -115,6 +115,8 @@ void PairCoulPatch::settings(int narg, char **arg)
   coulomb = CoulombSettings();
   every = 1;
   mixed = false;
+  list_wanted = true;
+  skin_wanted = -1.0;
   int iarg = 1;
   while (iarg < narg) {
     std::string message;
@@ -132,9 +134,22 @@ void PairCoulPatch::settings(int narg, char **arg)
         error->all(FLERR, "Pair coul/patch: precision must be double or mixed, got {}", value);
       mixed = value == "mixed";
       iarg += 2;
+    } else if (strcmp(arg[iarg], "patchlist") == 0) {
+      // (not `list`: hybrid/overlay would take that for pair style list)
+      const std::string value = iarg + 1 < narg ? arg[iarg + 1] : "nothing";
+      if (value != "yes" && value != "no")
+        error->all(FLERR, "Pair coul/patch: patchlist must be yes or no, got {}", value);
+      list_wanted = value == "yes";
+      iarg += 2;
+    } else if (strcmp(arg[iarg], "patchlist/skin") == 0) {
+      if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: patchlist/skin needs a distance (>= 0)");
+      skin_wanted = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (!(skin_wanted >= 0.0))
+        error->all(FLERR, "Pair coul/patch: patchlist/skin must be a distance >= 0, got {}", arg[iarg + 1]);
+      iarg += 2;
     } else {
-      error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: {}, every, precision)", arg[iarg],
-                 COULOMB_KEYWORDS);
+      error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: {}, every, precision, patchlist, patchlist/skin)",
+                 arg[iarg], COULOMB_KEYWORDS);
     }
   }
   kernel.style = coulomb.law;
@@ -192,12 +207,22 @@ void PairCoulPatch::init_style()
   if (mixed && !use_mixed && comm->me == 0)
     error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX2 or AVX-512 and the hard or shifted "
                    "cut-off; using the double kernel");
-  // which code computes the patch forces, in the log once (and again if it changes)
-  const std::string code = std::string(kernel_name(kernel_path)) + (use_mixed ? " mixed-precision" : "");
+  // the patch-pair list (docs/pair_coul_patch.md, "Patch-pair list") serves the double kernels; its
+  // skin is LAMMPS' neighbour skin unless patchlist/skin sets it
+  use_list = list_wanted && !use_mixed;
+  list_skin = skin_wanted >= 0.0 ? skin_wanted : neighbor->skin;
+  // which code computes the patch forces, in the log once (and again if it changes); the list's
+  // vector code is AVX2 (also on AVX-512 CPUs)
+  const std::string code = use_mixed  ? std::string(kernel_name(kernel_path)) + " mixed-precision"
+                           : use_list ? std::string(kernel_path == KernelPath::generic ? "generic" : "avx2") +
+                                            " patch-pair list"
+                                      : std::string(kernel_name(kernel_path));
   const std::string note = "Pair coul/patch: patch forces by the " + code + " kernel\n";
   if (comm->me == 0 && note != kernel_note) utils::logmesg(lmp, note);
   kernel_note = note;
   last_refresh = -1;    // a run starts with fresh patch forces
+  list_ncalls = -1;    // and a new patch-pair list
+  nlist_builds = 0;
   nstale = 0;           // and new means of their change (pvector[1..])
   stale_last = 0.0;
   std::fill(stale_mean, stale_mean + NSTALE, 0.0);
@@ -308,7 +333,7 @@ void PairCoulPatch::gather_offsets()
    radii shared in laws[]); returns their number
 ------------------------------------------------------------------------- */
 
-int PairCoulPatch::reach_of(int i)
+int PairCoulPatch::reach_of(int i, const int *start, double extra)
 {
   double **x = atom->x;
   const double *radius = atom->radius;
@@ -321,7 +346,7 @@ int PairCoulPatch::reach_of(int i)
     jreach.resize(jnum + 1);
   }
   const double xi = x[i][0], yi = x[i][1], zi = x[i][2], radi = radius[i];
-  const int *bs = bstart.data();
+  const int *bs = start;
   int nreach = 0;
   // the terms depend only on the two radii: a new entry of laws only when the radius changes
   // (once per grain in a mono-disperse bed)
@@ -335,7 +360,7 @@ int PairCoulPatch::reach_of(int i)
     if (radj != memo_radj) {
       const PairTerms p = pair_terms(radi, radj);
       *++law = PairLaw{(p.rc + radj) * (p.rc + radj), p.rc * p.rc, p.eps2, p.shift};
-      span2 = (p.rc + radi + radj) * (p.rc + radi + radj);
+      span2 = (p.rc + radi + radj + extra) * (p.rc + radi + radj + extra);
       memo_radj = radj;
     }
     reach[nreach] = ReachTerms{bs[j], bs[j + 1], xj[0], xj[1], xj[2], law};
@@ -354,18 +379,20 @@ int PairCoulPatch::reach_of(int i)
 
 double PairCoulPatch::pair_energies(int i, int nreach, int newton_pair)
 {
-  const int nlocal = atom->nlocal;
   double energy = 0.0;
-  for (int r = 0; r < nreach; r++) {
-    const int j = jreach[r];
-    const bool full = newton_pair || j < nlocal;
-    energy += full ? epair[r] : 0.5 * epair[r];
-    if (eflag_atom) {
-      eatom[i] += 0.5 * epair[r];
-      if (full) eatom[j] += 0.5 * epair[r];
-    }
-  }
+  for (int r = 0; r < nreach; r++) energy += pair_energy(i, jreach[r], epair[r], newton_pair);
   return energy;
+}
+
+// one pair's share of this rank's energy, and its per-atom energies
+double PairCoulPatch::pair_energy(int i, int j, double e, int newton_pair)
+{
+  const bool full = newton_pair || j < atom->nlocal;
+  if (eflag_atom) {
+    eatom[i] += 0.5 * e;
+    if (full) eatom[j] += 0.5 * e;
+  }
+  return full ? e : 0.5 * e;
 }
 
 const char *PairCoulPatch::kernel_name(KernelPath path)
@@ -429,7 +456,7 @@ double PairCoulPatch::for_grains_in_reach(int newton_pair, Fn &&grain_forces)
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     if (bstart[i] == bstart[i + 1]) continue;    // only charged grains cost work
-    const int nreach = reach_of(i);
+    const int nreach = reach_of(i, bstart.data());
     if (nreach == 0) continue;
     grain_forces(i, nreach);
     if (eflag_either) energy += pair_energies(i, nreach, newton_pair);
@@ -488,17 +515,153 @@ void PairCoulPatch::with_kernel(Fn &&fn) const
   with_law(kernel.style, [&](auto law) { soft ? fn(law, std::true_type()) : fn(law, std::false_type()); });
 }
 
-// patch forces of this step (fblocks); returns the energy
+// patch forces of this step (slots with the list, else fblocks); returns the energy
 double PairCoulPatch::patch_forces(int newton_pair)
 {
-  gather_blocks();
-  fblocks.assign(blocks.size(), ForceBlock{});
+  if (use_list)
+    gather_slots();
+  else {
+    gather_blocks();
+    fblocks.assign(blocks.size(), ForceBlock{});
+  }
   double energy = 0.0;
   with_kernel([&](auto style, auto soft) {
     constexpr int STYLE = decltype(style)::value;
     constexpr bool SOFT = decltype(soft)::value;
-    energy = use_mixed ? loop_grains_mixed<STYLE, SOFT>(newton_pair) : loop_grains<STYLE, SOFT>(newton_pair);
+    energy = use_mixed  ? loop_grains_mixed<STYLE, SOFT>(newton_pair)
+             : use_list ? listed_forces<STYLE, SOFT>(newton_pair)
+                        : loop_grains<STYLE, SOFT>(newton_pair);
   });
+  return energy;
+}
+
+/* ----------------------------------------------------------------------
+   the patch-pair list (tribo_patch_list.h, docs/pair_coul_patch.md,
+   "Patch-pair list"): rebuilt on this rank when LAMMPS has rebuilt its
+   neighbour list (the ghosts and the atoms' order may have changed), when
+   a grain's count of charged patches changed (the patches' numbering), or
+   when a patch has moved more than half the skin since the build
+------------------------------------------------------------------------- */
+
+// this step's charged patches as slots (position, charge, force 0), and the idle patch after them
+void PairCoulPatch::gather_slots()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  const ChargedPatches cp = patches->charged_patches();
+  const int n = cp.start[nall];
+  slot_start.assign(cp.start, cp.start + nall + 1);
+  slots.resize(n + 1);
+  for (int m = 0; m < n; m++) slots[m] = PatchSlot{{cp.x[m], cp.y[m], cp.z[m], cp.q[m]}, {}};
+  slots[n] = PatchSlot{{FAR_LANE, FAR_LANE, FAR_LANE, 0.0}, {}};
+}
+
+bool PairCoulPatch::patch_list_stale() const
+{
+  if (list_ncalls != neighbor->ncalls || slot_start != list_start) return true;
+  const double half = 0.5 * list_skin;
+  return max_patch_shift2(slots.data(), list_points.data(), slot_start.back()) > half * half;
+}
+
+// the index of a pair law in list_laws (added if new; a mono-disperse bed has one)
+int PairCoulPatch::law_index(const PairLaw &law)
+{
+  for (size_t k = 0; k < list_laws.size(); k++) {
+    const PairLaw &o = list_laws[k];
+    if (o.reach2 == law.reach2 && o.rc2 == law.rc2 && o.eps2 == law.eps2 && o.shift.rc == law.shift.rc &&
+        o.shift.uc == law.shift.uc && o.shift.fc == law.shift.fc)
+      return static_cast<int>(k);
+  }
+  list_laws.push_back(law);
+  const double cut = std::sqrt(law.rc2) + list_skin, reach = std::sqrt(law.reach2) + list_skin;
+  list_reach.push_back({cut * cut, reach * reach});
+  return static_cast<int>(list_laws.size()) - 1;
+}
+
+void PairCoulPatch::build_patch_list()
+{
+  plist.clear();
+  list_laws.clear();
+  list_reach.clear();
+  const int nall = atom->nlocal + atom->nghost;
+  const int npatch = slot_start[nall];
+  const ChargedPatches cp = patches->charged_patches();    // (the slots' positions, in arrays)
+  patch_grain.resize(npatch);
+  list_x.assign(cp.x, cp.x + npatch);
+  list_y.assign(cp.y, cp.y + npatch);
+  list_z.assign(cp.z, cp.z + npatch);
+  for (int k = 0; k < 3; k++) list_x.push_back(FAR_LANE), list_y.push_back(FAR_LANE), list_z.push_back(FAR_LANE);
+  for (int i = 0; i < nall; i++)
+    for (int m = slot_start[i]; m < slot_start[i + 1]; m++) patch_grain[m] = i;
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    if (slot_start[i] == slot_start[i + 1]) continue;
+    const int nreach = reach_of(i, slot_start.data(), list_skin);
+    list_nbr.resize(nreach);
+    const PairLaw *memo = nullptr;
+    int law = -1;
+    for (int r = 0; r < nreach; r++) {
+      const ReachTerms &t = reach[r];
+      if (t.law != memo) law = law_index(*t.law), memo = t.law;
+      list_nbr[r] = ListNeighbour{t.b0, t.b1, t.cx, t.cy, t.cz, law};
+    }
+    // a row per law: the neighbours by law (a mono-disperse bed: already)
+    const auto by_law = [](const ListNeighbour &u, const ListNeighbour &v) { return u.law < v.law; };
+    if (!std::is_sorted(list_nbr.begin(), list_nbr.end(), by_law))
+      std::stable_sort(list_nbr.begin(), list_nbr.end(), by_law);
+#if TRIBODEM_VECTOR_PATHS
+    if (kernel_path != KernelPath::generic) {
+      list_patch_rows_avx2(list_x.data(), list_y.data(), list_z.data(), slot_start[i], slot_start[i + 1],
+                           list_nbr.data(), nreach, list_reach.data(), npatch, plist);
+      continue;
+    }
+#endif
+    list_patch_rows(list_x.data(), list_y.data(), list_z.data(), slot_start[i], slot_start[i + 1], list_nbr.data(),
+                    nreach, list_reach.data(), npatch, plist);
+  }
+  list_start = slot_start;
+  list_points.resize(npatch);
+  for (int m = 0; m < npatch; m++) list_points[m] = slots[m].p;
+  list_ncalls = neighbor->ncalls;
+  nlist_builds++;
+  // (compute pair sums pvector over the ranks: each adds its share of the mean)
+  pvector[1 + NSTALE] = static_cast<double>(nlist_builds) / comm->nprocs;
+}
+
+template <int STYLE, bool SOFT>
+double PairCoulPatch::listed_forces(int newton_pair)
+{
+  if (patch_list_stale()) build_patch_list();
+  const int idle = slot_start.back();
+  const int n = static_cast<int>(plist.chunks.size()), nrows = static_cast<int>(plist.rows.size());
+  const PatchRow *rows = plist.rows.data();
+  const PatchChunk *chunks = plist.chunks.data();
+  if (eflag_either) elane.resize(static_cast<size_t>(n) * CHUNK);
+  const double lambinv = kernel.lambda > 0.0 ? 1.0 / kernel.lambda : 0.0;
+  auto run = [&](auto eflag) {
+    constexpr bool EFLAG = decltype(eflag)::value;
+#if TRIBODEM_VECTOR_PATHS
+    if constexpr (LawOf<STYLE>::type::vector) {
+      if (kernel_path != KernelPath::generic)
+        return listed_patch_forces_avx2<STYLE, SOFT, EFLAG>(slots.data(), rows, nrows, chunks, list_laws.data(),
+                                                            kernel.ke, elane.data());
+    }
+#endif
+    listed_patch_forces<STYLE, SOFT, EFLAG>(slots.data(), rows, nrows, chunks, list_laws.data(), kernel.ke, lambinv,
+                                            elane.data());
+  };
+  if (eflag_either)
+    run(std::true_type());
+  else
+    run(std::false_type());
+  if (!eflag_either) return 0.0;
+  double energy = 0.0;
+  for (int w = 0; w < nrows; w++)
+    for (int c = rows[w].c0; c < rows[w].c1; c++)
+      for (int l = 0; l < CHUNK; l++)
+        if (chunks[c].b[l] != idle)
+          energy += pair_energy(patch_grain[rows[w].a], patch_grain[chunks[c].b[l]], elane[CHUNK * c + l], newton_pair);
   return energy;
 }
 
@@ -512,7 +675,10 @@ void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, 
   double **x = atom->x;
   for (int i = 0; i < ngrains; i++) {
     double fti[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    for (int b = bstart[i]; b < bstart[i + 1]; b++) add_block_to_grain(blocks[b], fblocks[b], x[i], fti);
+    if (use_list)
+      add_slots_to_grain(slots.data(), slot_start[i], slot_start[i + 1], x[i], fti);
+    else
+      for (int b = bstart[i]; b < bstart[i + 1]; b++) add_block_to_grain(blocks[b], fblocks[b], x[i], fti);
     for (int k = 0; k < 3; k++) {
       f[i][k] += fti[k];
       t[i][toff + k] += fti[3 + k];
@@ -703,5 +869,14 @@ double PairCoulPatch::memory_usage()
   bytes += static_cast<double>(fblocks.capacity()) * sizeof(ForceBlock);
   bytes += static_cast<double>(blocks_f.capacity()) * sizeof(PatchBlockF);
   bytes += static_cast<double>(maxheld) * 6 * sizeof(double);
+  // the patch-pair list and the slots it works on
+  bytes += static_cast<double>(plist.rows.capacity()) * sizeof(PatchRow);
+  bytes += static_cast<double>(plist.chunks.capacity()) * sizeof(PatchChunk);
+  bytes += static_cast<double>(plist.partners.capacity() + plist.counts.capacity()) * sizeof(int);
+  bytes += static_cast<double>(slots.capacity()) * sizeof(PatchSlot);
+  bytes += static_cast<double>(list_points.capacity()) * sizeof(PatchPoint);
+  bytes += static_cast<double>(list_x.capacity() + list_y.capacity() + list_z.capacity() + elane.capacity()) *
+      sizeof(double);
+  bytes += static_cast<double>(slot_start.capacity() + list_start.capacity() + patch_grain.capacity()) * sizeof(int);
   return bytes;
 }

@@ -12,6 +12,7 @@
 #include "tribo_coulomb.h"
 #include "tribo_coulomb_settings.h"
 #include "tribo_patch_kernel.h"
+#include "tribo_patch_list.h"
 #include "tribo_patch_view.h"
 
 #include <string>
@@ -84,8 +85,34 @@ class PairCoulPatch : public Pair {
   void gather_blocks();
   void gather_offsets();
 
+  // the patch-pair list (tribo_patch_list.h): the pairs closer than r_cut + list_skin among the
+  // charged patches numbered list_start (cp.start), at the positions list_points, built after
+  // LAMMPS' neighbour build number list_ncalls
+  bool list_wanted;      // keyword patchlist
+  double skin_wanted;    // keyword patchlist/skin (< 0: the neighbour skin)
+  bool use_list;         // the list computes this run's forces (init_style())
+  double list_skin;
+  bigint list_ncalls;
+  bigint nlist_builds;
+  TriboDEM::PatchList plist;
+  std::vector<TriboDEM::PairLaw> list_laws;     // the pair laws of the rows
+  std::vector<TriboDEM::ListReach> list_reach;  // their list distances
+  std::vector<int> list_start;
+  std::vector<TriboDEM::PatchPoint> list_points;
+  std::vector<double> list_x, list_y, list_z;   // the build's positions (3 far entries after them)
+  std::vector<int> patch_grain;                 // the grain of each patch (eflag)
+  std::vector<TriboDEM::ListNeighbour> list_nbr;    // the build's neighbours of one grain
+  std::vector<TriboDEM::PatchSlot> slots;       // this step's charged patches and their forces, then the idle one
+  std::vector<int> slot_start;                  // grain i's: slots[slot_start[i] .. slot_start[i+1]-1]
+  std::vector<double> elane;                    // the energy of each chunk lane (eflag)
+  void gather_slots();
+  int law_index(const TriboDEM::PairLaw &law);
+  bool patch_list_stale() const;
+  void build_patch_list();
+  template <int STYLE, bool SOFT> double listed_forces(int newton_pair);
+
   PairTerms pair_terms(double radi, double radj) const;
-  int reach_of(int i);
+  int reach_of(int i, const int *start, double extra = 0.0);
   using GrainKernel = void (*)(const TriboDEM::PatchBlock *, TriboDEM::ForceBlock *, int, int,
                               const TriboDEM::ReachTerms *, int, double, double, double *,
                               TriboDEM::KernelScratch &);
@@ -97,6 +124,7 @@ class PairCoulPatch : public Pair {
   template <int STYLE, bool SOFT> double loop_grains(int newton_pair);
   template <int STYLE, bool SOFT> double loop_grains_mixed(int newton_pair);
   double pair_energies(int i, int nreach, int newton_pair);
+  double pair_energy(int i, int j, double e, int newton_pair);
   template <class Fn> void with_kernel(Fn &&fn) const;
   double patch_forces(int newton_pair);
   void patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const;

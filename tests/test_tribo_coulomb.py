@@ -117,13 +117,16 @@ MIXED_FALLBACK = ("Pair coul/patch: precision mixed needs AVX2 or AVX-512 and th
 @pytest.mark.parametrize("allowed,cutoff,expected", [
     ("", "", "widest"), ("avx2", "", "avx2"), ("generic", "", "generic"), ("avx512", "", "widest"),
     ("", "cutoff screened 0.4", "generic"), ("", "precision mixed", "widest"), ("avx2", "precision mixed", "avx2"),
-    ("generic", "precision mixed", "generic"), ("", "cutoff screened 0.4 precision mixed", "generic")])
+    ("generic", "precision mixed", "generic"), ("", "cutoff screened 0.4 precision mixed", "generic"),
+    ("", "patchlist no", "widest"), ("avx2", "patchlist no", "avx2"), ("generic", "patchlist no", "generic"),
+    ("", "cutoff screened 0.4 patchlist no", "generic"), ("", "precision mixed patchlist no", "widest")])
 def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, monkeypatch, allowed, cutoff,
                                                                     expected):
     """docs/pair_coul_patch.md, "Kernels": the widest vector code the CPU has, at most TRIBODEM_KERNEL,
-    named once in the log; the screened law has only the generic code. `precision mixed` runs the
-    mixed-precision code of that width, and where it is the generic code, the double kernel with a
-    warning ("Precision")."""
+    named once in the log; the screened law has only the generic code. The double forces come from
+    the patch-pair list ("Patch-pair list"; its vector code is AVX2 also on AVX-512 CPUs), or with
+    `patchlist no` from the direct kernels. `precision mixed` runs the mixed-precision code of that
+    width, and where it is the generic code, the double kernel with a warning ("Precision")."""
     from driver.lammps_env import new_lammps
 
     monkeypatch.setenv("TRIBODEM_KERNEL", allowed)
@@ -132,8 +135,11 @@ def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, mo
     elif expected == "avx2" and widest_kernel() == "generic":
         expected = "generic"
     mixed = "precision mixed" in cutoff
-    if mixed and expected != "generic":
+    fallback = mixed and expected == "generic"
+    if mixed and not fallback:
         expected += " mixed-precision"
+    elif "patchlist no" not in cutoff:
+        expected = ("generic" if expected == "generic" else "avx2") + " patch-pair list"
     log = tmp_path / "log.lammps"
     lmp = new_lammps(("-screen", "none", "-log", str(log)))
     lmp.commands_string(two_grain_deck([1.1, 0.0, 0.0], cutoff=cutoff))
@@ -143,7 +149,7 @@ def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, mo
     text = log.read_text()
     lines = [line for line in text.splitlines() if "patch forces by the" in line]
     assert lines == [f"Pair coul/patch: patch forces by the {expected} kernel"]
-    assert (MIXED_FALLBACK in text) == (mixed and expected == "generic")
+    assert (MIXED_FALLBACK in text) == fallback
 
 
 def test_the_old_generic_kernel_variable_is_named_with_its_replacement(tmp_path, monkeypatch):
@@ -342,12 +348,20 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     ("hard", "rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "avx2", 16),
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "avx2", 16),
     ("hard", "rcut/diameter 1.0", "on", "auto", 72),
-    ("hard", "rcut/diameter 1.0", "on", "avx2", 72)])
+    ("hard", "rcut/diameter 1.0", "on", "avx2", 72),
+    # the direct kernels (no patch-pair list), and the list with a small skin (rebuilt often)
+    ("hard", "rcut/diameter 1.0 patchlist no", "on", "auto", 16),
+    ("hard", "rcut/diameter 1.0 patchlist no", "on", "generic", 16),
+    ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 patchlist no", "on", "avx2", 16),
+    ("hard", "rcut/diameter 1.0 patchlist no", "off", "auto", 72),
+    ("hard", "rcut/diameter 1.0 patchlist/skin 0.02", "on", "auto", 16),
+    ("hard", "rcut/diameter 1.0 patchlist/skin 0.02", "off", "generic", 16)])
 def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch, style, cut, newton, kernel,
                                                npatch2):
-    """Mixed 8- and 16-patch grains (one and two blocks of the vectorised kernel; 72 patches: nine
-    blocks, which the vector kernels take one at a time against all neighbours), every kernel
-    path: `auto` is the widest vector code the CPU has (AVX-512 or AVX2), `avx2` the AVX2 code
+    """Mixed 8- and 16-patch grains (one and two blocks of the direct vector kernels; 72 patches: nine
+    blocks, which they take one at a time against all neighbours), every kernel path: the
+    patch-pair list (the default) and the direct kernels (`patchlist no`); `auto` is the widest
+    vector code the CPU has (AVX-512 or AVX2; the list's is AVX2), `avx2` the AVX2 code
     (TRIBODEM_KERNEL caps the width), `generic` the portable one; and the
     mixed-precision kernel (`precision mixed`, AVX-512 or AVX2) within its stated tolerance
     (docs/pair_coul_patch.md, "Precision": MIXED_TOLERANCE of the largest force and torque)."""
@@ -380,6 +394,71 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch
     # the grains really turned (quaternions away from identity)
     quats = np.array(r1["fix"])[:, COL_QUAT]
     assert np.all(np.abs(quats[:, 0]) < 0.9999)
+
+
+def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_forces():
+    """docs/pair_coul_patch.md, "Patch-pair list": grains that spin in place (no translation: LAMMPS
+    never rebuilds its neighbour list) carry their patches into and out of range; the list is
+    rebuilt when a patch has moved half its skin (c_cp[6] counts the builds), and its forces and
+    torques are those of the direct kernel step by step. With a skin larger than any patch
+    motion it is built once."""
+    from driver.lammps_env import new_lammps
+    from tribo_common import gas_deck
+
+    def run(options):
+        lmp = new_lammps()
+        deck = gas_deck(n_side=4, spacing=1.3, pair="coul", spin=20.0,
+                        fix_args="npatch 8 p 0.5 seed 2 dq 0.02 presaturate yes")
+        lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp {options}\n"))
+        lmp.commands_string("unfix nve\ncompute cp all pair coul/patch\nthermo_style custom step c_cp[6]")
+        forces = []
+        lmp.command("run 0")
+        for _ in range(40):
+            lmp.command("run 1 pre no post no")
+            forces.append(np.hstack([lmp.numpy.extract_atom("f")[:64], lmp.numpy.extract_atom("torque")[:64]]))
+        builds = lmp.extract_compute("cp", 0, 1)[5]
+        lmp.close()
+        return np.array(forces), builds
+
+    direct, _ = run("patchlist no")
+    small, small_builds = run("patchlist/skin 0.05")
+    large, large_builds = run("patchlist/skin 2.0")
+    scale = np.abs(direct).max()
+    assert scale > 0
+    # the patches really moved relative to each other: the forces changed over the 40 steps
+    assert np.abs(direct[-1] - direct[0]).max() > 0.1 * scale
+    for got in (small, large):
+        assert np.allclose(got, direct, rtol=0, atol=1e-12 * scale)
+    assert small_builds > 3
+    assert large_builds == 1
+
+
+def test_the_patch_list_follows_charging_grains():
+    """A gas charging by contact (patches become charged during the run, so the numbering of the
+    charged patches changes): the list's forces are those of the direct kernel along the run."""
+    from driver.lammps_env import new_lammps
+    from tribo_common import gas_deck
+
+    def run(options):
+        lmp = new_lammps()
+        deck = gas_deck(n_side=4, spacing=1.2, pair="coul", speed=3.0, fix_args="npatch 8 p 0.5 seed 5 dq 0.02")
+        lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp {options}\n"))
+        lmp.commands_string("thermo_style custom step f_tp[3]")
+        forces, transfers = [], []
+        lmp.command("run 0")
+        for _ in range(12):
+            lmp.command("run 10 pre no post no")
+            order = np.argsort(lmp.numpy.extract_atom("id")[:64])
+            forces.append(np.hstack([lmp.numpy.extract_atom("f")[:64], lmp.numpy.extract_atom("torque")[:64]])[order])
+            transfers.append(lmp.extract_fix("tp", 0, 1, 2))
+        lmp.close()
+        return np.array(forces), transfers
+
+    direct, transfers = run("patchlist no")
+    listed, listed_transfers = run("")
+    assert transfers == listed_transfers
+    assert transfers[0] < transfers[-1]    # charging went on during the run
+    assert np.allclose(listed, direct, rtol=0, atol=1e-9 * np.abs(direct).max())
 
 
 def test_multirate_holds_forces_and_measures_their_change():
