@@ -18,7 +18,8 @@ cheapest for the charging fix, which skips the contacts of grains that cannot tr
 `tribo8000_charging` is the multi-rate case starting uncharged, the charging fix's full cost, and
 `tribo8000_charging_exact` the same with the patch forces every step. `tribo8000_mixed` is `_on` with
 the mixed-precision kernel; after its measured run the deck computes the patch forces of its final
-configuration with both kernels (`run 0`), and their difference is its error; the multi-rate
+configuration with both kernels (`run 0`), and their difference is its error; `tribo8000_direct`
+is `_on` with the direct kernels instead of the patch-pair list (`patchlist no`); the multi-rate
 cases report theirs from pair coul/patch's own measure (the held forces against the exact ones at
 each refresh).
 
@@ -77,6 +78,11 @@ CASES[CHARGING_EXACT] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1
 MIXED = f"tribo{TRIBO_GRAINS[-1]}_mixed"
 CASES[MIXED] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1], "coulomb_precision": "mixed"})
 UNCHARGED = (CHARGING, CHARGING_EXACT)
+# exact every step with the direct kernels instead of the patch-pair list (`patchlist no` added to the
+# rendered pair_style line: the driver has no parameter for it), the list's speed-up against them
+DIRECT = f"tribo{TRIBO_GRAINS[-1]}_direct"
+CASES[DIRECT] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1]})
+PAIR_COUL_PATCH = re.compile(r"^(pair_style\s+hybrid/overlay\s.*coul/patch .*)$", re.MULTILINE)
 # what the approximate modes do to the flow: the driver's tribo-mono drum as it stands (100 grains,
 # 6 s), run and analysed once per mode and seed, two 1-rank runs at a time; theta and sigma_mean
 # of summary.json, and per approximate mode its paired difference from the exact runs of the same seeds
@@ -124,6 +130,11 @@ def render(case: str, folder: Path, quick: bool) -> Path:
         deck.write_text(text)
     if case == MIXED:
         deck.write_text(deck.read_text() + accuracy_epilogue(deck.read_text()))
+    if case == DIRECT:
+        text, count = PAIR_COUL_PATCH.subn(r"\1 patchlist no", deck.read_text())
+        if count != 1:
+            raise RuntimeError(f"{case}: expected one pair_style with coul/patch in {deck}, found {count}")
+        deck.write_text(text)
     return deck
 
 
@@ -427,7 +438,11 @@ def main(argv=None) -> int:
             ratios.update(multirate_errors(results[every]["1"], f"every{MULTIRATE_EVERY}{suffix}"))
         if grains == n and CHARGING in results and off in results:
             ratios["tribo_over_plain_charging"] = rate(off, 1) / rate(CHARGING, 1)
-        for case, key in ((CHARGING_EXACT, "charging_exact"), (MIXED, "mixed")):
+        if grains == n and DIRECT in results and on in results:
+            for ranks in (1, 2):
+                suffix = "" if ranks == 1 else "_2ranks"
+                ratios[f"patchlist_speedup{suffix}"] = rate(on, ranks) / rate(DIRECT, ranks)
+        for case, key in ((CHARGING_EXACT, "charging_exact"), (MIXED, "mixed"), (DIRECT, "direct")):
             if grains == n and case in results:
                 if off in results:
                     ratios[f"tribo_over_plain_{key}"] = rate(off, 1) / rate(case, 1)
@@ -459,14 +474,18 @@ def main(argv=None) -> int:
                  "refreshes relative to their RMS over the measured run, 1 rank); speedup_2ranks_<N>[_every<K>] "
                  "= tribocharging on, 2 ranks over 1. _charging_exact: the charging phase (uncharged start) "
                  "with the patch forces exact every step (K = 1). _mixed: _on with the mixed-precision kernel "
-                 "(coulomb_precision=mixed, pair coul/patch precision mixed); {force,torque}_error_{rms,max}_mixed: "
+                 "(coulomb_precision=mixed, pair coul/patch precision mixed); _direct: _on with the direct kernels "
+                 "instead of the patch-pair list ('patchlist no' added to the pair_style line; "
+                 "patchlist_speedup[_2ranks] = speed of _on / speed of _direct, 1 [2] ranks); "
+                 "{force,torque}_error_{rms,max}_mixed: "
                  "its error against the double kernel on the configuration the 1-rank run ends with (patch "
                  "forces alone), RMS over grains and largest grain, relative to the RMS patch force (torque). "
                  "{force,torque}_error_{rms,max}_every<K>: the multi-rate's error at the end of a hold (at each "
                  "refresh the held forces against the exact ones of the same configuration; mean over the "
                  "refreshes of the measured run, 1 rank; averaged over the hold it is between a half and two "
-                 "thirds of it). A run with patch forces lists the kernel that computed them (`kernel`: avx512, "
-                 "avx2, generic, avx512 mixed-precision or avx2 mixed-precision; the widest the CPU has).",
+                 "thirds of it). A run with patch forces lists the kernel that computed them (`kernel`: avx2 "
+                 "patch-pair list or generic patch-pair list for the double forces; with the direct kernels "
+                 "avx512, avx2 or generic; avx512 mixed-precision or avx2 mixed-precision).",
         "flow": "flow_<mode>: the driver's tribo-mono drum as it stands (100 grains of 2 mm, 6 s at 60 rpm), run "
                 "and analysed for seeds 1..--flow-seeds, 1 rank; mode exact (double kernel every step), "
                 f"every{MULTIRATE_EVERY} (coulomb_every={MULTIRATE_EVERY}), mixed (coulomb_precision=mixed). "

@@ -540,7 +540,8 @@ double PairCoulPatch::patch_forces(int newton_pair)
    "Patch-pair list"): rebuilt on this rank when LAMMPS has rebuilt its
    neighbour list (the ghosts and the atoms' order may have changed), when
    a grain's count of charged patches changed (the patches' numbering), or
-   when a patch has moved more than half the skin since the build
+   when the patches of two grains may together have moved more than the
+   skin since the build (the two largest displacements)
 ------------------------------------------------------------------------- */
 
 // this step's charged patches as slots (position, charge, force 0), and the idle patch after them
@@ -558,8 +559,8 @@ void PairCoulPatch::gather_slots()
 bool PairCoulPatch::patch_list_stale() const
 {
   if (list_ncalls != neighbor->ncalls || slot_start != list_start) return true;
-  const double half = 0.5 * list_skin;
-  return max_patch_shift2(slots.data(), list_points.data(), slot_start.back()) > half * half;
+  const int nall = static_cast<int>(slot_start.size()) - 1;
+  return largest_shift_pair(slots.data(), list_points.data(), slot_start.data(), nall) > list_skin;
 }
 
 // the index of a pair law in list_laws (added if new; a mono-disperse bed has one)

@@ -5,6 +5,7 @@
 
 #include "tribo_patch_list.h"
 
+#include <cmath>
 #include <cstring>
 
 namespace TriboDEM {
@@ -141,15 +142,22 @@ TRIBODEM_AVX2 void list_patch_rows_avx2(const double *px, const double *py, cons
 }
 #endif
 
-TRIBODEM_CLONES double max_patch_shift2(const PatchSlot *S, const PatchPoint *then, int n)
+TRIBODEM_CLONES double largest_shift_pair(const PatchSlot *S, const PatchPoint *then, const int *start, int ngrains)
 {
-  double worst = 0.0;
-  for (int m = 0; m < n; m++) {
-    const double dx = S[m].p.x - then[m].x, dy = S[m].p.y - then[m].y, dz = S[m].p.z - then[m].z;
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    worst = d2 > worst ? d2 : worst;
+  double first = 0.0, second = 0.0;    // squared, of two different grains
+  for (int g = 0; g < ngrains; g++) {
+    double worst = 0.0;
+    for (int m = start[g]; m < start[g + 1]; m++) {
+      const double dx = S[m].p.x - then[m].x, dy = S[m].p.y - then[m].y, dz = S[m].p.z - then[m].z;
+      const double d2 = dx * dx + dy * dy + dz * dz;
+      worst = d2 > worst ? d2 : worst;
+    }
+    if (worst > second) {
+      second = worst > first ? first : worst;
+      first = worst > first ? worst : first;
+    }
   }
-  return worst;
+  return std::sqrt(first) + std::sqrt(second);
 }
 
 }    // namespace TriboDEM

@@ -6,10 +6,11 @@
    Every pair of charged patches (a of grain i, b of a neighbour j) closer
    than r_cut + skin is listed once; each step only the listed pairs are
    computed, their cut-off decided by r^2 < r_cut^2 alone, so the forces
-   are those of the full sum as long as no patch has moved more than
-   skin / 2 since the list was built (two patches then cannot have come
-   from beyond r_cut + skin to within r_cut). The caller rebuilds the list
-   when that may no longer hold (PairCoulPatch::patch_list_stale).
+   are those of the full sum as long as no two patches of different grains
+   have together moved more than the skin since the list was built (they
+   then cannot have come from beyond r_cut + skin to within r_cut). The
+   caller rebuilds the list when that may no longer hold
+   (PairCoulPatch::patch_list_stale).
 
    The list is kept in rows (a patch a and a pair law) of chunks of CHUNK
    partners, so that the kernel takes a chunk per vector with a's terms in
@@ -93,8 +94,10 @@ void list_patch_rows_avx2(const double *px, const double *py, const double *pz, 
                           const ListNeighbour *nbr, int n, const ListReach *far, int idle, PatchList &list);
 #endif
 
-// the largest squared displacement of a patch, S[0..n-1] against the positions `then`
-double max_patch_shift2(const PatchSlot *S, const PatchPoint *then, int n);
+// the largest sum of two patches' displacements over pairs of patches of different grains: S
+// against the positions `then`, grain g's patches start[g] .. start[g+1]-1 (the two largest
+// displacements of different grains)
+double largest_shift_pair(const PatchSlot *S, const PatchPoint *then, const int *start, int ngrains);
 
 // a grain's force (0-2) and torque about its centre c (3-5) from the forces on its patches
 // S[m0..m1-1], added to fti in patch order

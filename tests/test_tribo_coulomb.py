@@ -399,7 +399,8 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch
 def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_forces():
     """docs/pair_coul_patch.md, "Patch-pair list": grains that spin in place (no translation: LAMMPS
     never rebuilds its neighbour list) carry their patches into and out of range; the list is
-    rebuilt when a patch has moved half its skin (c_cp[6] counts the builds), and its forces and
+    rebuilt when two patches of different grains may together have moved the skin (c_cp[6]
+    counts the builds), and its forces and
     torques are those of the direct kernel step by step. With a skin larger than any patch
     motion it is built once."""
     from driver.lammps_env import new_lammps
