@@ -99,6 +99,7 @@ install(TARGETS tribodemplugin LIBRARY DESTINATION lammps_plugins)
 # The name must not end in "plugin.so" (LAMMPS would try to load it as a plugin).
 add_library(tribodem_physics MODULE
   ${CMAKE_CURRENT_SOURCE_DIR}/tribo_patch_geometry.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/tribo_patch_list.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/tribo_contact_list.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/tribo_coulomb_settings.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/tribo_patch_settings.cpp

@@ -142,10 +142,8 @@ void PairCoulPatch::settings(int narg, char **arg)
       list_wanted = value == "yes";
       iarg += 2;
     } else if (strcmp(arg[iarg], "patchlist/skin") == 0) {
-      if (iarg + 1 >= narg) error->all(FLERR, "Pair coul/patch: patchlist/skin needs a distance (>= 0)");
-      skin_wanted = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (!(skin_wanted >= 0.0))
-        error->all(FLERR, "Pair coul/patch: patchlist/skin must be a distance >= 0, got {}", arg[iarg + 1]);
+      skin_wanted = number_arg(error, "Pair coul/patch", "patchlist/skin (distance units)",
+                               iarg + 1 < narg ? arg[iarg + 1] : nullptr, 0.0, 1e100);
       iarg += 2;
     } else {
       error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: {}, every, precision, patchlist, patchlist/skin)",
@@ -560,7 +558,8 @@ bool PairCoulPatch::patch_list_stale() const
 {
   if (list_ncalls != neighbor->ncalls || slot_start != list_start) return true;
   const int nall = static_cast<int>(slot_start.size()) - 1;
-  return largest_shift_pair(slots.data(), list_points.data(), slot_start.data(), nall) > list_skin;
+  return largest_shift_pair(slots.data(), list_x.data(), list_y.data(), list_z.data(), slot_start.data(), nall) >
+         list_skin;
 }
 
 // the index of a pair law in list_laws (added if new; a mono-disperse bed has one)
@@ -578,6 +577,25 @@ int PairCoulPatch::law_index(const PairLaw &law)
   return static_cast<int>(list_laws.size()) - 1;
 }
 
+// grain i's neighbours within reach + skin (reach_of), with their law indices, ordered by law (a
+// row per law; a mono-disperse bed: already in order); returns their number
+int PairCoulPatch::list_neighbours_of(int i)
+{
+  const int nreach = reach_of(i, slot_start.data(), list_skin);
+  list_nbr.resize(nreach);
+  const PairLaw *memo = nullptr;
+  int law = -1;
+  for (int r = 0; r < nreach; r++) {
+    const ReachTerms &t = reach[r];
+    if (t.law != memo) law = law_index(*t.law), memo = t.law;
+    list_nbr[r] = ListNeighbour{t.b0, t.b1, t.cx, t.cy, t.cz, law};
+  }
+  const auto by_law = [](const ListNeighbour &u, const ListNeighbour &v) { return u.law < v.law; };
+  if (!std::is_sorted(list_nbr.begin(), list_nbr.end(), by_law))
+    std::stable_sort(list_nbr.begin(), list_nbr.end(), by_law);
+  return nreach;
+}
+
 void PairCoulPatch::build_patch_list()
 {
   plist.clear();
@@ -585,45 +603,30 @@ void PairCoulPatch::build_patch_list()
   list_reach.clear();
   const int nall = atom->nlocal + atom->nghost;
   const int npatch = slot_start[nall];
-  const ChargedPatches cp = patches->charged_patches();    // (the slots' positions, in arrays)
-  patch_grain.resize(npatch);
+  // the positions of the build (the staleness test's reference), with 3 far entries for the
+  // builder's vector loads
+  const ChargedPatches cp = patches->charged_patches();
   list_x.assign(cp.x, cp.x + npatch);
   list_y.assign(cp.y, cp.y + npatch);
   list_z.assign(cp.z, cp.z + npatch);
   for (int k = 0; k < 3; k++) list_x.push_back(FAR_LANE), list_y.push_back(FAR_LANE), list_z.push_back(FAR_LANE);
-  for (int i = 0; i < nall; i++)
-    for (int m = slot_start[i]; m < slot_start[i + 1]; m++) patch_grain[m] = i;
   const int inum = list->inum;
   const int *ilist = list->ilist;
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     if (slot_start[i] == slot_start[i + 1]) continue;
-    const int nreach = reach_of(i, slot_start.data(), list_skin);
-    list_nbr.resize(nreach);
-    const PairLaw *memo = nullptr;
-    int law = -1;
-    for (int r = 0; r < nreach; r++) {
-      const ReachTerms &t = reach[r];
-      if (t.law != memo) law = law_index(*t.law), memo = t.law;
-      list_nbr[r] = ListNeighbour{t.b0, t.b1, t.cx, t.cy, t.cz, law};
-    }
-    // a row per law: the neighbours by law (a mono-disperse bed: already)
-    const auto by_law = [](const ListNeighbour &u, const ListNeighbour &v) { return u.law < v.law; };
-    if (!std::is_sorted(list_nbr.begin(), list_nbr.end(), by_law))
-      std::stable_sort(list_nbr.begin(), list_nbr.end(), by_law);
+    const int n = list_neighbours_of(i);
 #if TRIBODEM_VECTOR_PATHS
     if (kernel_path != KernelPath::generic) {
       list_patch_rows_avx2(list_x.data(), list_y.data(), list_z.data(), slot_start[i], slot_start[i + 1],
-                           list_nbr.data(), nreach, list_reach.data(), npatch, plist);
+                           list_nbr.data(), n, list_reach.data(), npatch, plist);
       continue;
     }
 #endif
-    list_patch_rows(list_x.data(), list_y.data(), list_z.data(), slot_start[i], slot_start[i + 1], list_nbr.data(),
-                    nreach, list_reach.data(), npatch, plist);
+    list_patch_rows(list_x.data(), list_y.data(), list_z.data(), slot_start[i], slot_start[i + 1], list_nbr.data(), n,
+                    list_reach.data(), npatch, plist);
   }
   list_start = slot_start;
-  list_points.resize(npatch);
-  for (int m = 0; m < npatch; m++) list_points[m] = slots[m].p;
   list_ncalls = neighbor->ncalls;
   nlist_builds++;
   // (compute pair sums pvector over the ranks: each adds its share of the mean)
@@ -634,7 +637,6 @@ template <int STYLE, bool SOFT>
 double PairCoulPatch::listed_forces(int newton_pair)
 {
   if (patch_list_stale()) build_patch_list();
-  const int idle = slot_start.back();
   const int n = static_cast<int>(plist.chunks.size()), nrows = static_cast<int>(plist.rows.size());
   const PatchRow *rows = plist.rows.data();
   const PatchChunk *chunks = plist.chunks.data();
@@ -656,13 +658,23 @@ double PairCoulPatch::listed_forces(int newton_pair)
     run(std::true_type());
   else
     run(std::false_type());
-  if (!eflag_either) return 0.0;
+  return eflag_either ? listed_energy(newton_pair) : 0.0;
+}
+
+// the energy of the listed pairs (elane), pair by pair to their grains
+double PairCoulPatch::listed_energy(int newton_pair)
+{
+  const int nall = static_cast<int>(slot_start.size()) - 1, idle = slot_start.back();
+  patch_grain.resize(idle);
+  for (int i = 0; i < nall; i++)
+    for (int m = slot_start[i]; m < slot_start[i + 1]; m++) patch_grain[m] = i;
   double energy = 0.0;
-  for (int w = 0; w < nrows; w++)
-    for (int c = rows[w].c0; c < rows[w].c1; c++)
-      for (int l = 0; l < CHUNK; l++)
-        if (chunks[c].b[l] != idle)
-          energy += pair_energy(patch_grain[rows[w].a], patch_grain[chunks[c].b[l]], elane[CHUNK * c + l], newton_pair);
+  for (const PatchRow &row : plist.rows)
+    for (int c = row.c0; c < row.c1; c++)
+      for (int l = 0; l < CHUNK; l++) {
+        const int b = plist.chunks[c].b[l];
+        if (b != idle) energy += pair_energy(patch_grain[row.a], patch_grain[b], elane[CHUNK * c + l], newton_pair);
+      }
   return energy;
 }
 
@@ -875,7 +887,6 @@ double PairCoulPatch::memory_usage()
   bytes += static_cast<double>(plist.chunks.capacity()) * sizeof(PatchChunk);
   bytes += static_cast<double>(plist.partners.capacity() + plist.counts.capacity()) * sizeof(int);
   bytes += static_cast<double>(slots.capacity()) * sizeof(PatchSlot);
-  bytes += static_cast<double>(list_points.capacity()) * sizeof(PatchPoint);
   bytes += static_cast<double>(list_x.capacity() + list_y.capacity() + list_z.capacity() + elane.capacity()) *
       sizeof(double);
   bytes += static_cast<double>(slot_start.capacity() + list_start.capacity() + patch_grain.capacity()) * sizeof(int);

@@ -86,8 +86,8 @@ class PairCoulPatch : public Pair {
   void gather_offsets();
 
   // the patch-pair list (tribo_patch_list.h): the pairs closer than r_cut + list_skin among the
-  // charged patches numbered list_start (cp.start), at the positions list_points, built after
-  // LAMMPS' neighbour build number list_ncalls
+  // charged patches numbered list_start (cp.start), at the positions list_x, list_y, list_z, built
+  // after LAMMPS' neighbour build number list_ncalls
   bool list_wanted;      // keyword patchlist
   double skin_wanted;    // keyword patchlist/skin (< 0: the neighbour skin)
   bool use_list;         // the list computes this run's forces (init_style())
@@ -98,9 +98,8 @@ class PairCoulPatch : public Pair {
   std::vector<TriboDEM::PairLaw> list_laws;     // the pair laws of the rows
   std::vector<TriboDEM::ListReach> list_reach;  // their list distances
   std::vector<int> list_start;
-  std::vector<TriboDEM::PatchPoint> list_points;
-  std::vector<double> list_x, list_y, list_z;   // the build's positions (3 far entries after them)
-  std::vector<int> patch_grain;                 // the grain of each patch (eflag)
+  std::vector<double> list_x, list_y, list_z;   // the patches' positions at the build (3 far entries after them)
+  std::vector<int> patch_grain;                 // the grain of each patch (listed_energy)
   std::vector<TriboDEM::ListNeighbour> list_nbr;    // the build's neighbours of one grain
   std::vector<TriboDEM::PatchSlot> slots;       // this step's charged patches and their forces, then the idle one
   std::vector<int> slot_start;                  // grain i's: slots[slot_start[i] .. slot_start[i+1]-1]
@@ -109,6 +108,8 @@ class PairCoulPatch : public Pair {
   int law_index(const TriboDEM::PairLaw &law);
   bool patch_list_stale() const;
   void build_patch_list();
+  int list_neighbours_of(int i);
+  double listed_energy(int newton_pair);
   template <int STYLE, bool SOFT> double listed_forces(int newton_pair);
 
   PairTerms pair_terms(double radi, double radj) const;

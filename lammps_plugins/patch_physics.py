@@ -58,6 +58,8 @@ def physics() -> ctypes.CDLL:
         "tribodem_contact_candidates": (ctypes.c_int, [DBL_P, DBL_P, ctypes.c_int, ctypes.c_int, ctypes.c_double,
                                                        INT_P, ctypes.POINTER(ctypes.c_longlong), INT_P,
                                                        ctypes.c_int]),
+        "tribodem_patch_list": (ctypes.c_int, [DBL_P, DBL_P, DBL_P, INT_P, ctypes.c_int, DBL_P, DBL_P,
+                                               ctypes.c_double, ctypes.c_double, ctypes.c_int, INT_P, ctypes.c_int]),
         "tribodem_patch_force": (ctypes.c_int, [ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_double,
                                                 DBL_P, DBL_P, ctypes.c_double, ctypes.c_double, DBL_P, DBL_P]),
         "tribodem_patch_force_soft": (ctypes.c_int, [ctypes.c_int] + [ctypes.c_double] * 4

@@ -142,13 +142,14 @@ TRIBODEM_AVX2 void list_patch_rows_avx2(const double *px, const double *py, cons
 }
 #endif
 
-TRIBODEM_CLONES double largest_shift_pair(const PatchSlot *S, const PatchPoint *then, const int *start, int ngrains)
+TRIBODEM_CLONES double largest_shift_pair(const PatchSlot *S, const double *x0, const double *y0, const double *z0,
+                                          const int *start, int ngrains)
 {
   double first = 0.0, second = 0.0;    // squared, of two different grains
   for (int g = 0; g < ngrains; g++) {
     double worst = 0.0;
     for (int m = start[g]; m < start[g + 1]; m++) {
-      const double dx = S[m].p.x - then[m].x, dy = S[m].p.y - then[m].y, dz = S[m].p.z - then[m].z;
+      const double dx = S[m].p.x - x0[m], dy = S[m].p.y - y0[m], dz = S[m].p.z - z0[m];
       const double d2 = dx * dx + dy * dy + dz * dz;
       worst = d2 > worst ? d2 : worst;
     }

@@ -88,16 +88,17 @@ struct ListNeighbour {
 void list_patch_rows(const double *px, const double *py, const double *pz, int a0, int a1, const ListNeighbour *nbr,
                      int n, const ListReach *far, int idle, PatchList &list);
 #if TRIBODEM_VECTOR_PATHS
-// the same rows in AVX2 vectors (px, py, pz readable 3 entries past the last patch); the caller
-// checks the CPU
+// the same rows in AVX2 vectors (px, py, pz readable 3 entries past the last patch), law by law
+// (with several laws the rows of one patch are not consecutive); the caller checks the CPU
 void list_patch_rows_avx2(const double *px, const double *py, const double *pz, int a0, int a1,
                           const ListNeighbour *nbr, int n, const ListReach *far, int idle, PatchList &list);
 #endif
 
 // the largest sum of two patches' displacements over pairs of patches of different grains: S
-// against the positions `then`, grain g's patches start[g] .. start[g+1]-1 (the two largest
+// against the positions x0, y0, z0, grain g's patches start[g] .. start[g+1]-1 (the two largest
 // displacements of different grains)
-double largest_shift_pair(const PatchSlot *S, const PatchPoint *then, const int *start, int ngrains);
+double largest_shift_pair(const PatchSlot *S, const double *x0, const double *y0, const double *z0, const int *start,
+                          int ngrains);
 
 // a grain's force (0-2) and torque about its centre c (3-5) from the forces on its patches
 // S[m0..m1-1], added to fti in patch order

@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    Thin C API over the patch-model physics (tribo_patch_geometry.h,
-   tribo_transfer.h, tribo_coulomb.h, tribo_contact_list.h) for unit tests through ctypes. Built
+   tribo_transfer.h, tribo_coulomb.h, tribo_contact_list.h, tribo_patch_list.h) for unit tests through ctypes. Built
    into tribodem_physics.so (no LAMMPS dependency) and, harmlessly, into the
    plugin as well (the plugin's CMake target globs every .cpp file here).
 ------------------------------------------------------------------------- */
@@ -12,18 +12,81 @@
 #include "tribo_coulomb_settings.h"
 #include "tribo_outputs.h"
 #include "tribo_patch_geometry.h"
+#include "tribo_patch_list.h"
 #include "tribo_transfer.h"
 #include "tribo_trapped.h"
 #include "tribo_wall_geometry.h"
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 using namespace TriboDEM;
 
 extern "C" {
+
+// The patch-pair list's builders (tribo_patch_list.h) on ngrains grains (centres, radii; grain g's
+// patches start[g] .. start[g+1]-1 at px, py, pz): each grain against the later grains whose centres
+// are within r_cut + skin + R_i + R_j (a half list), one law per radius of the later grain (r_cut
+// absolute). Writes the listed pairs (a, b) to pairs[2k], pairs[2k+1] in the list's order; returns
+// their count, -1 if more than max_pairs, -2 if vector (the AVX2 builder) is asked on a CPU
+// without AVX2 and FMA.
+int tribodem_patch_list(const double *px, const double *py, const double *pz, const int *start, int ngrains,
+                        const double *centre, const double *radius, double rc, double skin, int vector, int *pairs,
+                        int max_pairs)
+{
+#if TRIBODEM_VECTOR_PATHS
+  if (vector && !(__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))) return -2;
+#else
+  if (vector) return -2;
+#endif
+  const int npatch = start[ngrains];
+  std::vector<double> x(px, px + npatch), y(py, py + npatch), z(pz, pz + npatch);
+  for (int k = 0; k < 3; k++) x.push_back(FAR_LANE), y.push_back(FAR_LANE), z.push_back(FAR_LANE);
+  std::vector<double> radii;    // a law per distinct radius of j
+  std::vector<ListReach> far;
+  PatchList list;
+  for (int i = 0; i < ngrains; i++) {
+    std::vector<ListNeighbour> nbr;
+    for (int j = i + 1; j < ngrains; j++) {
+      const double dx = centre[3 * i] - centre[3 * j], dy = centre[3 * i + 1] - centre[3 * j + 1],
+                   dz = centre[3 * i + 2] - centre[3 * j + 2];
+      const double span = rc + skin + radius[i] + radius[j];
+      if (dx * dx + dy * dy + dz * dz > span * span || start[j + 1] == start[j]) continue;
+      int law = static_cast<int>(std::find(radii.begin(), radii.end(), radius[j]) - radii.begin());
+      if (law == static_cast<int>(radii.size())) {
+        radii.push_back(radius[j]);
+        far.push_back({(rc + skin) * (rc + skin), (rc + radius[j] + skin) * (rc + radius[j] + skin)});
+      }
+      nbr.push_back({start[j], start[j + 1], centre[3 * j], centre[3 * j + 1], centre[3 * j + 2], law});
+    }
+    std::stable_sort(nbr.begin(), nbr.end(), [](const ListNeighbour &u, const ListNeighbour &v) { return u.law < v.law; });
+#if TRIBODEM_VECTOR_PATHS
+    if (vector) {
+      list_patch_rows_avx2(x.data(), y.data(), z.data(), start[i], start[i + 1], nbr.data(),
+                           static_cast<int>(nbr.size()), far.data(), npatch, list);
+      continue;
+    }
+#endif
+    list_patch_rows(x.data(), y.data(), z.data(), start[i], start[i + 1], nbr.data(), static_cast<int>(nbr.size()),
+                    far.data(), npatch, list);
+  }
+  int n = 0;
+  for (const PatchRow &row : list.rows)
+    for (int c = row.c0; c < row.c1; c++)
+      for (int l = 0; l < CHUNK; l++) {
+        const int b = list.chunks[c].b[l];
+        if (b == npatch) continue;
+        if (n == max_pairs) return -1;
+        pairs[2 * n] = row.a;
+        pairs[2 * n + 1] = b;
+        n++;
+      }
+  return n;
+}
 
 // the condenser law (tribo_condenser.h)
 double tribodem_condenser_area(double ri, double rj, double overlap)

@@ -318,3 +318,47 @@ def test_python_law_enum_matches_the_cpp_table():
     used, _, message = parse_coulomb(["cutoff", "coulomb"])
     assert used == -1
     assert message == "cutoff must be hard, shifted or screened LAMBDA, got coulomb"
+
+
+# ---------------------------------------------------------------- the patch-pair list's builders
+
+def patch_list(px, py, pz, start, centre, radius, rc, skin, vector):
+    lib = physics()
+    int_p = ctypes.POINTER(ctypes.c_int)
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (px, py, pz, centre, radius)]
+    start = np.ascontiguousarray(start, dtype=np.intc)
+    room = len(px) ** 2
+    pairs = np.zeros(2 * room, dtype=np.intc)
+    n = lib.tribodem_patch_list(dptr(arrays[0]), dptr(arrays[1]), dptr(arrays[2]), start.ctypes.data_as(int_p),
+                                len(radius), dptr(arrays[3]), dptr(arrays[4]), rc, skin, vector,
+                                pairs.ctypes.data_as(int_p), room)
+    if n == -2:
+        pytest.skip("the AVX2 builder needs AVX2 and FMA")
+    assert 0 <= n <= room
+    return [tuple(p) for p in pairs[:2 * n].reshape(-1, 2)]
+
+
+@pytest.mark.parametrize("vector", [0, 1])
+def test_the_patch_list_holds_every_close_pair_once(vector):
+    """docs/pair_coul_patch.md, "Patch-pair list": the builders list every pair of patches of two
+    grains (each grain against the later ones) closer than r_cut + skin, once, and no other; grains
+    of two radii (two laws), 1 to 13 patches (chunks and vectors part-filled), random orientations.
+    The portable and the AVX2 builder give the same pairs (the AVX2 one takes the laws one after the
+    other, so with two laws its rows come in another order)."""
+    rng = np.random.default_rng(7)
+    n = 40
+    centre = rng.uniform(0.0, 5.0, (n, 3))
+    radius = np.where(np.arange(n) % 3 == 0, 0.8, 0.5)
+    counts = rng.integers(1, 14, n)
+    start = np.concatenate([[0], np.cumsum(counts)])
+    grain = np.repeat(np.arange(n), counts)
+    u = rng.normal(size=(start[-1], 3))
+    p = centre[grain] + radius[grain, None] * u / np.linalg.norm(u, axis=1)[:, None]
+    rc, skin = 1.0, 0.15
+    got = patch_list(p[:, 0], p[:, 1], p[:, 2], start, centre.ravel(), radius, rc, skin, vector)
+    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
+    want = {(a, b) for a, b in zip(*np.nonzero(d <= rc + skin)) if grain[a] < grain[b]}
+    assert len(got) == len(set(got)) and set(got) == want
+    assert len(want) > 200 and min(d[a, b] for a, b in want) < 0.5 * rc    # (a real test: close pairs, many)
+    portable = patch_list(p[:, 0], p[:, 1], p[:, 2], start, centre.ravel(), radius, rc, skin, 0)
+    assert sorted(got) == sorted(portable)

@@ -171,7 +171,12 @@ def test_pair_soften_radius_and_zero(lmp):
                                        ("every 2147483648", r"every must be an integer in \[1, 1000000\]"),
                                        ("rcut 2 rcut/diameter 1", "rcut and rcut/diameter both set the cut-off"),
                                        ("soften 0.1 soften/radius 0.5", "soften and soften/radius both set"),
-                                       ("softer 1", "unknown keyword softer")])
+                                       ("softer 1", "unknown keyword softer"),
+                                       ("patchlist maybe", "patchlist must be yes or no, got maybe"),
+                                       ("patchlist/skin -1", r"patchlist/skin \(distance units\) must be a finite "
+                                                             r"number in \[0, 1e\+100\], got '-1'"),
+                                       ("patchlist/skin", r"patchlist/skin \(distance units\) must be a finite "
+                                                          r"number in \[0, 1e\+100\], got ''")])
 def test_pair_soften_errors(lmp, args, word):
     lmp.commands_string("units lj\natom_style sphere\nregion box block -2 2 -2 2 -2 2\ncreate_box 1 box")
     with pytest.raises(Exception, match=word):
