@@ -62,7 +62,7 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
-    mixed(false), use_mixed(false), list_wanted(true), skin_wanted(-1.0), use_list(false), list_skin(0.0), list_ncalls(-1), nlist_builds(0)
+    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), list_skin(0.0), list_ncalls(-1), nlist_builds(0)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -115,7 +115,7 @@ void PairCoulPatch::settings(int narg, char **arg)
   coulomb = CoulombSettings();
   every = 1;
   mixed = false;
-  list_wanted = true;
+  list_wanted = LIST_AUTO;
   skin_wanted = -1.0;
   int iarg = 1;
   while (iarg < narg) {
@@ -139,7 +139,7 @@ void PairCoulPatch::settings(int narg, char **arg)
       const std::string value = iarg + 1 < narg ? arg[iarg + 1] : "nothing";
       if (value != "yes" && value != "no")
         error->all(FLERR, "Pair coul/patch: patchlist must be yes or no, got {}", value);
-      list_wanted = value == "yes";
+      list_wanted = value == "yes" ? LIST_YES : LIST_NO;
       iarg += 2;
     } else if (strcmp(arg[iarg], "patchlist/skin") == 0) {
       skin_wanted = number_arg(error, "Pair coul/patch", "patchlist/skin (distance units)",
@@ -205,9 +205,10 @@ void PairCoulPatch::init_style()
   if (mixed && !use_mixed && comm->me == 0)
     error->warning(FLERR, "Pair coul/patch: precision mixed needs AVX2 or AVX-512 and the hard or shifted "
                    "cut-off; using the double kernel");
-  // the patch-pair list (docs/pair_coul_patch.md, "Patch-pair list") serves the double kernels; its
+  // the patch-pair list (docs/pair_coul_patch.md, "Patch-pair list") serves the double kernels, by
+  // default only every step (with every K > 1 it would be rebuilt at nearly every refresh); its
   // skin is LAMMPS' neighbour skin unless patchlist/skin sets it
-  use_list = list_wanted && !use_mixed;
+  use_list = !use_mixed && (list_wanted == LIST_YES || (list_wanted == LIST_AUTO && every == 1));
   list_skin = skin_wanted >= 0.0 ? skin_wanted : neighbor->skin;
   // which code computes the patch forces, in the log once (and again if it changes); the list's
   // vector code is AVX2 (also on AVX-512 CPUs)

@@ -88,7 +88,8 @@ class PairCoulPatch : public Pair {
   // the patch-pair list (tribo_patch_list.h): the pairs closer than r_cut + list_skin among the
   // charged patches numbered list_start (cp.start), at the positions list_x, list_y, list_z, built
   // after LAMMPS' neighbour build number list_ncalls
-  bool list_wanted;      // keyword patchlist
+  enum ListChoice { LIST_AUTO, LIST_YES, LIST_NO };
+  ListChoice list_wanted;    // keyword patchlist (not given: LIST_AUTO, the list with every 1)
   double skin_wanted;    // keyword patchlist/skin (< 0: the neighbour skin)
   bool use_list;         // the list computes this run's forces (init_style())
   double list_skin;

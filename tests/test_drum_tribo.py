@@ -81,7 +81,7 @@ def test_multirate_option_reaches_the_deck_with_its_error_output():
     assert "coul/patch tribo cutoff hard rcut/diameter 1 soften/radius 0.5 every ${coulomb_every}\n" in text
     assert "variable        coulomb_every  equal 10 " in text
     assert "compute         coul_multirate all pair coul/patch" in text
-    assert "c_coul_multirate[*] file coulomb_multirate.dat" in text
+    assert "c_coul_multirate[1*5] file coulomb_multirate.dat" in text    # (not [6], the list builds)
     # the compute exists before thermo_style names it (LAMMPS checks at thermo_style)
     assert text.index("compute         coul_multirate") < text.index("thermo_style")
 

@@ -119,13 +119,14 @@ MIXED_FALLBACK = ("Pair coul/patch: precision mixed needs AVX2 or AVX-512 and th
     ("", "cutoff screened 0.4", "generic"), ("", "precision mixed", "widest"), ("avx2", "precision mixed", "avx2"),
     ("generic", "precision mixed", "generic"), ("", "cutoff screened 0.4 precision mixed", "generic"),
     ("", "patchlist no", "widest"), ("avx2", "patchlist no", "avx2"), ("generic", "patchlist no", "generic"),
-    ("", "cutoff screened 0.4 patchlist no", "generic"), ("", "precision mixed patchlist no", "widest")])
+    ("", "cutoff screened 0.4 patchlist no", "generic"), ("", "precision mixed patchlist no", "widest"),
+    ("", "every 5", "widest"), ("", "every 5 patchlist yes", "widest"), ("generic", "every 5", "generic")])
 def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, monkeypatch, allowed, cutoff,
                                                                     expected):
     """docs/pair_coul_patch.md, "Kernels": the widest vector code the CPU has, at most TRIBODEM_KERNEL,
     named once in the log; the screened law has only the generic code. The double forces come from
     the patch-pair list ("Patch-pair list"; its vector code is AVX2 also on AVX-512 CPUs), or with
-    `patchlist no` from the direct kernels. `precision mixed` runs the mixed-precision code of that
+    `patchlist no`, and by default with `every K > 1`, from the direct kernels. `precision mixed` runs the mixed-precision code of that
     width, and where it is the generic code, the double kernel with a warning ("Precision")."""
     from driver.lammps_env import new_lammps
 
@@ -138,7 +139,7 @@ def test_the_log_names_the_kernel_the_cpu_and_tribodem_kernel_allow(tmp_path, mo
     fallback = mixed and expected == "generic"
     if mixed and not fallback:
         expected += " mixed-precision"
-    elif "patchlist no" not in cutoff:
+    elif "patchlist no" not in cutoff and ("every" not in cutoff or "patchlist yes" in cutoff):
         expected = ("generic" if expected == "generic" else "avx2") + " patch-pair list"
     log = tmp_path / "log.lammps"
     lmp = new_lammps(("-screen", "none", "-log", str(log)))
@@ -396,24 +397,33 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch
     assert np.all(np.abs(quats[:, 0]) < 0.9999)
 
 
-def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_forces():
-    """docs/pair_coul_patch.md, "Patch-pair list": grains that spin in place (no translation: LAMMPS
-    never rebuilds its neighbour list) carry their patches into and out of range; the list is
-    rebuilt when two patches of different grains may together have moved the skin (c_cp[6]
-    counts the builds), and its forces and
-    torques are those of the direct kernel step by step. With a skin larger than any patch
-    motion it is built once."""
+def spinning_gas(pair_style: str, thermo: str):
+    """A gas of 64 spinning grains held in place (no time integration: fix tribo/patch keeps turning
+    the patches with the grains' spins, so every run sees the same configurations), every patch
+    charged, pair coul/patch given as `pair_style` (the part after hybrid/overlay granular), `compute
+    cp` of it in thermo; after `run 0`."""
     from driver.lammps_env import new_lammps
     from tribo_common import gas_deck
 
+    lmp = new_lammps()
+    deck = gas_deck(n_side=4, spacing=1.3, pair="coul", spin=20.0,
+                    fix_args="npatch 8 p 0.5 seed 2 dq 0.02 presaturate yes")
+    lmp.commands_string(deck.replace("coul/patch tp\n", f"{pair_style}\n"))
+    lmp.commands_string(f"unfix nve\ncompute cp all pair coul/patch\nthermo_style custom step {thermo}")
+    lmp.command("run 0")
+    return lmp
+
+
+def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_forces():
+    """docs/pair_coul_patch.md, "Patch-pair list": grains that spin in place (no translation: LAMMPS
+    never rebuilds its neighbour list) carry their patches into and out of range; the list is
+    rebuilt when two patches of different grains may together have moved the skin (c_cp[6] counts
+    the builds), and its forces and torques are those of the direct kernel step by step. With a
+    skin larger than any patch motion it is built once."""
+
     def run(options):
-        lmp = new_lammps()
-        deck = gas_deck(n_side=4, spacing=1.3, pair="coul", spin=20.0,
-                        fix_args="npatch 8 p 0.5 seed 2 dq 0.02 presaturate yes")
-        lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp {options}\n"))
-        lmp.commands_string("unfix nve\ncompute cp all pair coul/patch\nthermo_style custom step c_cp[6]")
+        lmp = spinning_gas(f"coul/patch tp {options}", "c_cp[6]")
         forces = []
-        lmp.command("run 0")
         for _ in range(40):
             lmp.command("run 1 pre no post no")
             forces.append(np.hstack([lmp.numpy.extract_atom("f")[:64], lmp.numpy.extract_atom("torque")[:64]]))
@@ -467,17 +477,10 @@ def test_multirate_holds_forces_and_measures_their_change():
     and largest grain, force and torque) equal the ones computed from an every-step run.
     Translation is frozen (no nve) while the fix keeps turning the patches with the grains'
     spins, so both runs see the same configurations and the patch forces are the only forces."""
-    from driver.lammps_env import new_lammps
-    from tribo_common import gas_deck
 
     def run(every):
-        lmp = new_lammps()
-        deck = gas_deck(n_side=4, spacing=1.3, pair="coul", spin=20.0,
-                        fix_args="npatch 8 p 0.5 seed 2 dq 0.02 presaturate yes")
-        lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp every {every}\n"))
-        lmp.commands_string("unfix nve\ncompute cp all pair coul/patch\nthermo_style custom step c_cp[1]")
+        lmp = spinning_gas(f"coul/patch tp every {every}", "c_cp[1]")
         forces, torques = [], []
-        lmp.command("run 0")
         for _ in range(10):
             lmp.command("run 1 pre no post no")    # no re-init: the multi-rate clock runs on
             forces.append(lmp.numpy.extract_atom("f")[:64].copy())
