@@ -62,7 +62,7 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
-    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), list_skin(0.0), list_ncalls(-1), nlist_builds(0)
+    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -538,9 +538,10 @@ double PairCoulPatch::patch_forces(int newton_pair)
    the patch-pair list (tribo_patch_list.h, docs/pair_coul_patch.md,
    "Patch-pair list"): rebuilt on this rank when LAMMPS has rebuilt its
    neighbour list (the ghosts and the atoms' order may have changed), when
-   a grain's count of charged patches changed (the patches' numbering), or
-   when the patches of two grains may together have moved more than the
-   skin since the build (the two largest displacements)
+   a grain's count of charged patches changed (the patches' numbering) or
+   a radius (the pair laws), or when the patches of two grains may together
+   have moved more than the skin since the build (the two largest
+   displacements)
 ------------------------------------------------------------------------- */
 
 // this step's charged patches as slots (position, charge, force 0), and the idle patch after them
@@ -557,8 +558,17 @@ void PairCoulPatch::gather_slots()
 
 bool PairCoulPatch::patch_list_stale() const
 {
-  if (list_ncalls != neighbor->ncalls || slot_start != list_start) return true;
+  // LAMMPS built its neighbour list since (a run's setup resets ncalls to 0 after its build, so
+  // its timestep too; and a build this step, e.g. rerun's frames, if the list is older)
+  if (list_ncalls != neighbor->ncalls || list_lastcall != neighbor->lastcall ||
+      (neighbor->ago == 0 && list_step != update->ntimestep))
+    return true;
+  if (slot_start != list_start) return true;
+  // the pair laws follow the radii (fix adapt may change them)
+  const double *radius = atom->radius;
   const int nall = static_cast<int>(slot_start.size()) - 1;
+  for (int i = 0; i < nall; i++)
+    if (radius[i] != list_radius[i]) return true;
   return largest_shift_pair(slots.data(), list_x.data(), list_y.data(), list_z.data(), slot_start.data(), nall) >
          list_skin;
 }
@@ -628,7 +638,10 @@ void PairCoulPatch::build_patch_list()
                     list_reach.data(), npatch, plist);
   }
   list_start = slot_start;
+  list_radius.assign(atom->radius, atom->radius + nall);
   list_ncalls = neighbor->ncalls;
+  list_lastcall = neighbor->lastcall;
+  list_step = update->ntimestep;
   nlist_builds++;
   // (compute pair sums pvector over the ranks: each adds its share of the mean)
   pvector[1 + NSTALE] = static_cast<double>(nlist_builds) / comm->nprocs;
@@ -891,5 +904,6 @@ double PairCoulPatch::memory_usage()
   bytes += static_cast<double>(list_x.capacity() + list_y.capacity() + list_z.capacity() + elane.capacity()) *
       sizeof(double);
   bytes += static_cast<double>(slot_start.capacity() + list_start.capacity() + patch_grain.capacity()) * sizeof(int);
+  bytes += static_cast<double>(list_radius.capacity()) * sizeof(double);
   return bytes;
 }

@@ -86,14 +86,16 @@ class PairCoulPatch : public Pair {
   void gather_offsets();
 
   // the patch-pair list (tribo_patch_list.h): the pairs closer than r_cut + list_skin among the
-  // charged patches numbered list_start (cp.start), at the positions list_x, list_y, list_z, built
-  // after LAMMPS' neighbour build number list_ncalls
+  // charged patches numbered list_start (cp.start), at the positions list_x, list_y, list_z, of
+  // grains of radii list_radius, built at step list_step after LAMMPS' neighbour build number
+  // list_ncalls at step list_lastcall
   enum ListChoice { LIST_AUTO, LIST_YES, LIST_NO };
   ListChoice list_wanted;    // keyword patchlist (not given: LIST_AUTO, the list with every 1)
   double skin_wanted;    // keyword patchlist/skin (< 0: the neighbour skin)
   bool use_list;         // the list computes this run's forces (init_style())
   double list_skin;
-  bigint list_ncalls;
+  bigint list_ncalls, list_lastcall, list_step;
+  std::vector<double> list_radius;
   bigint nlist_builds;
   TriboDEM::PatchList plist;
   std::vector<TriboDEM::PairLaw> list_laws;     // the pair laws of the rows

@@ -350,7 +350,8 @@ def brute_force(res, style, rc_factor, lam=0.3, L=6.0, soften=0.0):
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 precision mixed", "on", "avx2", 16),
     ("hard", "rcut/diameter 1.0", "on", "auto", 72),
     ("hard", "rcut/diameter 1.0", "on", "avx2", 72),
-    # the direct kernels (no patch-pair list), and the list with a small skin (rebuilt often)
+    # the direct kernels (no patch-pair list), and the list with a small skin (its rebuilds: the
+    # tests of spinning and charging grains below)
     ("hard", "rcut/diameter 1.0 patchlist no", "on", "auto", 16),
     ("hard", "rcut/diameter 1.0 patchlist no", "on", "generic", 16),
     ("shifted", "cutoff shifted rcut/diameter 1.0 soften/radius 0.5 patchlist no", "on", "avx2", 16),
@@ -397,19 +398,21 @@ def test_many_grains_brute_force_1_and_2_ranks(mpi_python, tmp_path, monkeypatch
     assert np.all(np.abs(quats[:, 0]) < 0.9999)
 
 
-def spinning_gas(pair_style: str, thermo: str):
+def spinning_gas(pair_style: str, thermo: str, extra: str = ""):
     """A gas of 64 spinning grains held in place (no time integration: fix tribo/patch keeps turning
     the patches with the grains' spins, so every run sees the same configurations), every patch
     charged, pair coul/patch given as `pair_style` (the part after hybrid/overlay granular), `compute
-    cp` of it in thermo; after `run 0`."""
+    cp` of it in thermo, then the commands `extra`; after `run 0`."""
     from driver.lammps_env import new_lammps
     from tribo_common import gas_deck
 
     lmp = new_lammps()
     deck = gas_deck(n_side=4, spacing=1.3, pair="coul", spin=20.0,
                     fix_args="npatch 8 p 0.5 seed 2 dq 0.02 presaturate yes")
-    lmp.commands_string(deck.replace("coul/patch tp\n", f"{pair_style}\n"))
-    lmp.commands_string(f"unfix nve\ncompute cp all pair coul/patch\nthermo_style custom step {thermo}")
+    # (radii that may change: fix adapt)
+    deck = deck.replace("atom_style sphere\n", "atom_style sphere 1\n").replace("coul/patch tp\n", f"{pair_style}\n")
+    lmp.commands_string(deck)
+    lmp.commands_string(f"unfix nve\ncompute cp all pair coul/patch\nthermo_style custom step {thermo}\n{extra}")
     lmp.command("run 0")
     return lmp
 
@@ -421,12 +424,14 @@ def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_for
     the builds), and its forces and torques are those of the direct kernel step by step. With a
     skin larger than any patch motion it is built once."""
 
-    def run(options):
-        lmp = spinning_gas(f"coul/patch tp {options}", "c_cp[6]")
+    def run(options, extra=""):
+        lmp = spinning_gas(f"coul/patch tp {options}", "c_cp[6]",
+                           "compute pea all pe/atom pair\nvariable e atom c_pea\n" + extra)
         forces = []
         for _ in range(40):
             lmp.command("run 1 pre no post no")
-            forces.append(np.hstack([lmp.numpy.extract_atom("f")[:64], lmp.numpy.extract_atom("torque")[:64]]))
+            forces.append(np.hstack([lmp.numpy.extract_atom("f")[:64], lmp.numpy.extract_atom("torque")[:64],
+                                     lmp.numpy.extract_variable("e", "all", 1)[:64, None]]))
         builds = lmp.extract_compute("cp", 0, 1)[5]
         lmp.close()
         return np.array(forces), builds
@@ -434,14 +439,25 @@ def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_for
     direct, _ = run("patchlist no")
     small, small_builds = run("patchlist/skin 0.05")
     large, large_builds = run("patchlist/skin 2.0")
-    scale = np.abs(direct).max()
-    assert scale > 0
+    scale = np.abs(direct[:, :, :6]).max(), np.abs(direct[:, :, 6]).max()
+    assert min(scale) > 0
     # the patches really moved relative to each other: the forces changed over the 40 steps
-    assert np.abs(direct[-1] - direct[0]).max() > 0.1 * scale
-    for got in (small, large):
-        assert np.allclose(got, direct, rtol=0, atol=1e-12 * scale)
+    assert np.abs(direct[-1] - direct[0])[:, :6].max() > 0.1 * scale[0]
+    for got in (small, large):    # forces, torques and per-atom energies
+        assert np.allclose(got[:, :, :6], direct[:, :, :6], rtol=0, atol=1e-12 * scale[0])
+        assert np.allclose(got[:, :, 6], direct[:, :, 6], rtol=0, atol=1e-12 * scale[1])
     assert small_builds > 3
     assert large_builds == 1
+    # held forces of the multi-rate update (the list only if asked for)
+    held_list, _ = run("every 3 patchlist yes patchlist/skin 0.05")
+    held_direct, _ = run("every 3")
+    assert np.allclose(held_list, held_direct, rtol=0, atol=1e-12 * max(scale))
+    # growing grains (fix adapt): the pair laws follow the radii (a rebuild each step, whatever the skin)
+    adapt = "variable d equal 1.0+0.002*step\nfix grow all adapt 1 atom diameter v_d reset no"
+    grown_list, grown_builds = run("patchlist/skin 2.0", adapt)
+    grown_direct, _ = run("patchlist no", adapt)
+    assert np.allclose(grown_list[:, :, :6], grown_direct[:, :, :6], rtol=0, atol=1e-12 * scale[0])
+    assert grown_builds > 30
 
 
 def test_the_patch_list_follows_charging_grains():

@@ -360,5 +360,6 @@ def test_the_patch_list_holds_every_close_pair_once(vector):
     want = {(a, b) for a, b in zip(*np.nonzero(d <= rc + skin)) if grain[a] < grain[b]}
     assert len(got) == len(set(got)) and set(got) == want
     assert len(want) > 200 and min(d[a, b] for a, b in want) < 0.5 * rc    # (a real test: close pairs, many)
-    portable = patch_list(p[:, 0], p[:, 1], p[:, 2], start, centre.ravel(), radius, rc, skin, 0)
-    assert sorted(got) == sorted(portable)
+    if vector:
+        portable = patch_list(p[:, 0], p[:, 1], p[:, 2], start, centre.ravel(), radius, rc, skin, 0)
+        assert sorted(got) == sorted(portable)
