@@ -108,21 +108,26 @@ inline void add_patch_sums(const Acc *acc, ForceBlock &f)
   }
 }
 
-// a grain's force (0-2) and torque about its centre c (3-5) from the forces f on the patches of one
-// of its blocks p, added to fti, patch by patch in order (unused lanes: no force, and their far
-// lever arm is not used)
+// a grain's force (0-2) and torque about its centre c (3-5) from the force (fx, fy, fz) on one of
+// its patches, at (px, py, pz), added to fti
+inline void add_patch_to_grain(double px, double py, double pz, double fx, double fy, double fz, const double *c,
+                               double *fti)
+{
+  const double lx = px - c[0], ly = py - c[1], lz = pz - c[2];
+  fti[0] += fx;
+  fti[1] += fy;
+  fti[2] += fz;
+  fti[3] += ly * fz - lz * fy;
+  fti[4] += lz * fx - lx * fz;
+  fti[5] += lx * fy - ly * fx;
+}
+
+// the same for the forces f on the patches of one of its blocks p, patch by patch in order (unused
+// lanes: no force, and their far lever arm is not used)
 inline void add_block_to_grain(const PatchBlock &p, const ForceBlock &f, const double *c, double *fti)
 {
-  for (int l = 0; l < LANES; l++) {
-    if (p.q[l] == 0.0) continue;
-    const double lx = p.x[l] - c[0], ly = p.y[l] - c[1], lz = p.z[l] - c[2];
-    fti[0] += f.x[l];
-    fti[1] += f.y[l];
-    fti[2] += f.z[l];
-    fti[3] += ly * f.z[l] - lz * f.y[l];
-    fti[4] += lz * f.x[l] - lx * f.z[l];
-    fti[5] += lx * f.y[l] - ly * f.x[l];
-  }
+  for (int l = 0; l < LANES; l++)
+    if (p.q[l] != 0.0) add_patch_to_grain(p.x[l], p.y[l], p.z[l], f.x[l], f.y[l], f.z[l], c, fti);
 }
 
 // scratch of grain_patch_forces, sized for grains with up to maxblocks blocks and nreach neighbours

@@ -1,6 +1,7 @@
 /* ----------------------------------------------------------------------
-   Builders of the patch-pair list (tribo_patch_list.h; no LAMMPS
-   dependency): the rows of one grain, in portable code and in AVX2.
+   The patch-pair list (tribo_patch_list.h; no LAMMPS dependency): its
+   rows, the builders of one grain's rows (portable and AVX2), and the
+   displacement measure of its staleness test.
 ------------------------------------------------------------------------- */
 
 #include "tribo_patch_list.h"

@@ -57,7 +57,7 @@ struct PatchList {
   std::vector<PatchRow> rows;
   std::vector<PatchChunk> chunks;
   std::vector<int> partners;    // the builders' scratch: partners of the patches of one grain
-  std::vector<int> counts;
+  std::vector<int> counts;      // (the AVX2 builder: the partners found so far per patch of i)
   void clear()
   {
     rows.clear();
@@ -104,17 +104,7 @@ double largest_shift_pair(const PatchSlot *S, const double *x0, const double *y0
 // S[m0..m1-1], added to fti in patch order
 inline void add_slots_to_grain(const PatchSlot *S, int m0, int m1, const double *c, double *fti)
 {
-  for (int m = m0; m < m1; m++) {
-    const PatchPoint &p = S[m].p;
-    const PatchForce &f = S[m].f;
-    const double lx = p.x - c[0], ly = p.y - c[1], lz = p.z - c[2];
-    fti[0] += f.x;
-    fti[1] += f.y;
-    fti[2] += f.z;
-    fti[3] += ly * f.z - lz * f.y;
-    fti[4] += lz * f.x - lx * f.z;
-    fti[5] += lx * f.y - ly * f.x;
-  }
+  for (int m = m0; m < m1; m++) add_patch_to_grain(S[m].p.x, S[m].p.y, S[m].p.z, S[m].f.x, S[m].f.y, S[m].f.z, c, fti);
 }
 
 // The forces of the listed pairs (patches and their forces: S; laws), added to S[].f (+F on a, -F
