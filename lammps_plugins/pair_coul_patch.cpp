@@ -601,9 +601,7 @@ int PairCoulPatch::list_neighbours_of(int i)
     if (t.law != memo) law = law_index(*t.law), memo = t.law;
     list_nbr[r] = ListNeighbour{t.b0, t.b1, t.cx, t.cy, t.cz, law};
   }
-  const auto by_law = [](const ListNeighbour &u, const ListNeighbour &v) { return u.law < v.law; };
-  if (!std::is_sorted(list_nbr.begin(), list_nbr.end(), by_law))
-    std::stable_sort(list_nbr.begin(), list_nbr.end(), by_law);
+  order_by_law(list_nbr.data(), nreach);
   return nreach;
 }
 

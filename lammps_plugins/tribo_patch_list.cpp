@@ -6,6 +6,7 @@
 
 #include "tribo_patch_list.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -20,6 +21,12 @@ void PatchList::add_row(int a, int law, int *p, int n, int idle)
   chunks.resize(c0 + nchunks);
   std::memcpy(chunks[c0].b, p, sizeof(int) * CHUNK * nchunks);
   rows.push_back({a, law, static_cast<int>(c0), static_cast<int>(c0) + nchunks});
+}
+
+void order_by_law(ListNeighbour *nbr, int n)
+{
+  const auto by_law = [](const ListNeighbour &u, const ListNeighbour &v) { return u.law < v.law; };
+  if (!std::is_sorted(nbr, nbr + n, by_law)) std::stable_sort(nbr, nbr + n, by_law);
 }
 
 // room for every patch of every neighbour, and the idle entries of a last chunk

@@ -81,6 +81,10 @@ struct ListNeighbour {
   int law;
 };
 
+// the neighbours nbr[0..n-1] by law index, ascending, the order of their list kept within a law (a
+// row per law; a mono-disperse bed: already in order, nothing moved)
+void order_by_law(ListNeighbour *nbr, int n);
+
 // Appends to the list the patch pairs of grain i (patches a0 .. a1-1 at px, py, pz) with its
 // neighbours nbr[0..n-1] closer than r_cut + skin: a row per patch of i and law, the partners in
 // the order of the neighbours, then of their patches. The neighbours come with their law indices

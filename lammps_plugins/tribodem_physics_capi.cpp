@@ -63,7 +63,7 @@ int tribodem_patch_list(const double *px, const double *py, const double *pz, co
       }
       nbr.push_back({start[j], start[j + 1], centre[3 * j], centre[3 * j + 1], centre[3 * j + 2], law});
     }
-    std::stable_sort(nbr.begin(), nbr.end(), [](const ListNeighbour &u, const ListNeighbour &v) { return u.law < v.law; });
+    order_by_law(nbr.data(), static_cast<int>(nbr.size()));
 #if TRIBODEM_VECTOR_PATHS
     if (vector) {
       list_patch_rows_avx2(x.data(), y.data(), z.data(), start[i], start[i + 1], nbr.data(),
