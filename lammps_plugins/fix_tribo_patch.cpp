@@ -85,7 +85,7 @@ constexpr int MEMORY_AHEAD = 4;      // grains ahead (contact memory rows)
 
 FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), contact_memory(0), pkey(nullptr),
-    npat(nullptr), genkey(nullptr), gen(nullptr), donor(nullptr), out(nullptr), positions_step(-1),
+    npat(nullptr), genkey(nullptr), gen(nullptr), donor(nullptr), out(nullptr),
     counts_stale(1), comm_counts(1), candidates_built(-1), candidates_every_grain(0), round(1),
     comm_mode(COMM_STATE), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0),
     charge_at_creation(0.0)
@@ -384,22 +384,28 @@ void FixTriboPatch::pre_force(int)
   forward_state(counts_stale);
   if (counts_stale) update_open_sides();
   counts_stale = 0;
-  // the pair's patch positions of this step are built on demand (ensure_patch_positions):
-  // with a multi-rate pair (every K) only on the steps it computes forces
-  positions_step = -1;
+  // the pair's patch positions of this step are built on demand (patch_points): with a
+  // multi-rate pair (every K) only on the steps it computes forces
+  charged_cache.step = all_cache.step = -1;
 }
 
-ChargedPatches FixTriboPatch::charged_patches()
+PatchPoints FixTriboPatch::charged_patches()
 {
-  ensure_patch_positions();
-  return {cp_start.data(), cp_x.data(), cp_y.data(), cp_z.data(), cp_q.data()};
+  return patch_points(charged_cache, true);
 }
 
-void FixTriboPatch::ensure_patch_positions()
+PatchPoints FixTriboPatch::all_patches()
 {
-  if (positions_step == update->ntimestep) return;
-  build_patch_cache();
-  positions_step = update->ntimestep;
+  return patch_points(all_cache, false);
+}
+
+PatchPoints FixTriboPatch::patch_points(PatchCache &cache, bool charged_only)
+{
+  if (cache.step != update->ntimestep) {
+    build_patch_cache(cache, charged_only);
+    cache.step = update->ntimestep;
+  }
+  return {cache.start.data(), cache.x.data(), cache.y.data(), cache.z.data(), cache.q.data()};
 }
 
 void FixTriboPatch::update_open_sides()
@@ -427,33 +433,33 @@ void FixTriboPatch::forward_state(int with_counts)
 
 /* ---------------------------------------------------------------------- */
 
-void FixTriboPatch::build_patch_cache()
+void FixTriboPatch::build_patch_cache(PatchCache &cache, bool charged_only)
 {
   const int nall = atom->nlocal + atom->nghost;
   double **x = atom->x;
   const double *radius = atom->radius;
-  cp_start.resize(nall + 1);
-  cp_x.resize(static_cast<size_t>(nall) * maxpatch);
-  cp_y.resize(cp_x.size());
-  cp_z.resize(cp_x.size());
-  cp_q.resize(cp_x.size());
+  cache.start.resize(nall + 1);
+  cache.x.resize(static_cast<size_t>(nall) * maxpatch);
+  cache.y.resize(cache.x.size());
+  cache.z.resize(cache.x.size());
+  cache.q.resize(cache.x.size());
   int m = 0;
   for (int i = 0; i < nall; i++) {
-    cp_start[i] = m;
+    cache.start[i] = m;
     const int n = npat[i];
     const int *ci = count[i];
     for (int k = 0; k < n; k++) {
-      if (ci[k] == 0) continue;
+      if (charged_only && ci[k] == 0) continue;
       double v[3];
       quat_rotate(quat[i], &gen[i][3 * k], v);
-      cp_x[m] = x[i][0] + radius[i] * v[0];
-      cp_y[m] = x[i][1] + radius[i] * v[1];
-      cp_z[m] = x[i][2] + radius[i] * v[2];
-      cp_q[m] = ci[k] * settings.dq;
+      cache.x[m] = x[i][0] + radius[i] * v[0];
+      cache.y[m] = x[i][1] + radius[i] * v[1];
+      cache.z[m] = x[i][2] + radius[i] * v[2];
+      cache.q[m] = ci[k] * settings.dq;
       m++;
     }
   }
-  cp_start[nall] = m;
+  cache.start[nall] = m;
 }
 
 /* ----------------------------------------------------------------------
@@ -1062,6 +1068,7 @@ double FixTriboPatch::memory_usage()
   bytes += nmax * (sizeof(int) + 2 * sizeof(tagint));                 // npat, pkey, genkey
   bytes += contact_memory.bytes();                                            // contact memory
   bytes += nmax * ncol * sizeof(double);                              // output
-  bytes += cp_x.capacity() * 4 * sizeof(double) + cp_start.capacity() * sizeof(int);
+  for (const PatchCache *c : {&charged_cache, &all_cache})
+    bytes += c->x.capacity() * 4 * sizeof(double) + c->start.capacity() * sizeof(int);
   return bytes;
 }

@@ -54,7 +54,8 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   double memory_usage() override;
 
   // ---- PatchSource: what pair coul/patch and fix tribo/wall see (tribo_patch_view.h) ----
-  TriboDEM::ChargedPatches charged_patches() override;
+  TriboDEM::PatchPoints charged_patches() override;
+  TriboDEM::PatchPoints all_patches() override;
   TriboDEM::GrainPatches grain_patches(int i) const override
   {
     return {npat[i], gen[i], donor[i], count[i], quat[i]};
@@ -97,11 +98,14 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   double **out;       // per-atom output array
   int ncol;
 
-  // ---- charged-patch cache for the pair style ----
-  std::vector<int> cp_start;
-  std::vector<double> cp_x, cp_y, cp_z, cp_q;
-  bigint positions_step;      // step of the cp_* arrays (-1: stale)
-  void ensure_patch_positions();
+  // ---- the patch positions for the pair style: the charged patches, and all ----
+  struct PatchCache {
+    std::vector<int> start;
+    std::vector<double> x, y, z, q;
+    bigint step = -1;    // the step they are of (-1: stale)
+  };
+  PatchCache charged_cache, all_cache;
+  TriboDEM::PatchPoints patch_points(PatchCache &cache, bool charged_only);
 
   // ---- what the per-step work may skip ----
   // ghost counts are sent only when some count changed or the ghosts were rebuilt;
@@ -151,7 +155,7 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   void find_touching_patches();
   void settle_grain_contacts(int i, int c0, int c1);
   bigint resolve_and_apply(double keybase);
-  void build_patch_cache();
+  void build_patch_cache(PatchCache &cache, bool charged_only);
   void update_outputs();
   void update_output_row(int i, double *q);
   void forward_state(int with_counts);

@@ -62,7 +62,7 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
-    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0)
+    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), list_all(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -220,7 +220,8 @@ void PairCoulPatch::init_style()
   if (comm->me == 0 && note != kernel_note) utils::logmesg(lmp, note);
   kernel_note = note;
   last_refresh = -1;    // a run starts with fresh patch forces
-  list_ncalls = -1;    // and a new patch-pair list
+  list_ncalls = -1;    // and a new patch-pair list, of the charged patches
+  list_all = false;
   nlist_builds = 0;
   nstale = 0;           // and new means of their change (pvector[1..])
   stale_last = 0.0;
@@ -276,7 +277,7 @@ PairCoulPatch::PairTerms PairCoulPatch::pair_terms(double radi, double radj) con
 void PairCoulPatch::gather_blocks()
 {
   const int nall = atom->nlocal + atom->nghost;
-  const ChargedPatches cp = patches->charged_patches();
+  const PatchPoints cp = patches->charged_patches();
   const int *start = cp.start;
   const double *px = cp.x, *py = cp.y, *pz = cp.z;
   const double *pq = cp.q;
@@ -548,7 +549,7 @@ double PairCoulPatch::patch_forces(int newton_pair)
 void PairCoulPatch::gather_slots()
 {
   const int nall = atom->nlocal + atom->nghost;
-  const ChargedPatches cp = patches->charged_patches();
+  const PatchPoints cp = list_points();
   const int n = cp.start[nall];
   slot_start.assign(cp.start, cp.start + nall + 1);
   slots.resize(n + 1);
@@ -556,14 +557,25 @@ void PairCoulPatch::gather_slots()
   slots[n] = PatchSlot{{FAR_LANE, FAR_LANE, FAR_LANE, 0.0}, {}};
 }
 
+// the patches the list names: the charged ones until they change between LAMMPS' neighbour builds
+// (the grains are charging), then all, charged or not, so that charging does not rebuild it
+PatchPoints PairCoulPatch::list_points() const
+{
+  return list_all ? patches->all_patches() : patches->charged_patches();
+}
+
+// LAMMPS built its neighbour list since the patch-pair list (a run's setup resets ncalls to 0
+// after its build, so its timestep too; and a build this step, e.g. rerun's frames, if the list is
+// older)
+bool PairCoulPatch::neighbours_rebuilt() const
+{
+  return list_ncalls != neighbor->ncalls || list_lastcall != neighbor->lastcall ||
+         (neighbor->ago == 0 && list_step != update->ntimestep);
+}
+
 bool PairCoulPatch::patch_list_stale() const
 {
-  // LAMMPS built its neighbour list since (a run's setup resets ncalls to 0 after its build, so
-  // its timestep too; and a build this step, e.g. rerun's frames, if the list is older)
-  if (list_ncalls != neighbor->ncalls || list_lastcall != neighbor->lastcall ||
-      (neighbor->ago == 0 && list_step != update->ntimestep))
-    return true;
-  if (slot_start != list_start) return true;
+  if (neighbours_rebuilt() || slot_start != list_start) return true;
   // the pair laws follow the radii (fix adapt may change them)
   const double *radius = atom->radius;
   const int nall = static_cast<int>(slot_start.size()) - 1;
@@ -614,7 +626,7 @@ void PairCoulPatch::build_patch_list()
   const int npatch = slot_start[nall];
   // the positions of the build (the staleness test's reference), with 3 far entries for the
   // builder's vector loads
-  const ChargedPatches cp = patches->charged_patches();
+  const PatchPoints cp = list_points();
   list_x.assign(cp.x, cp.x + npatch);
   list_y.assign(cp.y, cp.y + npatch);
   list_z.assign(cp.z, cp.z + npatch);
@@ -648,7 +660,14 @@ void PairCoulPatch::build_patch_list()
 template <int STYLE, bool SOFT>
 double PairCoulPatch::listed_forces(int newton_pair)
 {
-  if (patch_list_stale()) build_patch_list();
+  if (patch_list_stale()) {
+    // the charged patches changed with no neighbour build: from now on the list names all patches
+    if (!list_all && !neighbours_rebuilt() && slot_start != list_start) {
+      list_all = true;
+      gather_slots();
+    }
+    build_patch_list();
+  }
   const int n = static_cast<int>(plist.chunks.size()), nrows = static_cast<int>(plist.rows.size());
   const PatchRow *rows = plist.rows.data();
   const PatchChunk *chunks = plist.chunks.data();
@@ -681,12 +700,14 @@ double PairCoulPatch::listed_energy(int newton_pair)
   for (int i = 0; i < nall; i++)
     for (int m = slot_start[i]; m < slot_start[i + 1]; m++) patch_grain[m] = i;
   double energy = 0.0;
-  for (const PatchRow &row : plist.rows)
+  for (const PatchRow &row : plist.rows) {
+    if (slots[row.a].p.q == 0.0) continue;    // (the kernel skips the row: no energies)
     for (int c = row.c0; c < row.c1; c++)
       for (int l = 0; l < CHUNK; l++) {
         const int b = plist.chunks[c].b[l];
         if (b != idle) energy += pair_energy(patch_grain[row.a], patch_grain[b], elane[CHUNK * c + l], newton_pair);
       }
+  }
   return energy;
 }
 
@@ -845,7 +866,7 @@ double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double,
                "(pair_write is not supported: the patch forces depend on the grains' orientations, not on r)",
                atom->tag[i], atom->tag[j]);
   double fi[3] = {0.0, 0.0, 0.0}, ti[3] = {0.0, 0.0, 0.0}, tj[3] = {0.0, 0.0, 0.0};
-  const ChargedPatches cp = patches->charged_patches();
+  const PatchPoints cp = patches->charged_patches();
   const int *start = cp.start;
   const double *px = cp.x, *py = cp.y, *pz = cp.z;
   const double *pq = cp.q;

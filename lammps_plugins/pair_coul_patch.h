@@ -93,6 +93,7 @@ class PairCoulPatch : public Pair {
   ListChoice list_wanted;    // keyword patchlist (not given: LIST_AUTO, the list with every 1)
   double skin_wanted;    // keyword patchlist/skin (< 0: the neighbour skin)
   bool use_list;         // the list computes this run's forces (init_style())
+  bool list_all;         // the list names all patches, charged or not (list_points())
   double list_skin;
   bigint list_ncalls, list_lastcall, list_step;
   std::vector<double> list_radius;
@@ -109,6 +110,8 @@ class PairCoulPatch : public Pair {
   std::vector<double> elane;                    // the energy of each chunk lane (eflag)
   void gather_slots();
   int law_index(const TriboDEM::PairLaw &law);
+  TriboDEM::PatchPoints list_points() const;
+  bool neighbours_rebuilt() const;
   bool patch_list_stale() const;
   void build_patch_list();
   int list_neighbours_of(int i);

@@ -122,6 +122,7 @@ TRIBODEM_CLONES void listed_patch_forces(PatchSlot *__restrict S, const PatchRow
   for (int w = 0; w < nrows; w++) {
     const PatchRow &row = rows[w];
     const PatchPoint &pa = S[row.a].p;
+    if (pa.q == 0.0) continue;    // an uncharged patch (a list of all patches)
     const PairLaw &law = laws[row.law];
     const double kqa = ke * pa.q;
     double fx = 0.0, fy = 0.0, fz = 0.0;
@@ -163,6 +164,7 @@ TRIBODEM_AVX2 void listed_patch_forces_avx2(PatchSlot *__restrict S, const Patch
   for (int w = 0; w < nrows; w++) {
     const PatchRow &row = rows[w];
     const PatchPoint &pa = S[row.a].p;
+    if (pa.q == 0.0) continue;    // an uncharged patch (a list of all patches)
     const PairLaw &law = laws[row.law];
     const __m256d ax = V::set1(pa.x), ay = V::set1(pa.y), az = V::set1(pa.z), kqa = V::set1(ke * pa.q);
     const __m256d rc2 = V::set1(law.rc2), eps2 = V::set1(law.eps2);

@@ -11,9 +11,9 @@
 
 namespace TriboDEM {
 
-// world positions and charges of the CHARGED patches of every owned and ghost grain this step:
-// the patches of atom i are entries [start[i], start[i+1]) of x, y, z, q
-struct ChargedPatches {
+// world positions and charges of patches of every owned and ghost grain this step (the charged
+// ones, or all): the patches of atom i are entries [start[i], start[i+1]) of x, y, z, q
+struct PatchPoints {
   const int *start;
   const double *x, *y, *z, *q;
 };
@@ -37,7 +37,9 @@ struct ChargingRule {
 class PatchSource {
  public:
   // this step's charged patches (built on the first request of the step, after pre_force)
-  virtual ChargedPatches charged_patches() = 0;
+  virtual PatchPoints charged_patches() = 0;
+  // the same for all patches, charged or not (q = 0), in each grain's patch order
+  virtual PatchPoints all_patches() = 0;
   virtual GrainPatches grain_patches(int i) const = 0;
   virtual ChargingRule charging_rule() const = 0;
   // a grain-wall transfer on patch `patch` of owned grain i (dir +1: the grain donates)

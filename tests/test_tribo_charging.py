@@ -275,7 +275,9 @@ def test_log_replay_in_python(lmp, tmp_path, rule):
 
 def test_poured_grains_get_patches_and_charge(lmp):
     # no grain exists when the styles are defined: coul/patch takes the grain size from fix pour;
-    # atom->q mirrors the grains' net charge (atom_style hybrid sphere charge)
+    # atom->q mirrors the grains' net charge (atom_style hybrid sphere charge). Softened patch
+    # charges keep the pair forces bounded: with point charges one realisation of this chaotic pour
+    # (rounding-level differences grow from step ~2300) lost a grain through the top at step ~5400.
     lmp.commands_string("""
 units lj
 atom_style hybrid sphere charge
@@ -283,7 +285,7 @@ boundary p p fm
 comm_modify vel yes
 region box block 0 8 0 8 0 30
 create_box 1 box
-pair_style hybrid/overlay granular coul/patch tp
+pair_style hybrid/overlay granular coul/patch tp soften/radius 0.5
 pair_coeff * * granular hooke 2000 0.2 tangential linear_history 571 0.2 0.5 damping mass_velocity
 pair_coeff * * coul/patch
 fix floor all wall/gran granular hooke 2000 0.2 tangential linear_history 571 0.2 0.5 damping mass_velocity zplane 0 NULL

@@ -462,7 +462,10 @@ def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_for
 
 def test_the_patch_list_follows_charging_grains():
     """A gas charging by contact (patches become charged during the run, so the numbering of the
-    charged patches changes): the list's forces are those of the direct kernel along the run."""
+    charged patches changes): the list's forces and per-atom energies are those of the direct kernel
+    along the run. Once the charged patches have changed between LAMMPS' neighbour builds, the list
+    names all patches, charged or not, so that charging does not rebuild it (docs/pair_coul_patch.md,
+    "Patch-pair list"): it is rebuilt far less often than the charges change."""
     from driver.lammps_env import new_lammps
     from tribo_common import gas_deck
 
@@ -470,22 +473,29 @@ def test_the_patch_list_follows_charging_grains():
         lmp = new_lammps()
         deck = gas_deck(n_side=4, spacing=1.2, pair="coul", speed=3.0, fix_args="npatch 8 p 0.5 seed 5 dq 0.02")
         lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp {options}\n"))
-        lmp.commands_string("thermo_style custom step f_tp[3]")
-        forces, transfers = [], []
+        lmp.commands_string("compute cp all pair coul/patch\ncompute pea all pe/atom pair\nvariable e atom c_pea\n"
+                            "variable steps_charging equal 0\nthermo_style custom step f_tp[3] c_cp[6]")
+        forces, transfers, charging_steps = [], [], 0
         lmp.command("run 0")
-        for _ in range(12):
-            lmp.command("run 10 pre no post no")
+        for _ in range(120):
+            lmp.command("run 1 pre no post no")
             order = np.argsort(lmp.numpy.extract_atom("id")[:64])
-            forces.append(np.hstack([lmp.numpy.extract_atom("f")[:64], lmp.numpy.extract_atom("torque")[:64]])[order])
+            forces.append(np.hstack([lmp.numpy.extract_atom("f")[:64], lmp.numpy.extract_atom("torque")[:64],
+                                     lmp.numpy.extract_variable("e", "all", 1)[:64, None]])[order])
             transfers.append(lmp.extract_fix("tp", 0, 1, 2))
+            charging_steps += len(transfers) > 1 and transfers[-1] > transfers[-2]
+        builds = lmp.extract_compute("cp", 0, 1)[5]
         lmp.close()
-        return np.array(forces), transfers
+        return np.array(forces), transfers, charging_steps, builds
 
-    direct, transfers = run("patchlist no")
-    listed, listed_transfers = run("")
+    direct, transfers, charging_steps, _ = run("patchlist no")
+    listed, listed_transfers, _, builds = run("")
     assert transfers == listed_transfers
     assert transfers[0] < transfers[-1]    # charging went on during the run
-    assert np.allclose(listed, direct, rtol=0, atol=1e-9 * np.abs(direct).max())
+    assert np.allclose(listed[:, :, :6], direct[:, :, :6], rtol=0, atol=1e-9 * np.abs(direct[:, :, :6]).max())
+    assert np.allclose(listed[:, :, 6], direct[:, :, 6], rtol=0, atol=1e-9 * np.abs(direct[:, :, 6]).max())
+    assert charging_steps >= 20, charging_steps
+    assert builds < charging_steps / 2, (builds, charging_steps)
 
 
 def test_multirate_holds_forces_and_measures_their_change():
