@@ -19,7 +19,8 @@ cheapest for the charging fix, which skips the contacts of grains that cannot tr
 `tribo8000_charging_exact` the same with the patch forces every step. `tribo8000_mixed` is `_on` with
 the mixed-precision kernel; after its measured run the deck computes the patch forces of its final
 configuration with both kernels (`run 0`), and their difference is its error; `tribo8000_direct`
-is `_on` with the direct kernels instead of the patch-pair list (`patchlist no`); the multi-rate
+is `_on` with the direct kernels instead of the patch-pair list (`patchlist no`), `tribo8000_charging_exact_direct`
+the same for `_charging_exact`; the multi-rate
 cases report theirs from pair coul/patch's own measure (the held forces against the exact ones at
 each refresh).
 
@@ -77,11 +78,14 @@ CASES[CHARGING_EXACT] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1
 # the double kernel is measured on the configuration the run ends with (ACCURACY)
 MIXED = f"tribo{TRIBO_GRAINS[-1]}_mixed"
 CASES[MIXED] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1], "coulomb_precision": "mixed"})
-UNCHARGED = (CHARGING, CHARGING_EXACT)
 # exact every step with the direct kernels instead of the patch-pair list (`patchlist no` added to the
-# rendered pair_style line: the driver has no parameter for it), the list's speed-up against them
+# rendered pair_style line: the driver has no parameter for it), the list's speed-up against them;
+# saturated (_direct against _on) and charging (_charging_direct against _charging_exact)
 DIRECT = f"tribo{TRIBO_GRAINS[-1]}_direct"
 CASES[DIRECT] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1]})
+CHARGING_DIRECT = f"{CHARGING_EXACT}_direct"
+CASES[CHARGING_DIRECT] = ("tribo-mono", {**CASES[CHARGING_EXACT][1]})
+UNCHARGED = (CHARGING, CHARGING_EXACT, CHARGING_DIRECT)
 PAIR_COUL_PATCH = re.compile(r"^(pair_style\s+hybrid/overlay\s.*coul/patch .*)$", re.MULTILINE)
 # what the approximate modes do to the flow: the driver's tribo-mono drum as it stands (100 grains,
 # 6 s), run and analysed once per mode and seed, two 1-rank runs at a time; theta and sigma_mean
@@ -130,7 +134,7 @@ def render(case: str, folder: Path, quick: bool) -> Path:
         deck.write_text(text)
     if case == MIXED:
         deck.write_text(deck.read_text() + accuracy_epilogue(deck.read_text()))
-    if case == DIRECT:
+    if case in (DIRECT, CHARGING_DIRECT):
         text, count = PAIR_COUL_PATCH.subn(r"\1 patchlist no", deck.read_text())
         if count != 1:
             raise RuntimeError(f"{case}: expected one pair_style with coul/patch in {deck}, found {count}")
@@ -438,11 +442,13 @@ def main(argv=None) -> int:
             ratios.update(multirate_errors(results[every]["1"], f"every{MULTIRATE_EVERY}{suffix}"))
         if grains == n and CHARGING in results and off in results:
             ratios["tribo_over_plain_charging"] = rate(off, 1) / rate(CHARGING, 1)
-        if grains == n and DIRECT in results and on in results:
-            for ranks in (1, 2):
-                suffix = "" if ranks == 1 else "_2ranks"
-                ratios[f"patchlist_speedup{suffix}"] = rate(on, ranks) / rate(DIRECT, ranks)
-        for case, key in ((CHARGING_EXACT, "charging_exact"), (MIXED, "mixed"), (DIRECT, "direct")):
+        for listed, direct, phase in ((on, DIRECT, ""), (CHARGING_EXACT, CHARGING_DIRECT, "_charging")):
+            if grains == n and direct in results and listed in results:
+                for ranks in (1, 2):
+                    suffix = "" if ranks == 1 else "_2ranks"
+                    ratios[f"patchlist_speedup{phase}{suffix}"] = rate(listed, ranks) / rate(direct, ranks)
+        for case, key in ((CHARGING_EXACT, "charging_exact"), (MIXED, "mixed"), (DIRECT, "direct"),
+                          (CHARGING_DIRECT, "charging_direct")):
             if grains == n and case in results:
                 if off in results:
                     ratios[f"tribo_over_plain_{key}"] = rate(off, 1) / rate(case, 1)
@@ -476,7 +482,9 @@ def main(argv=None) -> int:
                  "with the patch forces exact every step (K = 1). _mixed: _on with the mixed-precision kernel "
                  "(coulomb_precision=mixed, pair coul/patch precision mixed); _direct: _on with the direct kernels "
                  "instead of the patch-pair list ('patchlist no' added to the pair_style line; "
-                 "patchlist_speedup[_2ranks] = speed of _on / speed of _direct, 1 [2] ranks); "
+                 "patchlist_speedup[_2ranks] = speed of _on / speed of _direct, 1 [2] ranks; "
+                 "_charging_exact_direct: _charging_exact with the direct kernels, "
+                 "patchlist_speedup_charging[_2ranks] = speed of _charging_exact / of _charging_exact_direct); "
                  "{force,torque}_error_{rms,max}_mixed: "
                  "its error against the double kernel on the configuration the 1-rank run ends with (patch "
                  "forces alone), RMS over grains and largest grain, relative to the RMS patch force (torque). "
