@@ -62,7 +62,8 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
-    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), list_all(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0)
+    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), listing(false), list_all(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0), charged_ncalls(-1), charged_lastcall(-1), charges_changed_step(-1),
+    ncharging_steps(0)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -72,7 +73,7 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
   svector = new double[single_extra];
   // compute pair coul/patch [1..5]: the multi-rate update's error, the last force change and then
   // the means (measure_staleness); [6]: the patch-pair list's builds this run (mean over the ranks)
-  nextra = 1 + NSTALE + 1;
+  nextra = 1 + NSTALE + 2;
   pvector = new double[nextra];
   std::fill(pvector, pvector + nextra, 0.0);
   comm_reverse = 6;
@@ -222,6 +223,9 @@ void PairCoulPatch::init_style()
   last_refresh = -1;    // a run starts with fresh patch forces
   list_ncalls = -1;    // and a new patch-pair list, of the charged patches
   list_all = false;
+  charged_prev.clear();    // and no sign yet of charging
+  charges_changed_step = -1;
+  ncharging_steps = 0;
   nlist_builds = 0;
   nstale = 0;           // and new means of their change (pvector[1..])
   stale_last = 0.0;
@@ -518,7 +522,8 @@ void PairCoulPatch::with_kernel(Fn &&fn) const
 // patch forces of this step (slots with the list, else fblocks); returns the energy
 double PairCoulPatch::patch_forces(int newton_pair)
 {
-  if (use_list)
+  listing = use_list && list_serves_step();
+  if (listing)
     gather_slots();
   else {
     gather_blocks();
@@ -529,7 +534,7 @@ double PairCoulPatch::patch_forces(int newton_pair)
     constexpr int STYLE = decltype(style)::value;
     constexpr bool SOFT = decltype(soft)::value;
     energy = use_mixed  ? loop_grains_mixed<STYLE, SOFT>(newton_pair)
-             : use_list ? listed_forces<STYLE, SOFT>(newton_pair)
+             : listing  ? listed_forces<STYLE, SOFT>(newton_pair)
                         : loop_grains<STYLE, SOFT>(newton_pair);
   });
   return energy;
@@ -557,8 +562,51 @@ void PairCoulPatch::gather_slots()
   slots[n] = PatchSlot{{FAR_LANE, FAR_LANE, FAR_LANE, 0.0}, {}};
 }
 
-// the patches the list names: the charged ones until they change between LAMMPS' neighbour builds
-// (the grains are charging), then all, charged or not, so that charging does not rebuild it
+// With the list allowed, whether it computes this step's forces (docs/pair_coul_patch.md,
+// "Patch-pair list"): with patchlist yes always; not given, also while the grains are charging (the
+// charged patches changed on some rank within the last QUIET_STEPS steps) if it names all patches
+// or if at least half of all patches are charged (it is then made to name all: the kernel skips
+// uncharged rows, so its cost follows the charged share, plus the builds), else the direct
+// kernels, whose cost follows the charged share alone. Decided by all ranks together (one
+// reduction per step while the list names the charged patches), so that all take the same path.
+bool PairCoulPatch::list_serves_step()
+{
+  if (list_wanted == LIST_YES || list_all) return true;
+  const int nlocal = atom->nlocal;
+  double local[3] = {charges_changed_here() ? 1.0 : 0.0, 0.0, 0.0}, global[3];
+  local[1] = patches->charged_patches().start[nlocal];    // of the owned grains
+  for (int i = 0; i < nlocal; i++) local[2] += patches->grain_patches(i).n;
+  MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
+  const bigint step = update->ntimestep;
+  if (global[0] > 0.0) charges_changed_step = step;
+  if (charges_changed_step < 0 || step - charges_changed_step >= QUIET_STEPS) return true;
+  if (2.0 * global[1] >= global[2]) {
+    list_all = true;
+    return true;
+  }
+  ncharging_steps++;
+  pvector[2 + NSTALE] = static_cast<double>(ncharging_steps) / comm->nprocs;
+  return false;
+}
+
+// whether this rank's charged patches changed since the previous force step (compared when LAMMPS
+// has not rebuilt its neighbour list in between: the atoms kept their order)
+bool PairCoulPatch::charges_changed_here()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  const PatchPoints cp = patches->charged_patches();
+  const bool comparable = static_cast<int>(charged_prev.size()) == nall + 1 && charged_ncalls == neighbor->ncalls &&
+                          charged_lastcall == neighbor->lastcall && neighbor->ago != 0;
+  const bool changed = comparable && !std::equal(charged_prev.begin(), charged_prev.end(), cp.start);
+  charged_prev.assign(cp.start, cp.start + nall + 1);
+  charged_ncalls = neighbor->ncalls;
+  charged_lastcall = neighbor->lastcall;
+  return changed;
+}
+
+// the patches the list names: the charged ones until the grains charge (list_serves_step, or with
+// patchlist yes a change of the charged patches between LAMMPS' neighbour builds), then all,
+// charged or not, so that charging does not rebuild it
 PatchPoints PairCoulPatch::list_points() const
 {
   return list_all ? patches->all_patches() : patches->charged_patches();
@@ -661,8 +709,9 @@ template <int STYLE, bool SOFT>
 double PairCoulPatch::listed_forces(int newton_pair)
 {
   if (patch_list_stale()) {
-    // the charged patches changed with no neighbour build: from now on the list names all patches
-    if (!list_all && !neighbours_rebuilt() && slot_start != list_start) {
+    // patchlist yes: the charged patches changed with no neighbour build: from now on the list
+    // names all patches
+    if (list_wanted == LIST_YES && !list_all && !neighbours_rebuilt() && slot_start != list_start) {
       list_all = true;
       gather_slots();
     }
@@ -721,7 +770,7 @@ void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, 
   double **x = atom->x;
   for (int i = 0; i < ngrains; i++) {
     double fti[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    if (use_list)
+    if (listing)
       add_slots_to_grain(slots.data(), slot_start[i], slot_start[i + 1], x[i], fti);
     else
       for (int b = bstart[i]; b < bstart[i + 1]; b++) add_block_to_grain(blocks[b], fblocks[b], x[i], fti);

@@ -92,12 +92,22 @@ class PairCoulPatch : public Pair {
   enum ListChoice { LIST_AUTO, LIST_YES, LIST_NO };
   ListChoice list_wanted;    // keyword patchlist (not given: LIST_AUTO, the list with every 1)
   double skin_wanted;    // keyword patchlist/skin (< 0: the neighbour skin)
-  bool use_list;         // the list computes this run's forces (init_style())
+  bool use_list;         // the list may compute this run's forces (init_style())
+  bool listing;          // it computes this step's (list_serves_step())
   bool list_all;         // the list names all patches, charged or not (list_points())
   double list_skin;
   bigint list_ncalls, list_lastcall, list_step;
   std::vector<double> list_radius;
   bigint nlist_builds;
+  // patchlist not given: whether the grains are charging (list_serves_step()); the charged
+  // patches' starts at the previous force step, after LAMMPS' neighbour build number
+  // charged_ncalls at step charged_lastcall; the last step they changed on any rank; the force
+  // steps computed without the list for it
+  std::vector<int> charged_prev;
+  bigint charged_ncalls, charged_lastcall, charges_changed_step, ncharging_steps;
+  static constexpr bigint QUIET_STEPS = 20;
+  bool charges_changed_here();
+  bool list_serves_step();
   TriboDEM::PatchList plist;
   std::vector<TriboDEM::PairLaw> list_laws;     // the pair laws of the rows
   std::vector<TriboDEM::ListReach> list_reach;  // their list distances

@@ -460,42 +460,53 @@ def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_for
     assert grown_builds > 30
 
 
-def test_the_patch_list_follows_charging_grains():
+@pytest.mark.parametrize("npatch", [8, 2])
+def test_the_patch_list_follows_charging_grains(npatch):
     """A gas charging by contact (patches become charged during the run, so the numbering of the
-    charged patches changes): the list's forces and per-atom energies are those of the direct kernel
-    along the run. Once the charged patches have changed between LAMMPS' neighbour builds, the list
-    names all patches, charged or not, so that charging does not rebuild it (docs/pair_coul_patch.md,
-    "Patch-pair list"): it is rebuilt far less often than the charges change."""
+    charged patches changes): the forces and per-atom energies are those of the direct kernel along
+    the run, with `patchlist yes` and with `patchlist` not given (docs/pair_coul_patch.md, "Patch-pair
+    list"). With `patchlist yes` the list names all patches from the first change on, so charging
+    does not rebuild it: it is rebuilt far less often than the charges change. Not given, the direct
+    kernels compute the steps while the grains charge (c_cp[7]) until half the patches are charged
+    (the 8-patch gas stays below that in these 160 steps, the 2-patch gas passes it), then the list
+    of all patches."""
     from driver.lammps_env import new_lammps
     from tribo_common import gas_deck
 
     def run(options):
         lmp = new_lammps()
-        deck = gas_deck(n_side=4, spacing=1.2, pair="coul", speed=3.0, fix_args="npatch 8 p 0.5 seed 5 dq 0.02")
+        deck = gas_deck(n_side=4, spacing=1.2, pair="coul", speed=3.0,
+                        fix_args=f"npatch {npatch} p 0.5 seed 5 dq 0.02")
         lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp {options}\n"))
         lmp.commands_string("compute cp all pair coul/patch\ncompute pea all pe/atom pair\nvariable e atom c_pea\n"
-                            "variable steps_charging equal 0\nthermo_style custom step f_tp[3] c_cp[6]")
+                            "thermo_style custom step f_tp[3] c_cp[6] c_cp[7]")
         forces, transfers, charging_steps = [], [], 0
         lmp.command("run 0")
-        for _ in range(120):
+        for _ in range(160):
             lmp.command("run 1 pre no post no")
             order = np.argsort(lmp.numpy.extract_atom("id")[:64])
             forces.append(np.hstack([lmp.numpy.extract_atom("f")[:64], lmp.numpy.extract_atom("torque")[:64],
                                      lmp.numpy.extract_variable("e", "all", 1)[:64, None]])[order])
             transfers.append(lmp.extract_fix("tp", 0, 1, 2))
             charging_steps += len(transfers) > 1 and transfers[-1] > transfers[-2]
-        builds = lmp.extract_compute("cp", 0, 1)[5]
+        builds, direct_steps = (lmp.extract_compute("cp", 0, 1)[k] for k in (5, 6))
         lmp.close()
-        return np.array(forces), transfers, charging_steps, builds
+        return np.array(forces), transfers, charging_steps, builds, direct_steps
 
-    direct, transfers, charging_steps, _ = run("patchlist no")
-    listed, listed_transfers, _, builds = run("")
-    assert transfers == listed_transfers
-    assert transfers[0] < transfers[-1]    # charging went on during the run
-    assert np.allclose(listed[:, :, :6], direct[:, :, :6], rtol=0, atol=1e-9 * np.abs(direct[:, :, :6]).max())
-    assert np.allclose(listed[:, :, 6], direct[:, :, 6], rtol=0, atol=1e-9 * np.abs(direct[:, :, 6]).max())
-    assert charging_steps >= 20, charging_steps
-    assert builds < charging_steps / 2, (builds, charging_steps)
+    direct, transfers, charging_steps, _, _ = run("patchlist no")
+    assert transfers[0] < transfers[-1] and charging_steps >= 20, charging_steps    # charging went on
+    scale = np.abs(direct[:, :, :6]).max(), np.abs(direct[:, :, 6]).max()
+    for options in ("patchlist yes", ""):
+        got, got_transfers, _, builds, direct_steps = run(options)
+        assert got_transfers == transfers
+        assert np.allclose(got[:, :, :6], direct[:, :, :6], rtol=0, atol=1e-9 * scale[0])
+        assert np.allclose(got[:, :, 6], direct[:, :, 6], rtol=0, atol=1e-9 * scale[1])
+        if options:
+            assert direct_steps == 0 and builds < charging_steps / 2, (builds, charging_steps)
+        elif npatch == 8:
+            assert direct_steps > 140 and builds == 1, (direct_steps, builds)
+        else:
+            assert 20 < direct_steps < 120 and builds > 2, (direct_steps, builds)
 
 
 def test_multirate_holds_forces_and_measures_their_change():
