@@ -79,8 +79,9 @@ CASES[CHARGING_EXACT] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1
 MIXED = f"tribo{TRIBO_GRAINS[-1]}_mixed"
 CASES[MIXED] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1], "coulomb_precision": "mixed"})
 # exact every step with the direct kernels instead of the patch-pair list (`patchlist no` added to the
-# rendered pair_style line: the driver has no parameter for it), the list's speed-up against them;
-# saturated (_direct against _on) and charging (_charging_direct against _charging_exact)
+# rendered pair_style line: the driver has no parameter for it): the default's speed-up against them,
+# saturated (_on against _direct: the list) and charging (_charging_exact against
+# _charging_exact_direct: the default's choice between the two while the grains charge)
 DIRECT = f"tribo{TRIBO_GRAINS[-1]}_direct"
 CASES[DIRECT] = ("tribo-mono", {**CASES[f"tribo{TRIBO_GRAINS[-1]}_on"][1]})
 CHARGING_DIRECT = f"{CHARGING_EXACT}_direct"
@@ -484,7 +485,9 @@ def main(argv=None) -> int:
                  "instead of the patch-pair list ('patchlist no' added to the pair_style line; "
                  "patchlist_speedup[_2ranks] = speed of _on / speed of _direct, 1 [2] ranks; "
                  "_charging_exact_direct: _charging_exact with the direct kernels, "
-                 "patchlist_speedup_charging[_2ranks] = speed of _charging_exact / of _charging_exact_direct); "
+                 "patchlist_speedup_charging[_2ranks] = speed of _charging_exact (the default: the direct "
+                 "kernels while charging until half the patches are charged, then the list of all patches) / "
+                 "of _charging_exact_direct); "
                  "{force,torque}_error_{rms,max}_mixed: "
                  "its error against the double kernel on the configuration the 1-rank run ends with (patch "
                  "forces alone), RMS over grains and largest grain, relative to the RMS patch force (torque). "

@@ -63,7 +63,7 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
     mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), listing(false), list_all(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0), charged_ncalls(-1), charged_lastcall(-1), charges_changed_step(-1),
-    ncharging_steps(0)
+    ncharging_steps(0), owned_patches(0)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -72,7 +72,8 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
   single_extra = 9;
   svector = new double[single_extra];
   // compute pair coul/patch [1..5]: the multi-rate update's error, the last force change and then
-  // the means (measure_staleness); [6]: the patch-pair list's builds this run (mean over the ranks)
+  // the means (measure_staleness); [6]: the patch-pair list's builds this run, [7]: the steps the
+  // direct kernels computed while the grains charged (list_serves_step; both means over the ranks)
   nextra = 1 + NSTALE + 2;
   pvector = new double[nextra];
   std::fill(pvector, pvector + nextra, 0.0);
@@ -522,7 +523,9 @@ void PairCoulPatch::with_kernel(Fn &&fn) const
 // patch forces of this step (slots with the list, else fblocks); returns the energy
 double PairCoulPatch::patch_forces(int newton_pair)
 {
-  listing = use_list && list_serves_step();
+  // (list_serves_step is collective with patchlist not given and every 1: asked on every rank)
+  const bool list_step_ok = list_wanted != LIST_AUTO || every != 1 || list_serves_step();
+  listing = use_list && list_step_ok;
   if (listing)
     gather_slots();
   else {
@@ -544,13 +547,14 @@ double PairCoulPatch::patch_forces(int newton_pair)
    the patch-pair list (tribo_patch_list.h, docs/pair_coul_patch.md,
    "Patch-pair list"): rebuilt on this rank when LAMMPS has rebuilt its
    neighbour list (the ghosts and the atoms' order may have changed), when
-   a grain's count of charged patches changed (the patches' numbering) or
-   a radius (the pair laws), or when the patches of two grains may together
-   have moved more than the skin since the build (the two largest
-   displacements)
+   a grain's count of the patches it names changed (the patches' numbering:
+   the charged ones, or all) or a radius (the pair laws), or when the
+   patches of two grains may together have moved more than the skin since
+   the build (the two largest displacements)
 ------------------------------------------------------------------------- */
 
-// this step's charged patches as slots (position, charge, force 0), and the idle patch after them
+// this step's patches the list names (list_points) as slots (position, charge, force 0), and the
+// idle patch after them
 void PairCoulPatch::gather_slots()
 {
   const int nall = atom->nlocal + atom->nghost;
@@ -571,13 +575,15 @@ void PairCoulPatch::gather_slots()
 // reduction per step while the list names the charged patches), so that all take the same path.
 bool PairCoulPatch::list_serves_step()
 {
-  if (list_wanted == LIST_YES || list_all) return true;
+  if (list_all) return true;    // (set on all ranks at once)
   const int nlocal = atom->nlocal;
-  double local[3] = {charges_changed_here() ? 1.0 : 0.0, 0.0, 0.0}, global[3];
-  local[1] = patches->charged_patches().start[nlocal];    // of the owned grains
-  for (int i = 0; i < nlocal; i++) local[2] += patches->grain_patches(i).n;
+  const bool changed = charges_changed_here();    // (also recounts owned_patches after a build)
+  double local[3] = {changed ? 1.0 : 0.0, static_cast<double>(patches->charged_patches().start[nlocal]),
+                     static_cast<double>(owned_patches)},
+         global[3];
   MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
   const bigint step = update->ntimestep;
+  if (charges_changed_step > step) charges_changed_step = -1;    // (reset_timestep back)
   if (global[0] > 0.0) charges_changed_step = step;
   if (charges_changed_step < 0 || step - charges_changed_step >= QUIET_STEPS) return true;
   if (2.0 * global[1] >= global[2]) {
@@ -590,13 +596,18 @@ bool PairCoulPatch::list_serves_step()
 }
 
 // whether this rank's charged patches changed since the previous force step (compared when LAMMPS
-// has not rebuilt its neighbour list in between: the atoms kept their order)
+// has not rebuilt its neighbour list in between: the atoms kept their order; else the owned
+// grains' patches are counted again, owned_patches)
 bool PairCoulPatch::charges_changed_here()
 {
   const int nall = atom->nlocal + atom->nghost;
   const PatchPoints cp = patches->charged_patches();
   const bool comparable = static_cast<int>(charged_prev.size()) == nall + 1 && charged_ncalls == neighbor->ncalls &&
                           charged_lastcall == neighbor->lastcall && neighbor->ago != 0;
+  if (!comparable) {
+    owned_patches = 0;
+    for (int i = 0; i < atom->nlocal; i++) owned_patches += patches->grain_patches(i).n;
+  }
   const bool changed = comparable && !std::equal(charged_prev.begin(), charged_prev.end(), cp.start);
   charged_prev.assign(cp.start, cp.start + nall + 1);
   charged_ncalls = neighbor->ncalls;
@@ -971,7 +982,8 @@ double PairCoulPatch::memory_usage()
   bytes += static_cast<double>(slots.capacity()) * sizeof(PatchSlot);
   bytes += static_cast<double>(list_x.capacity() + list_y.capacity() + list_z.capacity() + elane.capacity()) *
       sizeof(double);
-  bytes += static_cast<double>(slot_start.capacity() + list_start.capacity() + patch_grain.capacity()) * sizeof(int);
+  bytes += static_cast<double>(slot_start.capacity() + list_start.capacity() + patch_grain.capacity() +
+                               charged_prev.capacity()) * sizeof(int);
   bytes += static_cast<double>(list_radius.capacity()) * sizeof(double);
   return bytes;
 }

@@ -105,6 +105,7 @@ class PairCoulPatch : public Pair {
   // steps computed without the list for it
   std::vector<int> charged_prev;
   bigint charged_ncalls, charged_lastcall, charges_changed_step, ncharging_steps;
+  bigint owned_patches;    // the patches of the owned grains (counted after each neighbour build)
   static constexpr bigint QUIET_STEPS = 20;
   bool charges_changed_here();
   bool list_serves_step();

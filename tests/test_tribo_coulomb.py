@@ -471,7 +471,7 @@ def test_the_patch_list_follows_charging_grains(npatch):
     (the 8-patch gas stays below that in these 160 steps, the 2-patch gas passes it), then the list
     of all patches."""
     from driver.lammps_env import new_lammps
-    from tribo_common import gas_deck
+    from tribo_common import COL_PATCH0, gas_deck
 
     def run(options):
         lmp = new_lammps()
@@ -480,7 +480,7 @@ def test_the_patch_list_follows_charging_grains(npatch):
         lmp.commands_string(deck.replace("coul/patch tp\n", f"coul/patch tp {options}\n"))
         lmp.commands_string("compute cp all pair coul/patch\ncompute pea all pe/atom pair\nvariable e atom c_pea\n"
                             "thermo_style custom step f_tp[3] c_cp[6] c_cp[7]")
-        forces, transfers, charging_steps = [], [], 0
+        forces, transfers, charging_steps, charged, direct_steps = [], [], 0, [], []
         lmp.command("run 0")
         for _ in range(160):
             lmp.command("run 1 pre no post no")
@@ -489,24 +489,32 @@ def test_the_patch_list_follows_charging_grains(npatch):
                                      lmp.numpy.extract_variable("e", "all", 1)[:64, None]])[order])
             transfers.append(lmp.extract_fix("tp", 0, 1, 2))
             charging_steps += len(transfers) > 1 and transfers[-1] > transfers[-2]
-        builds, direct_steps = (lmp.extract_compute("cp", 0, 1)[k] for k in (5, 6))
+            charged.append(int((lmp.numpy.extract_fix("tp", 1, 2)[:64, COL_PATCH0:COL_PATCH0 + npatch] != 0).sum()))
+            direct_steps.append(lmp.extract_compute("cp", 0, 1)[6])
+        builds = lmp.extract_compute("cp", 0, 1)[5]
         lmp.close()
-        return np.array(forces), transfers, charging_steps, builds, direct_steps
+        return np.array(forces), transfers, charging_steps, builds, np.array(charged), np.array(direct_steps)
 
-    direct, transfers, charging_steps, _, _ = run("patchlist no")
+    direct, transfers, charging_steps, _, charged, _ = run("patchlist no")
     assert transfers[0] < transfers[-1] and charging_steps >= 20, charging_steps    # charging went on
     scale = np.abs(direct[:, :, :6]).max(), np.abs(direct[:, :, 6]).max()
     for options in ("patchlist yes", ""):
-        got, got_transfers, _, builds, direct_steps = run(options)
+        got, got_transfers, _, builds, _, direct_steps = run(options)
         assert got_transfers == transfers
         assert np.allclose(got[:, :, :6], direct[:, :, :6], rtol=0, atol=1e-9 * scale[0])
         assert np.allclose(got[:, :, 6], direct[:, :, 6], rtol=0, atol=1e-9 * scale[1])
-        if options:
-            assert direct_steps == 0 and builds < charging_steps / 2, (builds, charging_steps)
-        elif npatch == 8:
-            assert direct_steps > 140 and builds == 1, (direct_steps, builds)
-        else:
-            assert 20 < direct_steps < 120 and builds > 2, (direct_steps, builds)
+        if options:    # the list of all patches from the first change on
+            assert builds < charging_steps / 2, (builds, charging_steps)
+            continue
+        last_direct = int(np.flatnonzero(np.diff(direct_steps, prepend=0) > 0).max())
+        if npatch == 8:    # below half charged: the direct kernels while charging
+            assert direct_steps[-1] > 140 and builds == 1, (direct_steps[-1], builds)
+            assert charged[-1] < 0.5 * 64 * npatch
+        else:    # past half charged: the list of all patches serves steps whose charged patches change
+            assert 20 < direct_steps[-1] < 120 and builds > 2, (direct_steps[-1], builds)
+            # (step k + 1 of the loop computes forces with the charges after step k: charged[k - 1])
+            assert charged[last_direct - 1] < 0.5 * 64 * npatch <= charged[-1]
+            assert np.any(np.diff(charged[last_direct:-1]) > 0)
 
 
 def test_multirate_holds_forces_and_measures_their_change():
