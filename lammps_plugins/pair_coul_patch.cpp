@@ -62,8 +62,8 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
-    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), listing(false), list_all(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0), charged_ncalls(-1), charged_lastcall(-1), charges_changed_step(-1),
-    ncharging_steps(0), owned_patches(0)
+    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), listing(false), list_all(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0), charged_ncalls(-1), charged_lastcall(-1), changed_since_decision(false),
+    charging(false), decision_step(-1), ncharging_steps(0), owned_patches(0)
 {
   single_enable = 1;
   restartinfo = 0;
@@ -225,7 +225,8 @@ void PairCoulPatch::init_style()
   list_ncalls = -1;    // and a new patch-pair list, of the charged patches
   list_all = false;
   charged_prev.clear();    // and no sign yet of charging
-  charges_changed_step = -1;
+  changed_since_decision = charging = false;
+  decision_step = -1;
   ncharging_steps = 0;
   nlist_builds = 0;
   nstale = 0;           // and new means of their change (pvector[1..])
@@ -567,29 +568,31 @@ void PairCoulPatch::gather_slots()
 }
 
 // With the list allowed, whether it computes this step's forces (docs/pair_coul_patch.md,
-// "Patch-pair list"): with patchlist yes always; not given, also while the grains are charging (the
-// charged patches changed on some rank within the last QUIET_STEPS steps) if it names all patches
-// or if at least half of all patches are charged (it is then made to name all: the kernel skips
-// uncharged rows, so its cost follows the charged share, plus the builds), else the direct
-// kernels, whose cost follows the charged share alone. Decided by all ranks together (one
-// reduction per step while the list names the charged patches), so that all take the same path.
+// "Patch-pair list"), with patchlist not given: the list unless the grains are charging; while they
+// charge, the list only if at least half of all patches are charged (it is then made to name all:
+// the kernel skips uncharged rows, so its cost follows the charged share, plus the builds), else
+// the direct kernels, whose cost follows the charged share alone. Decided by all ranks together
+// at each of LAMMPS' neighbour builds (themselves collective), for the steps until the next: the
+// grains are charging if the charged patches changed on some rank since the previous build
+// (compared step by step in between). One reduction per build, none on the other steps.
 bool PairCoulPatch::list_serves_step()
 {
   if (list_all) return true;    // (set on all ranks at once)
-  const int nlocal = atom->nlocal;
   const bool changed = charges_changed_here();    // (also recounts owned_patches after a build)
-  double local[3] = {changed ? 1.0 : 0.0, static_cast<double>(patches->charged_patches().start[nlocal]),
-                     static_cast<double>(owned_patches)},
-         global[3];
-  MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
+  changed_since_decision = changed_since_decision || changed;
   const bigint step = update->ntimestep;
-  if (charges_changed_step > step) charges_changed_step = -1;    // (reset_timestep back)
-  if (global[0] > 0.0) charges_changed_step = step;
-  if (charges_changed_step < 0 || step - charges_changed_step >= QUIET_STEPS) return true;
-  if (2.0 * global[1] >= global[2]) {
-    list_all = true;
-    return true;
+  if (decision_step < 0 || (neighbor->ago == 0 && decision_step != step)) {
+    double local[3] = {changed_since_decision ? 1.0 : 0.0,
+                       static_cast<double>(patches->charged_patches().start[atom->nlocal]),
+                       static_cast<double>(owned_patches)},
+           global[3];
+    MPI_Allreduce(local, global, 3, MPI_DOUBLE, MPI_SUM, world);
+    charging = global[0] > 0.0;
+    list_all = charging && 2.0 * global[1] >= global[2];
+    changed_since_decision = false;
+    decision_step = step;
   }
+  if (list_all || !charging) return true;
   ncharging_steps++;
   pvector[2 + NSTALE] = static_cast<double>(ncharging_steps) / comm->nprocs;
   return false;

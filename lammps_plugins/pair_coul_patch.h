@@ -101,12 +101,13 @@ class PairCoulPatch : public Pair {
   bigint nlist_builds;
   // patchlist not given: whether the grains are charging (list_serves_step()); the charged
   // patches' starts at the previous force step, after LAMMPS' neighbour build number
-  // charged_ncalls at step charged_lastcall; the last step they changed on any rank; the force
-  // steps computed without the list for it
+  // charged_ncalls at step charged_lastcall; whether they changed here since the last decision,
+  // the decision (charging) and its step; the force steps computed without the list for it
   std::vector<int> charged_prev;
-  bigint charged_ncalls, charged_lastcall, charges_changed_step, ncharging_steps;
+  bigint charged_ncalls, charged_lastcall;
+  bool changed_since_decision, charging;
+  bigint decision_step, ncharging_steps;
   bigint owned_patches;    // the patches of the owned grains (counted after each neighbour build)
-  static constexpr bigint QUIET_STEPS = 20;
   bool charges_changed_here();
   bool list_serves_step();
   TriboDEM::PatchList plist;

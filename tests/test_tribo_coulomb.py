@@ -467,9 +467,9 @@ def test_the_patch_list_follows_charging_grains(npatch):
     the run, with `patchlist yes` and with `patchlist` not given (docs/pair_coul_patch.md, "Patch-pair
     list"). With `patchlist yes` the list names all patches from the first change on, so charging
     does not rebuild it: it is rebuilt far less often than the charges change. Not given, the direct
-    kernels compute the steps while the grains charge (c_cp[7]) until half the patches are charged
-    (the 8-patch gas stays below that in these 160 steps, the 2-patch gas passes it), then the list
-    of all patches."""
+    kernels compute the steps while the grains charge (c_cp[7], decided at LAMMPS' neighbour builds)
+    until half the patches are charged (the 8-patch gas stays below that in these 160 steps, the
+    2-patch gas passes it), then the list of all patches, also while the charges still change."""
     from driver.lammps_env import new_lammps
     from tribo_common import COL_PATCH0, gas_deck
 
@@ -507,13 +507,12 @@ def test_the_patch_list_follows_charging_grains(npatch):
             assert builds < charging_steps / 2, (builds, charging_steps)
             continue
         last_direct = int(np.flatnonzero(np.diff(direct_steps, prepend=0) > 0).max())
-        if npatch == 8:    # below half charged: the direct kernels while charging
-            assert direct_steps[-1] > 140 and builds == 1, (direct_steps[-1], builds)
+        if npatch == 8:    # below half charged: the direct kernels while charging (from the first decision)
+            assert direct_steps[-1] > 140 and builds < charging_steps / 4, (direct_steps[-1], builds)
             assert charged[-1] < 0.5 * 64 * npatch
         else:    # past half charged: the list of all patches serves steps whose charged patches change
             assert 20 < direct_steps[-1] < 120 and builds > 2, (direct_steps[-1], builds)
-            # (step k + 1 of the loop computes forces with the charges after step k: charged[k - 1])
-            assert charged[last_direct - 1] < 0.5 * 64 * npatch <= charged[-1]
+            assert charged[0] < 0.5 * 64 * npatch <= charged[-1]
             assert np.any(np.diff(charged[last_direct:-1]) > 0)
 
 
