@@ -62,7 +62,7 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
-    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), listing(false), list_all(false), list_skin(0.0), list_ncalls(-1), list_lastcall(-1), list_step(-1), nlist_builds(0), charged_ncalls(-1), charged_lastcall(-1), changed_since_decision(false),
+    mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), listing(false), list_all(false), list_skin(0.0), nlist_builds(0), changed_since_decision(false),
     charging(false), decision_step(-1), ncharging_steps(0), owned_patches(0)
 {
   single_enable = 1;
@@ -210,7 +210,7 @@ void PairCoulPatch::init_style()
   // the patch-pair list (docs/pair_coul_patch.md, "Patch-pair list") serves the double kernels, by
   // default only every step (with every K > 1 it would be rebuilt at nearly every refresh); its
   // skin is LAMMPS' neighbour skin unless patchlist/skin sets it
-  use_list = !use_mixed && (list_wanted == LIST_YES || (list_wanted == LIST_AUTO && every == 1));
+  use_list = !use_mixed && (list_wanted == LIST_YES || list_by_default());
   list_skin = skin_wanted >= 0.0 ? skin_wanted : neighbor->skin;
   // which code computes the patch forces, in the log once (and again if it changes); the list's
   // vector code is AVX2 (also on AVX-512 CPUs)
@@ -222,7 +222,7 @@ void PairCoulPatch::init_style()
   if (comm->me == 0 && note != kernel_note) utils::logmesg(lmp, note);
   kernel_note = note;
   last_refresh = -1;    // a run starts with fresh patch forces
-  list_ncalls = -1;    // and a new patch-pair list, of the charged patches
+  list_built = {};    // and a new patch-pair list, of the charged patches
   list_all = false;
   charged_prev.clear();    // and no sign yet of charging
   changed_since_decision = charging = false;
@@ -525,7 +525,7 @@ void PairCoulPatch::with_kernel(Fn &&fn) const
 double PairCoulPatch::patch_forces(int newton_pair)
 {
   // (list_serves_step is collective with patchlist not given and every 1: asked on every rank)
-  const bool list_step_ok = list_wanted != LIST_AUTO || every != 1 || list_serves_step();
+  const bool list_step_ok = !list_by_default() || list_serves_step();
   listing = use_list && list_step_ok;
   if (listing)
     gather_slots();
@@ -605,16 +605,14 @@ bool PairCoulPatch::charges_changed_here()
 {
   const int nall = atom->nlocal + atom->nghost;
   const PatchPoints cp = patches->charged_patches();
-  const bool comparable = static_cast<int>(charged_prev.size()) == nall + 1 && charged_ncalls == neighbor->ncalls &&
-                          charged_lastcall == neighbor->lastcall && neighbor->ago != 0;
+  const bool comparable = static_cast<int>(charged_prev.size()) == nall + 1 && !rebuilt_since(charged_seen);
   if (!comparable) {
     owned_patches = 0;
     for (int i = 0; i < atom->nlocal; i++) owned_patches += patches->grain_patches(i).n;
   }
   const bool changed = comparable && !std::equal(charged_prev.begin(), charged_prev.end(), cp.start);
   charged_prev.assign(cp.start, cp.start + nall + 1);
-  charged_ncalls = neighbor->ncalls;
-  charged_lastcall = neighbor->lastcall;
+  charged_seen = neighbour_stamp();
   return changed;
 }
 
@@ -626,18 +624,30 @@ PatchPoints PairCoulPatch::list_points() const
   return list_all ? patches->all_patches() : patches->charged_patches();
 }
 
-// LAMMPS built its neighbour list since the patch-pair list (a run's setup resets ncalls to 0
-// after its build, so its timestep too; and a build this step, e.g. rerun's frames, if the list is
-// older)
-bool PairCoulPatch::neighbours_rebuilt() const
+// LAMMPS' neighbour list as this style sees it now
+PairCoulPatch::NeighbourStamp PairCoulPatch::neighbour_stamp() const
 {
-  return list_ncalls != neighbor->ncalls || list_lastcall != neighbor->lastcall ||
-         (neighbor->ago == 0 && list_step != update->ntimestep);
+  return {neighbor->ncalls, neighbor->lastcall, update->ntimestep};
+}
+
+// LAMMPS built its neighbour list since `seen` (a run's setup resets ncalls to 0 after its build,
+// so its timestep too; and a build this step, e.g. rerun's frames, if `seen` is older)
+bool PairCoulPatch::rebuilt_since(const NeighbourStamp &seen) const
+{
+  return seen.ncalls != neighbor->ncalls || seen.lastcall != neighbor->lastcall ||
+         (neighbor->ago == 0 && seen.step != update->ntimestep);
+}
+
+// patchlist not given and every 1: the list by default, its use decided step by step by the
+// charging test (list_serves_step, collective)
+bool PairCoulPatch::list_by_default() const
+{
+  return list_wanted == LIST_AUTO && every == 1;
 }
 
 bool PairCoulPatch::patch_list_stale() const
 {
-  if (neighbours_rebuilt() || slot_start != list_start) return true;
+  if (rebuilt_since(list_built) || slot_start != list_start) return true;
   // the pair laws follow the radii (fix adapt may change them)
   const double *radius = atom->radius;
   const int nall = static_cast<int>(slot_start.size()) - 1;
@@ -711,9 +721,7 @@ void PairCoulPatch::build_patch_list()
   }
   list_start = slot_start;
   list_radius.assign(atom->radius, atom->radius + nall);
-  list_ncalls = neighbor->ncalls;
-  list_lastcall = neighbor->lastcall;
-  list_step = update->ntimestep;
+  list_built = neighbour_stamp();
   nlist_builds++;
   // (compute pair sums pvector over the ranks: each adds its share of the mean)
   pvector[1 + NSTALE] = static_cast<double>(nlist_builds) / comm->nprocs;
@@ -725,7 +733,7 @@ double PairCoulPatch::listed_forces(int newton_pair)
   if (patch_list_stale()) {
     // patchlist yes: the charged patches changed with no neighbour build: from now on the list
     // names all patches
-    if (list_wanted == LIST_YES && !list_all && !neighbours_rebuilt() && slot_start != list_start) {
+    if (list_wanted == LIST_YES && !list_all && !rebuilt_since(list_built) && slot_start != list_start) {
       list_all = true;
       gather_slots();
     }

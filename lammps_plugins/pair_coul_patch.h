@@ -87,8 +87,7 @@ class PairCoulPatch : public Pair {
 
   // the patch-pair list (tribo_patch_list.h): the pairs closer than r_cut + list_skin among the
   // charged patches numbered list_start (cp.start), at the positions list_x, list_y, list_z, of
-  // grains of radii list_radius, built at step list_step after LAMMPS' neighbour build number
-  // list_ncalls at step list_lastcall
+  // grains of radii list_radius, built when LAMMPS' neighbour list was list_built
   enum ListChoice { LIST_AUTO, LIST_YES, LIST_NO };
   ListChoice list_wanted;    // keyword patchlist (not given: LIST_AUTO, the list with every 1)
   double skin_wanted;    // keyword patchlist/skin (< 0: the neighbour skin)
@@ -96,15 +95,19 @@ class PairCoulPatch : public Pair {
   bool listing;          // it computes this step's (list_serves_step())
   bool list_all;         // the list names all patches, charged or not (list_points())
   double list_skin;
-  bigint list_ncalls, list_lastcall, list_step;
+  // LAMMPS' neighbour list as seen: its build count, the step of its last build, the step seen
+  struct NeighbourStamp {
+    bigint ncalls = -1, lastcall = -1, step = -1;
+  };
+  NeighbourStamp list_built;
   std::vector<double> list_radius;
   bigint nlist_builds;
   // patchlist not given: whether the grains are charging (list_serves_step()); the charged
-  // patches' starts at the previous force step, after LAMMPS' neighbour build number
-  // charged_ncalls at step charged_lastcall; whether they changed here since the last decision,
+  // patches' starts at the previous force step, when LAMMPS' neighbour list was charged_seen;
+  // whether they changed here since the last decision,
   // the decision (charging) and its step; the force steps computed without the list for it
   std::vector<int> charged_prev;
-  bigint charged_ncalls, charged_lastcall;
+  NeighbourStamp charged_seen;
   bool changed_since_decision, charging;
   bigint decision_step, ncharging_steps;
   bigint owned_patches;    // the patches of the owned grains (counted after each neighbour build)
@@ -123,7 +126,9 @@ class PairCoulPatch : public Pair {
   void gather_slots();
   int law_index(const TriboDEM::PairLaw &law);
   TriboDEM::PatchPoints list_points() const;
-  bool neighbours_rebuilt() const;
+  NeighbourStamp neighbour_stamp() const;
+  bool rebuilt_since(const NeighbourStamp &seen) const;
+  bool list_by_default() const;
   bool patch_list_stale() const;
   void build_patch_list();
   int list_neighbours_of(int i);
