@@ -51,26 +51,38 @@ def own_name(name: str) -> bool:
     return any(fnmatch.fnmatchcase(name, pattern) for pattern in OWN_PATTERNS)
 
 
-def text_digest(text: str) -> str:
-    return hashlib.sha256(text.encode()).hexdigest()
+def file_digest(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
-def record_deck(folder: Path, name: str, text: str) -> None:
-    """Note in the folder's marker the deck the driver wrote, so that a later redo can tell a deck
-    the user edited (the README invites editing) from its own and leave the edited one alone."""
+def record_inputs(folder: Path, deck: str, names: list[str]) -> None:
+    """Note in the folder's marker the deck and the other inputs the driver wrote (the grains'
+    data files) with their SHA-256, so that a later redo can tell an input the user edited (the
+    README invites editing the deck) from its own and leave the folder alone."""
     marker = read_json(folder / MARKER)
-    write_json_atomic(folder / MARKER, {**marker, "deck": name, "deck_sha256": text_digest(text)})
+    inputs = {name: file_digest(folder / name) for name in [deck, *names]}
+    write_json_atomic(folder / MARKER, {**marker, "deck": deck, "deck_sha256": inputs[deck], "inputs": inputs})
 
 
-def edited_deck(folder: Path, marker: dict) -> str | None:
-    """The name of the folder's deck if it differs from the one the driver wrote (record_deck)."""
-    name, digest = marker.get("deck"), marker.get("deck_sha256")
-    if not isinstance(name, str) or not isinstance(digest, str) or not (folder / name).is_file():
-        return None
-    try:
-        return name if text_digest((folder / name).read_text(errors="replace")) != digest else None
-    except OSError:
-        return name
+def edited_input(folder: Path, marker: dict) -> str | None:
+    """The name of an input of the folder (the deck first) that differs from the one the driver
+    wrote (record_inputs; older markers name the deck only)."""
+    inputs = marker.get("inputs")
+    if not isinstance(inputs, dict):
+        inputs = {marker.get("deck"): marker.get("deck_sha256")}
+    for name, digest in sorted(inputs.items(), key=lambda item: item[0] != marker.get("deck")):
+        if not isinstance(name, str) or not isinstance(digest, str) or not (folder / name).is_file():
+            continue
+        try:
+            if file_digest(folder / name) != digest:
+                return name
+        except OSError:
+            return name
+    return None
 
 
 # ----------------------------------------------------------------------------------------------
@@ -112,6 +124,40 @@ def read_json(path: Path) -> dict:
     except (OSError, ValueError):
         return {}
     return data if isinstance(data, dict) else {}
+
+
+# ----------------------------------------------------------------------------------------------
+# has the run's simulation finished?
+# ----------------------------------------------------------------------------------------------
+
+def simulation_finished(status: dict) -> bool:
+    """The LAMMPS run of this status.json ended normally (older folders: state simulated/complete)."""
+    return status.get("simulation") == "finished" or (
+        "simulation" not in status and status.get("state") in ("simulated", "complete"))
+
+
+def hand_run_result(folder: Path) -> bool | None:
+    """What the deck says of its last run when that run started after the driver last wrote the
+    status and the deck (a run by hand, `lmp -in ...`): True if it ran to its end, False if it
+    started and did not end (killed, failed, still running: the deck's first command writes
+    DECK_FINISHED `{"finished": false}`, its last `{"finished": true}`); None if the deck was not
+    run since (the driver's status then tells)."""
+    folder = Path(folder)
+    marker = folder / files.DECK_FINISHED
+    decks = list(folder.glob("in.*.lmp"))
+    if not marker.is_file() or not decks:
+        return None
+    after = max(p.stat().st_mtime_ns for p in decks + [folder / STATUS] if p.is_file())
+    if marker.stat().st_mtime_ns < after:
+        return None
+    return read_json(marker).get("finished") is True
+
+
+def run_finished(folder: Path) -> bool:
+    """The folder's simulation ran to its end: by the deck's own word if the deck was run by hand
+    after the driver's last status (hand_run_result), else by status.json."""
+    hand = hand_run_result(folder)
+    return hand if hand is not None else simulation_finished(read_json(Path(folder) / STATUS))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -187,6 +233,9 @@ def folder_state(folder: Path, scenario: str | None) -> tuple[str, list[str], st
                 else "files the driver did not write")
         return "foreign", names, (f"holds {what}: {shown}{more}; nothing was touched: "
                                   "choose a new or empty folder")
+    if run_finished(folder):
+        return "finished", [], ("holds a finished simulation, not analysed yet (`python -m driver analyze` "
+                                "analyses it); it is never overwritten: choose another folder")
     if scenario is not None and marker.get("scenario") != scenario:
         return "other-scenario", [], (f"holds an unfinished {marker.get('scenario')!r} run, not a {scenario!r} one; "
                                       "nothing was touched: choose another folder")
@@ -196,15 +245,45 @@ def folder_state(folder: Path, scenario: str | None) -> tuple[str, list[str], st
         more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
         return "foreign", foreign, (f"holds an unfinished run and also files the driver did not write: {shown}{more}; "
                                     "nothing was touched: move them away or choose another folder")
-    edited = edited_deck(folder, marker)
-    if edited:
+    edited = edited_input(folder, marker)
+    if edited is not None and edited == marker.get("deck"):
         return "edited", [edited], (f"holds a deck edited since the driver wrote it ({edited}); nothing was touched: "
                                     f"run it in that folder with `lmp -in {edited}` (then `python -m driver analyze`), "
                                     "or choose another folder")
+    if edited:
+        return "edited", [edited], (f"holds an input edited since the driver wrote it ({edited}); nothing was touched: "
+                                    f"run its deck in that folder with `lmp -in {marker.get('deck')}` (then "
+                                    "`python -m driver analyze`), or choose another folder")
+    # (the inputs the driver wrote are told by their digests, above)
+    inputs = marker.get("inputs") if isinstance(marker.get("inputs"), dict) else {}
+    later = written_after_the_driver(folder, [n for n in names if n not in inputs])
+    if later:
+        shown = ", ".join(repr(n) for n in later[:3])
+        more = f" and {len(later) - 3} more" if len(later) > 3 else ""
+        return "foreign", later, (f"holds an unfinished run and files written since the driver last worked in it "
+                                  f"(yours, or a run of its deck by hand): {shown}{more}; nothing was touched: move "
+                                  "them away or choose another folder")
     holder = _lock_holder(folder)
     if holder is not None:
         return "busy", [], f"in use by another run ({_holder_text(holder)}); wait for it or choose another folder"
     return "redo", [], ""
+
+
+# the states whose status.json is the last thing the driver writes in a folder (its run ended or
+# stopped there): whatever is newer is not the driver's
+FINAL_STATES = ("rendered", "interrupted", "failed")
+
+
+def written_after_the_driver(folder: Path, names: list[str]) -> list[str]:
+    """Those of `names` (files named like the driver's own) modified after the driver's last
+    status.json, when that status is one the driver writes last (FINAL_STATES): files of the
+    user's, or of a run of the deck by hand, which a redo must not remove. A run killed by SIGKILL
+    writes no final status: its folder keeps the name rule alone."""
+    status_path = folder / STATUS
+    if read_json(status_path).get("state") not in FINAL_STATES:
+        return []
+    last = status_path.stat().st_mtime_ns
+    return [n for n in names if n not in (STATUS, MARKER) and (folder / n).stat().st_mtime_ns > last]
 
 
 def _nearest_existing(path: Path) -> Path:

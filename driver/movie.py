@@ -45,14 +45,15 @@ def check_folder(folder: Path) -> dict:
     from .config import ConfigError
     from .folders import PARAMS, STATUS, read_json
     from .scenarios import SCENARIOS
-    from .session import check_dumps, ran_to_end_by_hand, read_run_params, simulation_finished
+    from .folders import run_finished
+    from .session import check_dumps, read_run_params
 
     if not folder.is_dir():
         raise ConfigError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")
     if not (folder / PARAMS).is_file():
         raise ConfigError(f"{folder}: not a run folder (no {PARAMS})")
     status = read_json(folder / STATUS)
-    if not simulation_finished(status) and not ran_to_end_by_hand(folder):
+    if not run_finished(folder):
         raise ConfigError(f"{folder}: its simulation did not finish (status {status.get('state', 'unknown')}); "
                           "a movie is made of finished runs only")
     params = read_run_params(folder)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import math
+import os
 import platform
 import socket
 import time
@@ -29,8 +30,8 @@ from . import files
 from .config import GrainParameters
 from .console import EXIT_FAILED, EXIT_OK, EXIT_USAGE, ConfigError, Interrupted, Interrupts, RunFailed, error, \
     one_line
-from .folders import PARAMS, STATUS, SUMMARY, OutPlan, claim, lock_run_folder, read_json, record_deck, \
-    write_json_atomic, write_text_atomic
+from .folders import PARAMS, STATUS, SUMMARY, OutPlan, claim, lock_run_folder, read_json, record_inputs, \
+    hand_run_result, run_finished, simulation_finished, write_json_atomic, write_text_atomic
 from .scenarios import Scenario
 
 __all__ = ["SUMMARY", "STATUS", "PARAMS", "write_json_atomic", "is_complete", "run_scenario", "render_folder",
@@ -39,24 +40,6 @@ __all__ = ["SUMMARY", "STATUS", "PARAMS", "write_json_atomic", "is_complete", "r
 
 def is_complete(folder: Path) -> bool:
     return (Path(folder) / SUMMARY).is_file()
-
-
-def simulation_finished(status: dict) -> bool:
-    """The LAMMPS run of this status.json ended normally (older folders: state simulated/complete)."""
-    return status.get("simulation") == "finished" or (
-        "simulation" not in status and status.get("state") in ("simulated", "complete"))
-
-
-def ran_to_end_by_hand(folder: Path) -> bool:
-    """The deck in the folder was run to its end outside the driver (`lmp -in ...`): its last
-    command wrote DECK_FINISHED after the deck and after the driver's last status was written."""
-    folder = Path(folder)
-    marker = folder / files.DECK_FINISHED
-    decks = list(folder.glob("in.*.lmp"))
-    if not marker.is_file() or not decks:
-        return False
-    after = max(p.stat().st_mtime for p in decks + [folder / STATUS] if p.is_file())
-    return marker.stat().st_mtime >= after
 
 
 def default_out_folder(scenario: str, preset: str | None) -> Path:
@@ -114,8 +97,9 @@ def prepare_folder(scenario: Scenario, params: GrainParameters, folder: Path, *,
     write_json_atomic(folder / PARAMS, resolved)
     deck = render(scenario.module.TEMPLATE, scenario.module.context(params))
     write_text_atomic(folder / scenario.module.DECK_NAME, deck)
-    record_deck(folder, scenario.module.DECK_NAME, deck)
+    before = set(os.listdir(folder))
     scenario.module.write_initial_grains(params, folder)
+    record_inputs(folder, scenario.module.DECK_NAME, sorted(set(os.listdir(folder)) - before))
     write_json_atomic(folder / STATUS, {"state": state, **provenance(ranks)})
     return resolved
 
@@ -311,8 +295,10 @@ def analyze_folder(folder: Path) -> dict[str, Any]:
 
     folder = Path(folder)
     status = read_json(folder / STATUS)
-    if not simulation_finished(status) and not ran_to_end_by_hand(folder):
+    if not run_finished(folder):
         state = status.get("state", "unknown (no status.json)")
+        if hand_run_result(folder) is False:
+            state += ", and a later run of its deck by hand did not reach its end"
         raise ConfigError(f"{folder}: its simulation did not finish (status {state}); an unfinished run is not "
                           "analysed: run it again with the same command")
     params = read_run_params(folder)

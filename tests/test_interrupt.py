@@ -184,3 +184,39 @@ def test_a_failing_analysis_ends_failed_with_the_reason_through_the_cli(syntheti
     s = status(run)
     assert (s["state"], s["stage"]) == ("failed", "analysis") and "no dump frame" in s["error"]
     assert not (run / "summary.json").exists()
+
+
+def test_a_killed_run_of_the_deck_by_hand_is_not_analysed(tmp_path):
+    """A finished simulation whose deck is then run again by hand (`lmp -in`) and killed holds the
+    killed run's truncated dump: `analyze` refuses it (the deck's first command marks it unfinished)
+    and writes nothing; run to its end, the same deck is analysed."""
+    tiny = ["drum", "--preset", "granular2d", "--set", "n_grains=30", "--set", "drum_radius=0.01",
+            "--set", "settle_time=0.05", "--set", "transient_time=0.1", "--set", "run_time=0.3", "--quiet"]
+    first = subprocess.run([sys.executable, "-P", "-m", "driver", *tiny, "--no-analysis", "--out", "run"],
+                           cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    folder = tmp_path / "run"
+    marker = folder / "deck_finished.json"
+    assert json.loads(marker.read_text())["finished"] is True
+    lmp = Path(sys.executable).parent / "lmp"
+    hand = subprocess.Popen([str(lmp), "-in", "in.drum.lmp", "-screen", "none"], cwd=folder, start_new_session=True)
+    try:
+        deadline = time.time() + 60
+        while json.loads(marker.read_text() or "{}").get("finished") is not False:
+            assert hand.poll() is None and time.time() < deadline, "the deck did not mark itself started"
+            time.sleep(0.02)
+    finally:
+        os.killpg(hand.pid, signal.SIGKILL)
+        hand.wait(timeout=30)
+    before = sorted(os.listdir(folder))
+    proc = subprocess.run([sys.executable, "-P", "-m", "driver", "analyze", "run"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "a later run of its deck by hand did not reach its end" in proc.stderr, proc.stderr
+    assert sorted(n for n in os.listdir(folder)) == before and not (folder / "summary.json").exists()
+    done = subprocess.run([str(lmp), "-in", "in.drum.lmp", "-screen", "none"], cwd=folder, timeout=300)
+    assert done.returncode == 0
+    proc = subprocess.run([sys.executable, "-P", "-m", "driver", "analyze", "run"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert status(folder)["state"] == "complete" and (folder / "summary.json").is_file()

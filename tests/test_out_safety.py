@@ -255,3 +255,64 @@ def test_the_lock_file_is_released_when_the_holder_ends(tmp_path):
         print('ok')
     """)
     assert subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True).stdout.strip() == "ok"
+
+
+# ----------------------------------------------------------------------------- finished simulations, edited inputs
+
+TINY_RUN = ["drum", "--preset", "granular2d", "--set", "n_grains=30", "--set", "drum_radius=0.01",
+            "--set", "settle_time=0.05", "--set", "transient_time=0.1", "--set", "run_time=0.3", "--quiet"]
+
+
+def test_a_finished_simulation_not_yet_analysed_is_never_redone(tmp_path):
+    """`--no-analysis` leaves a finished simulation without summary.json: running into that folder
+    again (other values) is refused, nothing touched; `analyze` still takes it."""
+    from driver.cli import main
+
+    cmd = [sys.executable, "-P", "-m", "driver", *TINY_RUN, "--no-analysis", "--out", "run"]
+    first = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    folder = tmp_path / "run"
+    before = snapshot(folder)
+    again = subprocess.run([*cmd, "--set", "omega_rpm=10"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 2 and again.stderr.count("\n") == 1, again.stderr
+    assert "holds a finished simulation, not analysed yet" in again.stderr, again.stderr
+    assert snapshot(folder) == before
+    code, err = render(tmp_path, "run")
+    assert code == 2 and "holds a finished simulation" in err, err
+    assert snapshot(folder) == before
+
+
+def test_an_input_edited_by_hand_is_never_replaced_by_a_redo(tmp_path):
+    """The grains' data file is the user's once edited, as the deck is."""
+    assert render(tmp_path, "run")[0] == 0
+    folder = tmp_path / "run"
+    data = folder / "initial.data"
+    data.write_text(data.read_text() + "\n# my grains\n")
+    before = snapshot(folder)
+    code, err = render(tmp_path, "run")
+    assert code == 2 and err.count("\n") == 1, err
+    assert "holds an input edited since the driver wrote it (initial.data)" in err, err
+    assert snapshot(folder) == before
+
+
+@pytest.mark.parametrize("state", ["interrupted", "failed", "rendered"])
+def test_files_written_after_the_drivers_last_status_are_never_removed_by_a_redo(tmp_path, state):
+    """An interrupted, failed or rendered run ends with the driver's last status.json: a file named
+    like the driver's own but written later (the user's table, a figure for a paper, a hand run's
+    dump) is not the driver's, so the redo is refused and nothing is touched."""
+    folder = run_folder(tmp_path / "run", finished=False)
+    (folder / "status.json").write_text(json.dumps({"state": state}))
+    last = (folder / "status.json").stat().st_mtime_ns
+    for name in ("my_fit.csv", "paper_figure.png"):
+        (folder / name).write_text("mine\n")
+        os.utime(folder / name, ns=(last + 10**9, last + 10**9))
+    before = snapshot(folder)
+    code, err = render(tmp_path, "run")
+    assert code == 2 and err.count("\n") == 1, err
+    assert "files written since the driver last worked in it" in err and "'my_fit.csv'" in err, err
+    assert snapshot(folder) == before
+    for name in ("my_fit.csv", "paper_figure.png"):  # as old as the status: the driver's, redone
+        os.utime(folder / name, ns=(last, last))
+    code, err = render(tmp_path, "run")
+    assert code == 0, err
+    assert not (folder / "my_fit.csv").exists()
