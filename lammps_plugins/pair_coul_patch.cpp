@@ -848,7 +848,7 @@ void PairCoulPatch::multirate_compute()
     for (int i = 0; i < nall; i++)
       for (int k = 0; k < 6; k++) fnew[i][k] = 0.0;
     const int newton_pair = force->newton_pair;
-    held_energy = patch_forces(newton_pair);
+    held_energy = energy_of_held_forces(newton_pair);
     patch_forces_to_grains(newton_pair ? nall : nlocal, fnew, fnew, 3);
     if (newton_pair) comm->reverse_comm(this);
     if (last_refresh >= 0) measure_staleness(nlocal, held);
@@ -864,6 +864,17 @@ void PairCoulPatch::multirate_compute()
       torque[i][k] += held[i][3 + k];
     }
   if (eflag_global) eng_coul += held_energy;
+}
+
+// the patch forces of a refresh and their energy, computed whether or not this step asked for it:
+// the held steps until the next refresh report it (an output step need not be a refresh step)
+double PairCoulPatch::energy_of_held_forces(int newton_pair)
+{
+  const int asked = eflag_either;
+  eflag_either = 1;
+  const double energy = patch_forces(newton_pair);
+  eflag_either = asked;
+  return energy;
 }
 
 void PairCoulPatch::measure_staleness(int nlocal, double **held)

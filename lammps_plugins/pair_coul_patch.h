@@ -49,7 +49,7 @@ class PairCoulPatch : public Pair {
   bigint last_refresh;
   int maxheld;
   double **fnew;              // force (3) and torque (3) per atom being computed
-  double held_energy;
+  double held_energy;    // the held forces' energy (on this rank), computed at every refresh
   // change of the held forces at a refresh (docs/pair_coul_patch.md, "Multi-rate update"):
   // RMS force change, at the last refresh and its mean over the run; means over the run of the
   // RMS torque change and of the largest grain's force and torque change
@@ -57,6 +57,7 @@ class PairCoulPatch : public Pair {
   bigint nstale;
   double stale_last, stale_mean[NSTALE];
   void multirate_compute();
+  double energy_of_held_forces(int newton_pair);
   void measure_staleness(int nlocal, double **held);
 
   // per-step patch data in blocks of LANES (tribo_patch_kernel.h): the charged patches of

@@ -38,6 +38,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tribo_common import thermo_rows
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = sorted((ROOT / "docs").glob("*.md"))
 MPIRUN = Path(sys.executable).parent / "mpirun"
@@ -116,24 +118,6 @@ def run_deck(block: Block, nprocs: int, tmp_path_factory, unsorted: bool = False
                               cwd=folder, capture_output=True, text=True, timeout=300)
         _RUNS[key] = (proc, folder)
     return _RUNS[key]
-
-
-def thermo_rows(log: str) -> list[list[float]]:
-    """Every thermo row of a LAMMPS log (all runs), as numbers."""
-    rows, inside = [], False
-    for line in log.splitlines():
-        words = line.split()
-        if words[:1] == ["Step"]:
-            inside = True
-            continue
-        if line.startswith("Loop time"):
-            inside = False
-        elif inside and words:
-            try:
-                rows.append([float(w) for w in words])
-            except ValueError:  # a warning printed between thermo lines
-                continue
-    return rows
 
 
 @pytest.mark.parametrize("nprocs", [1, 2])

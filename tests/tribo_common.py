@@ -7,6 +7,10 @@ coul/patch (docs/fix_tribo_patch.md, docs/pair_coul_patch.md).
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 
 from lammps_plugins.patch_physics import DBL_P, INT_P, PHYSICS_FILE, dptr, generate, output_columns, physics  # noqa: F401
@@ -152,3 +156,35 @@ def gather_state(lmp, comm=None):
         arr = np.concatenate(comm.allgather(arr))
     order = np.argsort(ids)
     return ids[order], arr[order]
+
+
+LMP = Path(sys.executable).parent / "lmp"
+MPIRUN = Path(sys.executable).parent / "mpirun"
+
+
+def thermo_rows(log: str) -> list[list[float]]:
+    """Every thermo row of a LAMMPS log (all runs), as numbers."""
+    rows, inside = [], False
+    for line in log.splitlines():
+        words = line.split()
+        if words[:1] == ["Step"]:
+            inside = True
+            continue
+        if line.startswith("Loop time"):
+            inside = False
+        elif inside and words:
+            try:
+                rows.append([float(w) for w in words])
+            except ValueError:  # a warning printed between thermo lines
+                continue
+    return rows
+
+
+def run_lmp_deck(deck: str, nprocs: int, folder: Path, name: str = "deck.lmp") -> tuple[subprocess.CompletedProcess, str]:
+    """`mpirun -np N lmp -in deck` in `folder`; returns (process, log text)."""
+    folder = Path(folder)
+    (folder / name).write_text(deck)
+    log = folder / f"{name}.np{nprocs}.log"
+    proc = subprocess.run([str(MPIRUN), "-np", str(nprocs), str(LMP), "-in", name, "-log", str(log)],
+                          cwd=folder, capture_output=True, text=True, timeout=300)
+    return proc, log.read_text() if log.exists() else ""

@@ -1,0 +1,90 @@
+"""pair coul/patch in whole decks run by `lmp -in` on 1 and 2 ranks (docs/pair_coul_patch.md): the
+energy of the multi-rate update's held steps, grains growing under fix adapt (rmax), two coul/patch
+sub-styles under hybrid/overlay, minimize with `every K`."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tribo_common import run_lmp_deck, thermo_rows
+
+# 80 grains of two sizes on a cubic lattice in a periodic box (the review's d3.data), written once on
+# 1 rank (create_atoms numbers the grains by rank, set type/fraction draws by rank) and read by every deck
+MAKE_BED = """units           lj
+atom_style      sphere
+boundary        p p p
+comm_modify     vel yes
+lattice         sc 0.95 origin 0.5 0.5 0.5
+region          box block 0 5 0 4 0 4
+create_box      2 box
+create_atoms    1 box
+group           big id 2:80:3
+set             group big type 2
+set             type 1 diameter 1.0
+set             type 2 diameter 1.3
+set             type * density 1.0
+write_data      bed.data
+"""
+BED = """units           lj
+atom_style      sphere
+comm_modify     vel yes
+read_data       bed.data
+"""
+GRANULAR = "pair_coeff      * * granular hooke 2000.0 0.3 tangential linear_history 571.4 0.3 0.5 damping mass_velocity\n"
+TRIBO = "npatch 8 p 0.5 dq 0.05 qmax_count 10 seed 4711"
+
+
+@pytest.fixture
+def bed(tmp_path):
+    """a folder with bed.data"""
+    run_ok(MAKE_BED, 1, tmp_path)
+    return tmp_path
+
+
+def run_ok(deck: str, nprocs: int, folder) -> np.ndarray:
+    """The deck's thermo rows (all runs) after checking that it ran."""
+    proc, log = run_lmp_deck(deck, nprocs, folder)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return np.array(thermo_rows(log))
+
+
+# ---------------------------------------------------------------- multi-rate: the held steps' energy
+
+def multirate_deck(thermo_every: int) -> str:
+    return BED + f"""velocity        all create 1.0 4711 loop geom
+pair_style      hybrid/overlay granular coul/patch tp soften/radius 0.5 every 3
+{GRANULAR}pair_coeff      * * coul/patch
+fix             tp all tribo/patch {TRIBO} presaturate yes
+fix             integrate all nve/sphere
+timestep        0.002
+compute         cp all pair coul/patch
+thermo_style    custom step pe c_cp
+thermo_modify   norm no format float %.15g
+thermo          {thermo_every}
+run             24
+"""
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_held_steps_report_the_energy_of_the_held_forces(bed, nprocs):
+    """docs/pair_coul_patch.md, "Multi-rate update": with `every 3` the energy (pe and compute pair) on
+    a held step is that of the preceding refresh (steps 0, 3, 6, ...), whether or not the refresh step
+    itself was an output step: thermo every step and thermo every 2 (refresh steps 3, 9, ... not
+    output, their held steps 4, 10, ... are) give the same values at their common steps. Moving
+    grains, so the refreshes differ; the same on 1 and 2 ranks as on 1."""
+    every_step = run_ok(multirate_deck(1), nprocs, bed)
+    steps = every_step[:, 0].astype(int)
+    assert list(steps) == list(range(25))
+    energy = every_step[:, 1]
+    assert np.array_equal(every_step[:, 1], every_step[:, 2])    # pe is the Coulomb energy alone
+    refresh = energy[steps - steps % 3]
+    assert np.array_equal(energy, refresh)
+    assert np.all(energy != 0.0)
+    assert len(set(energy[::3])) == len(energy[::3])    # the grains moved: every refresh its own energy
+    every_other = run_ok(multirate_deck(2), nprocs, bed)
+    assert list(every_other[:, 0].astype(int)) == list(range(0, 25, 2))
+    assert np.array_equal(every_other[:, 1:], every_step[::2, 1:])
+    if nprocs == 2:
+        serial = run_ok(multirate_deck(1), 1, bed)
+        assert np.allclose(every_step[:, 1:], serial[:, 1:], rtol=1e-9, atol=0)
