@@ -211,7 +211,10 @@ void FixTriboPatch::check_feasible()
 
 int FixTriboPatch::setmask()
 {
-  return POST_INTEGRATE | PRE_FORCE | POST_FORCE;
+  // MIN_PRE_FORCE: under minimize LAMMPS calls setup_pre_force and min_pre_force only of fixes that
+  // ask for it; without them the ghosts' orientations and counts and the patch positions of a line
+  // search's points would be stale (minimize moves no orientation and charges nothing)
+  return POST_INTEGRATE | PRE_FORCE | MIN_PRE_FORCE | POST_FORCE;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -387,6 +390,13 @@ void FixTriboPatch::pre_force(int)
   // the pair's patch positions of this step are built on demand (patch_points): with a
   // multi-rate pair (every K) only on the steps it computes forces
   charged_cache.step = all_cache.step = -1;
+}
+
+// minimize: every force evaluation of the line search (the same step, other positions) gets the
+// patch positions of its configuration
+void FixTriboPatch::min_pre_force(int vflag)
+{
+  pre_force(vflag);
 }
 
 PatchPoints FixTriboPatch::charged_patches()

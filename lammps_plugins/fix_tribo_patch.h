@@ -30,6 +30,7 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   void setup(int) override;
   void post_integrate() override;
   void pre_force(int) override;
+  void min_pre_force(int) override;
   void post_force(int) override;
 
   void grow_arrays(int) override;

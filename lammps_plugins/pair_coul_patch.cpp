@@ -808,7 +808,9 @@ void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, 
 void PairCoulPatch::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
-  if (every == 1) {
+  // a minimizer's line search moves the grains between calls and needs the forces of each of its
+  // points (held forces would stop it at once): minimize computes fresh forces whatever every is
+  if (every == 1 || update->whichflag == 2) {
     const int newton_pair = force->newton_pair;
     const double e = patch_forces(newton_pair);
     // newton on: ghosts' shares go home with the reverse communication of f and torque;

@@ -88,3 +88,30 @@ def test_held_steps_report_the_energy_of_the_held_forces(bed, nprocs):
     if nprocs == 2:
         serial = run_ok(multirate_deck(1), 1, bed)
         assert np.allclose(every_step[:, 1:], serial[:, 1:], rtol=1e-9, atol=0)
+
+
+# ---------------------------------------------------------------- minimize with every K
+
+def minimize_deck(every: int) -> str:
+    return BED + f"""pair_style      coul/patch tp soften/radius 0.5 every {every}
+pair_coeff      * *
+fix             tp all tribo/patch {TRIBO} presaturate yes
+thermo_style    custom step pe fnorm
+thermo_modify   norm no format float %.15g
+thermo          10
+minimize        0 1e-6 50 1000
+"""
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_minimize_with_every_k_computes_fresh_forces(bed, nprocs):
+    """docs/pair_coul_patch.md, "Multi-rate update": minimize computes fresh patch forces at every
+    call, so with `every 3` it takes the path of `every 1` and reaches the same energy (held forces
+    would not follow the line search: it stopped after one iteration)."""
+    rows = {every: run_ok(minimize_deck(every), nprocs, bed) for every in (1, 3)}
+    start, end = rows[1][0], rows[1][-1]
+    assert end[0] > 10 and end[1] < start[1] - 1.0, (start, end)    # the minimizer went somewhere
+    assert np.allclose(rows[3][-1], end, rtol=1e-9, atol=0), (rows[3][-1], end)
+    if nprocs == 2:
+        serial = run_ok(minimize_deck(3), 1, bed)
+        assert np.allclose(serial[-1], end, rtol=1e-6, atol=0), (serial[-1], end)
