@@ -224,11 +224,11 @@ void FixTriboPatch::init()
   if (!force->pair)
     error->all(FLERR, "Fix tribo/patch requires a pair style (pair_style hybrid/overlay granular "
                "... coul/patch {})", id);
-  // the companion pair names its fix through extract() (no style includes another's header)
-  Pair *coul = force->pair_match("coul/patch", 1);
-  int dim = 0;
-  const char *named = coul ? static_cast<const char *>(coul->extract("tribo_patch_fix", dim)) : nullptr;
-  const bool companion = named && strcmp(named, id) == 0;
+  const int naming = companion_pairs();
+  const bool companion = naming > 0;
+  if (naming > 1)
+    error->all(FLERR, "Fix tribo/patch {}: {} pair coul/patch sub-styles name it, which would count its "
+               "Coulomb forces {} times; keep one", id, naming, naming);
   if (settings.electrostatics && !companion)
     error->all(FLERR, "Fix tribo/patch {} needs its companion pair style: pair_style "
                "hybrid/overlay granular ... coul/patch {} (or electrostatics no)", id, id);
@@ -241,6 +241,25 @@ void FixTriboPatch::init()
   candidates_built = -1;    // the contact candidates are rebuilt at the next step
   assign_patch_keys();
   warn_if_charges_replaced();
+}
+
+// how many pair coul/patch styles name this fix: each names its fix through extract() (no style
+// includes another's header); under hybrid/overlay there may be several, one per fix
+int FixTriboPatch::companion_pairs() const
+{
+  // pair_match's nsub-th instance; with a single instance it returns that one for any nsub (and a
+  // plain pair style for any word matching it), so the walk stops at a repeat
+  int naming = 0;
+  Pair *previous = nullptr;
+  for (int nsub = 1;; nsub++) {
+    Pair *coul = force->pair_match("coul/patch", 1, nsub);
+    if (!coul || coul == previous) break;
+    previous = coul;
+    int dim = 0;
+    const auto *named = static_cast<const char *>(coul->extract("tribo_patch_fix", dim));
+    if (named && strcmp(named, id) == 0) naming++;
+  }
+  return naming;
 }
 
 // sum of |q| over the grains of the group (0 without atom->q)

@@ -141,6 +141,7 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   tagint key_of(int i);
   void warn_if_redefined();
   double group_abs_charge() const;
+  int companion_pairs() const;
   void warn_if_charges_replaced();
   void update_full_row(int i, double *q);
   void parse_args(int narg, char **arg);

@@ -115,3 +115,42 @@ def test_minimize_with_every_k_computes_fresh_forces(bed, nprocs):
     if nprocs == 2:
         serial = run_ok(minimize_deck(3), 1, bed)
         assert np.allclose(serial[-1], end, rtol=1e-6, atol=0), (serial[-1], end)
+
+
+# ---------------------------------------------------------------- two coul/patch sub-styles
+
+def two_fix_deck(pairs: str, fixes=("tpa g1", "tpb g2")) -> str:
+    tribo = "".join(f"fix             {fix} tribo/patch {TRIBO}\n" for fix in fixes)
+    return BED + f"""velocity        all create 1.0 4711 loop geom
+group           g1 type 1
+group           g2 type 2
+pair_style      hybrid/overlay granular {pairs}
+{GRANULAR}pair_coeff      * * coul/patch 1
+pair_coeff      * * coul/patch 2
+{tribo}fix             integrate all nve/sphere
+timestep        0.002
+compute         ca all pair coul/patch 1
+compute         cb all pair coul/patch 2
+thermo_style    custom step ke pe f_tpa[1] f_tpa[3] f_tpb[1] f_tpb[3] c_ca c_cb
+thermo_modify   norm no format float %.15g
+thermo          100
+run             300
+"""
+
+
+def test_two_coul_patch_sub_styles_each_find_their_fix(bed):
+    """docs/fix_tribo_patch.md, Restrictions: under hybrid/overlay two coul/patch sub-styles, one per
+    fix tribo/patch on its own group; each fix finds the sub-style naming it, both groups charge and
+    both sub-styles have energy, the same on 1 and 2 ranks. A fix no sub-style names is still named
+    in the error, and two sub-styles naming one fix are refused."""
+    pairs = "coul/patch tpa soften/radius 0.5 coul/patch tpb soften/radius 0.5"
+    rows = {n: run_ok(two_fix_deck(pairs), n, bed) for n in (1, 2)}
+    last = rows[1][-1]
+    assert last[4] > 0 and last[6] > 0, last    # transfers in both groups
+    assert last[7] != 0 and last[8] != 0, last    # both sub-styles' Coulomb energy
+    assert np.isclose(last[2], last[7] + last[8], rtol=1e-12), last    # pe: granular has no energy
+    assert np.allclose(rows[2], rows[1], rtol=1e-7, atol=1e-12), (rows[1], rows[2])
+    proc, log = run_lmp_deck(two_fix_deck("coul/patch tpa coul/patch tpa"), 1, bed)
+    assert proc.returncode != 0 and "Fix tribo/patch tpa: 2 pair coul/patch sub-styles name it" in log, log[-2000:]
+    proc, log = run_lmp_deck(two_fix_deck("coul/patch tpa coul/patch tpx", ("tpa g1", "tpb g2", "tpx g2")), 1, bed)
+    assert proc.returncode != 0 and "Fix tribo/patch tpb needs its companion pair style" in log, log[-2000:]
