@@ -9,6 +9,7 @@
 ------------------------------------------------------------------------- */
 
 #include "pair_cohesion_bond.h"
+#include "tribo_radius_bound.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -30,7 +31,7 @@ using namespace LAMMPS_NS;
 /* ---------------------------------------------------------------------- */
 
 PairCohesionBond::PairCohesionBond(LAMMPS *lmp) :
-    Pair(lmp), rmax_user(0.0), F0(nullptr), range(nullptr), maxrad(nullptr)
+    Pair(lmp), rmax_user(0.0), F0(nullptr), range(nullptr)
 {
   single_enable = 1;
   restartinfo = 1;
@@ -47,7 +48,6 @@ PairCohesionBond::~PairCohesionBond()
     memory->destroy(cutsq);
     memory->destroy(F0);
     memory->destroy(range);
-    memory->destroy(maxrad);
   }
 }
 
@@ -63,8 +63,6 @@ void PairCohesionBond::allocate()
   memory->create(cutsq, n, n, "pair:cutsq");
   memory->create(F0, n, n, "pair:F0");
   memory->create(range, n, n, "pair:range");
-  memory->create(maxrad, n, "pair:maxrad");
-  for (int i = 0; i < n; i++) maxrad[i] = 0.0;
 }
 
 /* ----------------------------------------------------------------------
@@ -89,11 +87,13 @@ void PairCohesionBond::compute(int eflag, int vflag)
   int **firstneigh = list->firstneigh;
 
   double evdwl = 0.0;
+  // the cut-off of init_one assumes no grain of a type is larger than maxrad[type]; a grain that
+  // grew since (fix adapt, set) would silently miss partners
+  TriboDEM::check_radii(lmp, "Pair cohesion/bond", maxrad);
 
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     const int itype = type[i];
-    check_radius(i);
     const int *jlist = firstneigh[i];
     const int jnum = numneigh[i];
 
@@ -136,21 +136,6 @@ void PairCohesionBond::compute(int eflag, int vflag)
   }
 
   if (vflag_fdotr) virial_fdotr_compute();
-}
-
-/* ----------------------------------------------------------------------
-   the cut-off of init_one assumes no grain of a type is larger than maxrad[type];
-   a grain that grew since (fix adapt, set) would silently miss partners
-------------------------------------------------------------------------- */
-
-void PairCohesionBond::check_radius(int i) const
-{
-  const int itype = atom->type[i];
-  if (atom->radius[i] > maxrad[itype])
-    error->one(FLERR,
-               "Pair cohesion/bond: grain {} (type {}) has radius {} > {}, the largest radius "
-               "of its type at the start of the run; use the pair_style keyword rmax",
-               atom->tag[i], itype, atom->radius[i], maxrad[itype]);
 }
 
 /* ----------------------------------------------------------------------
@@ -218,34 +203,7 @@ void PairCohesionBond::init_style()
   // a regular half list: the reach extends past contact, so a size list (radsum + skin)
   // would miss the pairs between contact and R_i + R_j + range
   neighbor->add_request(this);
-  find_max_radii();
-}
-
-/* ----------------------------------------------------------------------
-   largest radius per type, over all ranks, of the grains present and of those that
-   fix pour / fix deposit will insert (pattern of pair granular), at least rmax
-------------------------------------------------------------------------- */
-
-void PairCohesionBond::find_max_radii()
-{
-  const int ntypes = atom->ntypes;
-  std::vector<double> onerad(ntypes + 1, rmax_user);
-
-  for (const char *style : {"^pour", "^deposit"}) {
-    for (auto &ifix : modify->get_fix_by_style(style)) {
-      for (int t = 1; t <= ntypes; t++) {
-        int itype = t;
-        const auto *fixrad = static_cast<const double *>(ifix->extract("radius", itype));
-        if (fixrad) onerad[t] = std::max(onerad[t], *fixrad);
-      }
-    }
-  }
-
-  const double *radius = atom->radius;
-  const int *type = atom->type;
-  for (int i = 0; i < atom->nlocal; i++) onerad[type[i]] = std::max(onerad[type[i]], radius[i]);
-
-  MPI_Allreduce(&onerad[1], &maxrad[1], ntypes, MPI_DOUBLE, MPI_MAX, world);
+  maxrad = TriboDEM::largest_radii(lmp, rmax_user);
 }
 
 /* ----------------------------------------------------------------------

@@ -8,6 +8,8 @@
 
 #include "pair.h"
 
+#include <vector>
+
 namespace LAMMPS_NS {
 
 /* The force law alone, with plain inputs and outputs, so that it can be read and checked
@@ -63,11 +65,9 @@ class PairCohesionBond : public Pair {
   double rmax_user;    // `rmax` keyword: radius assumed at least for every type
   double **F0;         // per type pair: attraction at contact
   double **range;      // per type pair: cohesion range R
-  double *maxrad;      // per type: largest grain radius present or announced (init_style)
+  std::vector<double> maxrad;    // per type: largest grain radius present or announced (init_style)
 
   void allocate();
-  void find_max_radii();
-  void check_radius(int) const;
   CohesionBondLaw law(int itype, int jtype) const { return {F0[itype][jtype], range[itype][jtype]}; }
 };
 

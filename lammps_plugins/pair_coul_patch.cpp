@@ -29,6 +29,7 @@
 
 #include "pair_coul_patch.h"
 #include "tribo_args.h"
+#include "tribo_radius_bound.h"
 
 #include "fix_coul_patch_hold.h"
 
@@ -60,7 +61,7 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 /* ---------------------------------------------------------------------- */
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
-    Pair(lmp), patches(nullptr), hold(nullptr), every(1), last_refresh(-1),
+    Pair(lmp), patches(nullptr), hold(nullptr), rmax_user(0.0), every(1), last_refresh(-1),
     maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
     mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), listing(false), list_all(false), list_skin(0.0), nlist_builds(0), changed_since_decision(false),
     charging(false), decision_step(-1), ncharging_steps(0), owned_patches(0)
@@ -119,6 +120,7 @@ void PairCoulPatch::settings(int narg, char **arg)
   mixed = false;
   list_wanted = LIST_AUTO;
   skin_wanted = -1.0;
+  rmax_user = 0.0;
   int iarg = 1;
   while (iarg < narg) {
     std::string message;
@@ -143,12 +145,16 @@ void PairCoulPatch::settings(int narg, char **arg)
         error->all(FLERR, "Pair coul/patch: patchlist must be yes or no, got {}", value);
       list_wanted = value == "yes" ? LIST_YES : LIST_NO;
       iarg += 2;
+    } else if (strcmp(arg[iarg], "rmax") == 0) {
+      rmax_user = number_arg(error, "Pair coul/patch", "rmax (distance units)", iarg + 1 < narg ? arg[iarg + 1] : nullptr,
+                             0.0, 1e100, true);
+      iarg += 2;
     } else if (strcmp(arg[iarg], "patchlist/skin") == 0) {
       skin_wanted = number_arg(error, "Pair coul/patch", "patchlist/skin (distance units)",
                                iarg + 1 < narg ? arg[iarg + 1] : nullptr, 0.0, 1e100);
       iarg += 2;
     } else {
-      error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: {}, every, precision, patchlist, patchlist/skin)",
+      error->all(FLERR, "Pair coul/patch: unknown keyword {} (allowed: {}, every, precision, patchlist, patchlist/skin, rmax)",
                  arg[iarg], COULOMB_KEYWORDS);
     }
   }
@@ -236,20 +242,9 @@ void PairCoulPatch::init_style()
   kernel.ke = force->qqrd2e;
   neighbor->add_request(this);
 
-  // largest radius per type, from the grains present and from fixes that insert grains
-  // later (fix pour reports it through extract("radius")), as pair granular does
-  const int ntypes = atom->ntypes;
-  std::vector<double> local(ntypes + 1, 0.0);
-  maxrad.assign(ntypes + 1, 0.0);
-  for (int i = 0; i < atom->nlocal; i++)
-    local[atom->type[i]] = std::max(local[atom->type[i]], atom->radius[i]);
-  MPI_Allreduce(local.data(), maxrad.data(), ntypes + 1, MPI_DOUBLE, MPI_MAX, world);
-  for (auto *ifix : modify->get_fix_list())
-    for (int t = 1; t <= ntypes; t++) {
-      int itype = t;
-      auto *r = static_cast<double *>(ifix->extract("radius", itype));
-      if (r && itype == 0) maxrad[t] = std::max(maxrad[t], *r);
-    }
+  // the neighbour cut-off is sized for the largest radius per type: the grains present, those
+  // insertion fixes announce (as pair granular), at least rmax
+  maxrad = largest_radii(lmp, rmax_user);
 }
 
 double PairCoulPatch::init_one(int i, int j)
@@ -258,7 +253,7 @@ double PairCoulPatch::init_one(int i, int j)
   const double cut = coulomb.cutoff(maxrad[i], maxrad[j]) + radsum;
   if (cut <= 0.0)
     error->all(FLERR, "Pair coul/patch: no grains of types {} and {} and no insertion fix: cannot "
-               "derive the neighbour cut-off (use rcut)", i, j);
+               "derive the neighbour cut-off (use rcut or rmax)", i, j);
   return cut;
 }
 
@@ -808,6 +803,8 @@ void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, 
 void PairCoulPatch::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
+  // a grain grown past the radius the neighbour cut-off was sized for would lose patch pairs
+  check_radii(lmp, "Pair coul/patch", maxrad);
   // a minimizer's line search moves the grains between calls and needs the forces of each of its
   // points (held forces would stop it at once): minimize computes fresh forces whatever every is
   if (every == 1 || update->whichflag == 2) {

@@ -42,7 +42,8 @@ class PairCoulPatch : public Pair {
   std::string hold_id;
   TriboDEM::CoulombKernel kernel;
   TriboDEM::CoulombSettings coulomb;    // law, cut-off and softening (tribo_coulomb_settings.h)
-  std::vector<double> maxrad;    // largest radius per type (neighbour cut-off)
+  std::vector<double> maxrad;    // largest radius per type (neighbour cut-off; tribo_radius_bound.h)
+  double rmax_user;              // keyword rmax: the cut-off is sized for grains up to this radius
 
   // multi-rate update (every K)
   int every;

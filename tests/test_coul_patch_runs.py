@@ -154,3 +154,52 @@ def test_two_coul_patch_sub_styles_each_find_their_fix(bed):
     assert proc.returncode != 0 and "Fix tribo/patch tpa: 2 pair coul/patch sub-styles name it" in log, log[-2000:]
     proc, log = run_lmp_deck(two_fix_deck("coul/patch tpa coul/patch tpx", ("tpa g1", "tpb g2", "tpx g2")), 1, bed)
     assert proc.returncode != 0 and "Fix tribo/patch tpb needs its companion pair style" in log, log[-2000:]
+
+
+# ---------------------------------------------------------------- growing grains: rmax
+
+def growing_deck(options: str) -> str:
+    """two grains whose diameter grows from 1 to 2 in 10 steps (fix adapt), then `run 0`"""
+    return f"""units           lj
+atom_style      sphere 1
+boundary        f f f
+comm_modify     vel yes
+region          box block -5 5 -5 5 -5 5
+create_box      1 box
+create_atoms    1 single -1.5 0 0
+create_atoms    1 single  1.5 0 0
+set             type 1 diameter 1.0
+set             type 1 density 1.0
+pair_style      coul/patch tp {options}
+pair_coeff      * *
+fix             tp all tribo/patch npatch 8 p 0.5 dq 1.0 qmax_count 1 seed 4711 presaturate yes
+variable        d equal 1.0+1.0*step/10
+fix             ad all adapt 1 atom diameter v_d reset no
+timestep        0.001
+thermo_style    custom step v_d pe
+thermo_modify   norm no format float %.15g
+thermo          5
+run             10
+run             0
+"""
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_grains_growing_past_the_cutoff_need_rmax(tmp_path, nprocs):
+    """docs/pair_coul_patch.md, keyword rmax: the neighbour cut-off is sized for the largest radius at
+    the start of the run; a grain growing past it (fix adapt) stops the run with an error naming
+    rmax, since its patch pairs would be lost silently. With rmax covering the growth the energy at
+    the end of the run is that of a `run 0` recomputation, and nonzero."""
+    proc, log = run_lmp_deck(growing_deck(""), nprocs, tmp_path)
+    assert proc.returncode != 0
+    assert "Pair coul/patch: grain" in proc.stdout + log and "use the pair_style keyword rmax" in proc.stdout + log
+    rows = run_ok(growing_deck("rmax 1.0"), nprocs, tmp_path)
+    assert rows[-2][0] == rows[-1][0] == 10 and rows[-1][1] == 2.0
+    assert rows[-2][2] != 0.0 and np.isclose(rows[-2][2], rows[-1][2], rtol=1e-12, atol=0), rows
+
+
+@pytest.mark.parametrize("word", ["0", "-1", "inf", "big"])
+def test_a_bad_rmax_is_one_error_naming_the_keyword_and_range(lmp, word):
+    lmp.commands_string("units lj\natom_style sphere\nregion box block 0 4 0 4 0 4\ncreate_box 1 box\n")
+    with pytest.raises(Exception, match=r"Pair coul/patch: rmax \(distance units\) must be a finite number in \(0, "):
+        lmp.command(f"pair_style coul/patch tp rmax {word}")
