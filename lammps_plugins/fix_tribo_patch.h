@@ -30,6 +30,7 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   void setup(int) override;
   void post_integrate() override;
   void pre_force(int) override;
+  void min_pre_force(int) override;
   void post_force(int) override;
 
   void grow_arrays(int) override;
@@ -140,6 +141,7 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   tagint key_of(int i);
   void warn_if_redefined();
   double group_abs_charge() const;
+  int companion_pairs() const;
   void warn_if_charges_replaced();
   void update_full_row(int i, double *q);
   void parse_args(int narg, char **arg);
