@@ -7,14 +7,15 @@
    fix's own candidate list, rebuilt whenever LAMMPS reneighbours (cells of
    the contact reach, tribo_contact_list.h; like a half list with newton off,
    every owned-ghost pair is listed on both ranks). Per step (post_force):
-     1. the owner of the LOWER-ID grain of each contact finds the touching
+     1. the owner of the LOWER-KEY grain of each contact (patch keys,
+        tribo_grain_keys.h: unchanged by ID renumbering) finds the touching
         patch on each side (nearest generator to the line of centres, in body
         frames), consults its memory of the contact and the transfer rule
         (tribo_transfer.h) and, if a feasible transfer is due, proposes it
         (contacts of two grains that can no longer transfer to each other,
         open_sides(), are only counted: counts move only towards the cap);
      2. conflicts: a patch takes part in at most one transfer per step. Every
-        proposal carries a key (lower ID, higher ID) ordered lexicographically;
+        proposal carries a key (lower key, higher key) ordered lexicographically;
         each patch keeps its smallest key (reverse comm with min, then forward
         comm to ghosts) and a proposal wins when it is the smallest on both of
         its patches. Losers keep their memory and retry the next step. The
@@ -84,10 +85,10 @@ constexpr int MEMORY_AHEAD = 4;      // grains ahead (contact memory rows)
 /* ---------------------------------------------------------------------- */
 
 FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), contact_memory(0), pkey(nullptr),
+    Fix(lmp, narg, arg), logfp(nullptr), quat(nullptr), count(nullptr), contact_memory(0),
     npat(nullptr), genkey(nullptr), gen(nullptr), donor(nullptr), out(nullptr),
     counts_stale(1), comm_counts(1), candidates_built(-1), candidates_every_grain(0), round(1),
-    comm_mode(COMM_STATE), ncontact_last(0), vector_step(-1), keymax(0), key_shift(0),
+    comm_mode(COMM_STATE), ncontact_last(0), vector_step(-1),
     charge_at_creation(0.0)
 {
   if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
@@ -120,17 +121,14 @@ FixTriboPatch::FixTriboPatch(LAMMPS *lmp, int narg, char **arg) :
   atom->add_callback(Atom::RESTART);
   atom->add_callback(Atom::BORDER);
 
-  // grains present now get their state, their patch key is their ID (unique now, and kept
+  // grains present now get their state, their grain key is their ID (unique now, and kept
   // through any later renumbering); Modify then overwrites all of it from a restart file
   const int nlocal = atom->nlocal;
-  tagint maxtag = 0;
-  for (int i = 0; i < nlocal; i++) {
-    init_atom_state(i);
-    pkey[i] = atom->tag[i];
-    maxtag = std::max(maxtag, atom->tag[i]);
-    if (settings.presaturate && (atom->mask[i] & groupbit)) presaturate_atom(i);
-  }
-  MPI_Allreduce(&maxtag, &keymax, 1, MPI_LMP_TAGINT, MPI_MAX, world);
+  for (int i = 0; i < nlocal; i++) init_atom_state(i);
+  keys.adopt_ids(world, nlocal, atom->tag);
+  if (settings.presaturate)
+    for (int i = 0; i < nlocal; i++)
+      if (atom->mask[i] & groupbit) presaturate_atom(i);
   warn_if_redefined();
   charge_at_creation = group_abs_charge();
   update_outputs();
@@ -147,7 +145,6 @@ FixTriboPatch::~FixTriboPatch()
   memory->destroy(quat);
   memory->destroy(count);
   memory->destroy(npat);
-  memory->destroy(pkey);
   memory->destroy(genkey);
   memory->destroy(gen);
   memory->destroy(donor);
@@ -236,7 +233,7 @@ void FixTriboPatch::init()
     error->all(FLERR, "Fix tribo/patch with comm_style tiled: LAMMPS' pair granular keeps its contact "
                "history only with newton off under comm_style tiled; add: newton off");
   candidates_built = -1;    // the contact candidates are rebuilt at the next step
-  assign_patch_keys();
+  keys.assign(world, atom->nlocal, atom->tag);    // grains created since (tribo_grain_keys.h)
   warn_if_charges_replaced();
 }
 
@@ -263,50 +260,6 @@ void FixTriboPatch::warn_if_charges_replaced()
                    "to their charge (write_data keeps no patch charges; use write_restart)", id,
                    charge_at_creation);
   charge_at_creation = 0.0;
-}
-
-/* ----------------------------------------------------------------------
-   patch keys (docs/fix_tribo_patch.md, "Patch keys"): a grain's patches are
-   generated from (seed, key); the key is given once and then travels with the
-   grain (migration, restarts), so renumbering IDs (delete_atoms compress,
-   reset_atoms id) leaves every grain its patches. Collective, at every init:
-   grains created since (create_atoms, read_data add) get keys above every
-   key given so far, in the order of their IDs (rank-independent); grains
-   inserted during the run (fix pour, fix deposit) take ID + key_shift, which
-   is above every key since IDs only grow within a run.
-------------------------------------------------------------------------- */
-
-void FixTriboPatch::assign_patch_keys()
-{
-  const int nlocal = atom->nlocal;
-  const tagint *tag = atom->tag;
-  // max over ranks of: assigned key, -(lowest unkeyed ID), highest unkeyed ID, highest ID
-  tagint local[4] = {0, -MAXTAGINT, 0, 0};
-  for (int i = 0; i < nlocal; i++) {
-    if (pkey[i] > 0) local[0] = std::max(local[0], pkey[i]);
-    else {
-      local[1] = std::max(local[1], -tag[i]);
-      local[2] = std::max(local[2], tag[i]);
-    }
-    local[3] = std::max(local[3], tag[i]);
-  }
-  tagint global[4];
-  MPI_Allreduce(local, global, 4, MPI_LMP_TAGINT, MPI_MAX, world);
-  keymax = std::max(keymax, global[0]);
-  if (global[2] > 0) {    // unkeyed grains somewhere
-    const tagint lowest = -global[1];
-    for (int i = 0; i < nlocal; i++)
-      if (pkey[i] <= 0) pkey[i] = keymax + (tag[i] - lowest + 1);
-    keymax += global[2] - lowest + 1;
-  }
-  key_shift = std::max<tagint>(0, keymax - global[3]);
-}
-
-// the key of owned grain i, given now if it arrived during the run without one
-tagint FixTriboPatch::key_of(int i)
-{
-  if (pkey[i] <= 0) pkey[i] = atom->tag[i] + key_shift;
-  return pkey[i];
 }
 
 // a fix defined again with the same ID starts from uncharged patches: say so (LAMMPS deletes
@@ -378,7 +331,7 @@ void FixTriboPatch::pre_force(int)
   // derived caches go stale only for grains that arrived or were created
   const int nlocal = atom->nlocal;
   for (int i = 0; i < nlocal; i++)
-    if (genkey[i] != pkey[i] || pkey[i] <= 0) ensure_patches(i);
+    if (genkey[i] != keys[i] || keys[i] <= 0) ensure_patches(i);
   // reneighbouring is decided collectively, so every rank takes the same branch
   if (neighbor->ago == 0) counts_stale = 1;
   forward_state(counts_stale);
@@ -473,7 +426,7 @@ void FixTriboPatch::post_force(int)
   // one reduction per step: are there proposals anywhere, and the largest ID (key base);
   // the contact count is reduced only when output asks for it (compute_vector)
   std::string id_error;
-  const double keybase = round.key_base(world, atom->nlocal, atom->tag, id_error);
+  const double keybase = round.key_base(world, atom->nlocal, keys.data(), id_error);
   if (!id_error.empty()) error->all(FLERR, "Fix tribo/patch {}", id_error);
   changed.clear();
   const bigint nwon_all = keybase > 0.0 ? resolve_and_apply(keybase) : 0;
@@ -490,16 +443,16 @@ void FixTriboPatch::post_force(int)
 }
 
 // the grains as the contact scan sees them (tribo_contact_set.h)
-ContactGrains<tagint> FixTriboPatch::contact_grains() const
+ContactGrains<GrainKey> FixTriboPatch::contact_grains() const
 {
-  return {atom->x[0], atom->radius, atom->tag, atom->mask, groupbit, npat, atom->nlocal};
+  return {atom->x[0], atom->radius, keys.data(), atom->mask, groupbit, npat, atom->nlocal};
 }
 
 /* ----------------------------------------------------------------------
-   phase 1: contacts, decided by the owner of the lower-ID grain.
+   phase 1: contacts, decided by the owner of the lower-key grain.
    The candidates hold every owned-owned pair once and every owned-ghost pair
-   on both ranks, so the owner of the lower ID always sees the contact; a
-   contact whose lower-ID grain is a ghost here is only recorded (its side is
+   on both ranks, so the owner of the lower key always sees the contact; a
+   contact whose lower-key grain is a ghost here is only recorded (its side is
    updated in phase 3).
 ------------------------------------------------------------------------- */
 
@@ -570,7 +523,7 @@ void FixTriboPatch::find_touching_patches()
 }
 
 /* ----------------------------------------------------------------------
-   contacts grouped[c0..c1) of owned grain i (the lower ID): rule, proposals,
+   contacts grouped[c0..c1) of owned grain i (the lower key): rule, proposals,
    and the new contact memory of i
 ------------------------------------------------------------------------- */
 
@@ -591,7 +544,7 @@ void FixTriboPatch::settle_grain_contacts(int i, int c0, int c1)
     const int j = contacts.grouped(c).hi;
     const int slot = c - c0;
     const int code = touching[c];
-    const double tj = static_cast<double>(pkey[j]);    // memory by patch key: unchanged by ID renumbering
+    const double tj = static_cast<double>(keys[j]);    // memory by grain key: unchanged by ID renumbering
     const int remembered = static_cast<int>(contact_memory.recall(i, tj, NO_PAIR));
     nkey[slot] = tj;
     ncode[slot] = remembered;
@@ -618,7 +571,7 @@ bigint FixTriboPatch::resolve_and_apply(double keybase)
   const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
   const double dq = settings.dq;
-  round.post_keys(tag, keybase, *this);
+  round.post_keys(keys.data(), keybase, *this);
 
   // the deciding rank settles the memory and logs its winning proposals
   bigint nwon = 0;
@@ -638,7 +591,7 @@ bigint FixTriboPatch::resolve_and_apply(double keybase)
   // every rank applies the winning transfers to the patches of its own grains
   if (nwon_all > 0) {
     round.set_slots(npat);
-    round.for_each_won(contacts, nlocal + atom->nghost, tag, keybase, [&](const Contact &ct, int a, int b) {
+    round.for_each_won(contacts, nlocal + atom->nghost, keys.data(), keybase, [&](const Contact &ct, int a, int b) {
       if (ct.lo < nlocal) {
         count[ct.lo][a] += donor[ct.lo][a] ? 1 : -1;
         changed.push_back(ct.lo);
@@ -693,7 +646,7 @@ int FixTriboPatch::patches_for(int i) const
 
 void FixTriboPatch::ensure_patches(int i)
 {
-  const tagint key = key_of(i);
+  const GrainKey key = keys.key_of(i, atom->tag);
   if (genkey[i] == key) return;
   const int n = patches_for(i);
   npat[i] = n;
@@ -712,7 +665,7 @@ void FixTriboPatch::init_atom_state(int i)
   quat[i][1] = quat[i][2] = quat[i][3] = 0.0;
   for (int k = 0; k < maxpatch; k++) count[i][k] = 0;
   contact_memory.forget(i);
-  pkey[i] = 0;
+  keys.forget(i);
   genkey[i] = 0;
   npat[i] = 0;
 }
@@ -738,10 +691,10 @@ void FixTriboPatch::update_outputs()
 // every output column of owned grain i (its state is complete: arrival, creation, restart)
 void FixTriboPatch::update_full_row(int i, double *q)
 {
-  if (genkey[i] != pkey[i] || pkey[i] <= 0) ensure_patches(i);
+  if (genkey[i] != keys[i] || keys[i] <= 0) ensure_patches(i);
   for (int k = 0; k < 4; k++) out[i][OUT_QUAT + k] = quat[i][k];
   out[i][OUT_NPATCH] = npat[i];
-  out[i][OUT_PATCH_KEY] = static_cast<double>(pkey[i]);
+  out[i][OUT_PATCH_KEY] = static_cast<double>(keys[i]);
   update_output_row(i, q);
 }
 
@@ -823,7 +776,7 @@ void FixTriboPatch::grow_arrays(int nmax)
   memory->grow(count, nmax, maxpatch, "tribo/patch:count");
   contact_memory.grow(nmax);
   memory->grow(npat, nmax, "tribo/patch:npat");
-  memory->grow(pkey, nmax, "tribo/patch:pkey");
+  keys.grow(nmax);
   memory->grow(genkey, nmax, "tribo/patch:genkey");
   memory->grow(gen, nmax, 3 * maxpatch, "tribo/patch:gen");
   memory->grow(donor, nmax, maxpatch, "tribo/patch:donor");
@@ -841,7 +794,7 @@ void FixTriboPatch::copy_arrays(int i, int j, int)
   }
   contact_memory.copy(i, j);
   npat[j] = npat[i];
-  pkey[j] = pkey[i];
+  keys.copy(i, j);
   genkey[j] = genkey[i];
   for (int k = 0; k < 3 * maxpatch; k++) gen[j][k] = gen[i][k];
   for (int k = 0; k < ncol; k++) out[j][k] = out[i][k];
@@ -862,7 +815,7 @@ int FixTriboPatch::pack_state(int i, double *buf) const
 {
   int m = 0;
   for (int k = 0; k < 4; k++) buf[m++] = quat[i][k];
-  buf[m++] = ubuf(pkey[i]).d;
+  buf[m++] = keys.pack(i);
   for (int k = 0; k < maxpatch; k++) buf[m++] = ubuf(count[i][k]).d;
   m += contact_memory.pack(i, &buf[m]);
   return m;
@@ -872,7 +825,7 @@ int FixTriboPatch::unpack_state(int i, const double *buf)
 {
   int m = 0;
   for (int k = 0; k < 4; k++) quat[i][k] = buf[m++];
-  pkey[i] = (tagint) ubuf(buf[m++]).i;
+  keys.unpack(i, buf[m++]);
   for (int k = 0; k < maxpatch; k++) count[i][k] = (int) ubuf(buf[m++]).i;
   m += contact_memory.unpack(i, &buf[m]);
   genkey[i] = 0;    // regenerate the derived cache where the atom lands
@@ -934,7 +887,7 @@ int FixTriboPatch::pack_border(int n, int *list_send, double *buf)
   for (int ii = 0; ii < n; ii++) {
     const int i = list_send[ii];
     if (i < atom->nlocal) ensure_patches(i);
-    buf[m++] = ubuf(pkey[i]).d;
+    buf[m++] = keys.pack(i);
     buf[m++] = ubuf(npat[i]).d;
     for (int k = 0; k < npat[i]; k++) {
       buf[m++] = gen[i][3 * k];
@@ -950,7 +903,7 @@ int FixTriboPatch::unpack_border(int n, int first, double *buf)
 {
   int m = 0;
   for (int i = first; i < first + n; i++) {
-    pkey[i] = (tagint) ubuf(buf[m++]).i;
+    keys.unpack(i, buf[m++]);
     npat[i] = (int) ubuf(buf[m++]).i;
     for (int k = 0; k < npat[i]; k++) {
       gen[i][3 * k] = buf[m++];
@@ -958,7 +911,7 @@ int FixTriboPatch::unpack_border(int n, int first, double *buf)
       gen[i][3 * k + 2] = buf[m++];
       donor[i][k] = (int) ubuf(buf[m++]).i;
     }
-    genkey[i] = pkey[i];
+    genkey[i] = keys[i];
     contact_memory.forget(i);
   }
   return m;
@@ -1029,7 +982,7 @@ void FixTriboPatch::write_restart(FILE *fp)
   // first entry: the format (negative, where files before patch keys held the transfer count)
   double list[RESTART_GLOBAL] = {RESTART_FORMAT, static_cast<double>(transfers.grain_grain),
                                  static_cast<double>(maxpatch), static_cast<double>(settings.seed),
-                                 static_cast<double>(settings.maxcontact), static_cast<double>(keymax),
+                                 static_cast<double>(settings.maxcontact), static_cast<double>(keys.largest()),
                                  static_cast<double>(transfers.grain_wall), transfers.wall_charge};
   int size = RESTART_GLOBAL * sizeof(double);
   fwrite(&size, sizeof(int), 1, fp);
@@ -1049,7 +1002,7 @@ void FixTriboPatch::restart(char *buf)
     transfers.grain_wall = static_cast<bigint>(list_in[5]);
     transfers.wall_charge = list_in[6];
   }
-  keymax = std::max(keymax, static_cast<tagint>(list_in[4]));
+  keys.restore_largest(static_cast<GrainKey>(list_in[4]));
   if (static_cast<int>(list_in[1]) != maxpatch || static_cast<int>(list_in[3]) != settings.maxcontact)
     error->all(FLERR, "Fix tribo/patch: restart file has {} patches and maxcontact {} per "
                "grain, this fix {} and {}: use the same npatch and maxcontact settings",
@@ -1065,7 +1018,7 @@ double FixTriboPatch::memory_usage()
   const double nmax = atom->nmax;
   double bytes = nmax * 4 * sizeof(double);                          // quat
   bytes += nmax * maxpatch * (2 * sizeof(int) + 5 * sizeof(double));  // count, donor, gen, round keys
-  bytes += nmax * (sizeof(int) + 2 * sizeof(tagint));                 // npat, pkey, genkey
+  bytes += nmax * (sizeof(int) + 2 * sizeof(GrainKey));               // npat, keys, genkey
   bytes += contact_memory.bytes();                                            // contact memory
   bytes += nmax * ncol * sizeof(double);                              // output
   for (const PatchCache *c : {&charged_cache, &all_cache})

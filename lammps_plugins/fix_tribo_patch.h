@@ -11,6 +11,7 @@
 #include "tribo_contact_list.h"
 #include "tribo_contact_memory.h"
 #include "tribo_contact_set.h"
+#include "tribo_grain_keys.h"
 #include "tribo_patch_settings.h"
 #include "tribo_patch_view.h"
 #include "tribo_transfer_round.h"
@@ -83,16 +84,16 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   // ---- per-atom state that migrates and is saved in restarts ----
   double **quat;      // orientation (w,x,y,z), body -> world
   int **count;        // signed transfer counts per patch
-  // contacts with higher-ID partners remembered by each grain: (partner patch key, the
+  // contacts with higher-key partners remembered by each grain: (partner grain key, the
   // touching patch pair code of the last settled attempt)
   TriboDEM::ContactMemory contact_memory;
 
-  tagint *pkey;       // patch key: patches are generated from (seed, key); given once, never
-                      // changed (0: not given yet), see assign_patch_keys()
+  TriboDEM::GrainKeys keys;    // grain keys (tribo_grain_keys.h): patches are generated from
+                               // (seed, key); given once, never changed, unchanged by renumbering
 
   // ---- per-atom derived cache (regenerated from seed and key, never saved) ----
   int *npat;          // patch count of the grain (0 outside the group)
-  tagint *genkey;     // key the cache was generated for (0: not generated)
+  TriboDEM::GrainKey *genkey;    // key the cache was generated for (0: not generated)
   double **gen;       // unit generators, body frame, 3 per patch
   int **donor;        // donor flag per patch
   double **out;       // per-atom output array
@@ -131,13 +132,9 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   double wall_step[2] = {0.0, 0.0};      // this rank's wall transfers and the grains' gain (quanta) since the last done
   long long ncontact_last;    // grain-grain contacts when last counted (global)
   bigint vector_step;         // step of the cached global vector
-  tagint keymax;              // largest patch key given so far (global)
-  tagint key_shift;           // keys of grains inserted during a run: ID + key_shift
   double charge_at_creation;  // sum |q| of the group when the fix was defined (checked at init)
 
   void update_open_sides();
-  void assign_patch_keys();
-  tagint key_of(int i);
   void warn_if_redefined();
   double group_abs_charge() const;
   void warn_if_charges_replaced();
@@ -149,7 +146,7 @@ class FixTriboPatch : public Fix, public TriboDEM::PatchSource, public TriboDEM:
   void init_atom_state(int i);
   void presaturate_atom(int i);
   void ensure_candidates(bool every_grain);
-  TriboDEM::ContactGrains<tagint> contact_grains() const;
+  TriboDEM::ContactGrains<TriboDEM::GrainKey> contact_grains() const;
   const int *open_or_all() const { return settings.log_contacts ? nullptr : open.data(); }
   void detect_contacts();
   void find_touching_patches();

@@ -1,8 +1,9 @@
 /* ----------------------------------------------------------------------
    Shared LAMMPS glue of fix tribo/condenser and fix tribo/trapped
    (tribo_charge_fix.h). Per step (post_force):
-     1. contacts: the owner of the lower-ID grain decides each grain-grain
-        contact from its memory and the model (decide); a due transfer is
+     1. contacts: the owner of the lower-key grain (grain keys,
+        tribo_grain_keys.h: unchanged by ID renumbering) decides each
+        grain-grain contact from its memory and the model (decide); a due transfer is
         proposed to the transfer round with one slot per grain, so a grain
         takes part in at most one transfer per step (losers keep their
         memory and retry at the next step) and the outcome does not depend
@@ -41,7 +42,8 @@ using namespace TriboDEM;
 
 namespace {
 enum { COMM_STATE, COMM_KEYS, COMM_INC };
-constexpr double RESTART_FORMAT = -2.0;        // global restart entry 0 (write_restart)
+constexpr double RESTART_FORMAT = -3.0;        // global restart entry 0 (write_restart)
+constexpr double RESTART_FORMAT_V2 = -2.0;     // before grain keys (per-atom data without them)
 constexpr double RESTART_FORMAT_V1 = -1.0;     // before grain-wall transfers were counted
 constexpr int MAXPART = RegionSurface::MAXPART;
 }    // namespace
@@ -110,14 +112,15 @@ void FixTriboCharge::finish_setup()
   virial_global_flag = virial_peratom_flag = 1;
   global_freq = 1;
   extvector = 0;
-  comm_forward = std::max(1, 1 + nstate);
+  comm_forward = 2 + nstate;    // q, grain key, state
   comm_reverse = std::max(1, ninc);
-  maxexchange = nstate + contact_memory.packed_max();
+  maxexchange = nstate + 1 + contact_memory.packed_max();
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
   atom->add_callback(Atom::RESTART);
   callbacks = true;
   for (int i = 0; i < atom->nlocal; i++) set_arrays(i);
+  keys.adopt_ids(world, atom->nlocal, atom->tag);    // Modify then restores them from a restart file
 }
 
 int FixTriboCharge::setmask()
@@ -133,6 +136,7 @@ void FixTriboCharge::init()
     if (!region) error->all(FLERR, "Fix {}: wall region {} does not exist", style, w.region_id);
     w.surface->set_region(region);
   }
+  keys.assign(world, atom->nlocal, atom->tag);    // grains created since (create_atoms, read_data add)
   candidates_built = -1;
 }
 
@@ -157,8 +161,9 @@ void FixTriboCharge::pre_force(int)
     stale = 1;
   }
   if (!stale) return;
+  keys.key_all(atom->nlocal, atom->tag);    // grains inserted during the run (fix pour, deposit)
   comm_mode = COMM_STATE;
-  comm->forward_comm(this, 1 + nstate);
+  comm->forward_comm(this, 2 + nstate);
   stale = 0;
 }
 
@@ -174,12 +179,12 @@ void FixTriboCharge::post_force(int vflag)
   image_forces(vflag);
 }
 
-ContactGrains<tagint> FixTriboCharge::contact_grains()
+ContactGrains<GrainKey> FixTriboCharge::contact_grains()
 {
   const int nall = atom->nlocal + atom->nghost;
   eligible.resize(nall);
   for (int i = 0; i < nall; i++) eligible[i] = (atom->mask[i] & groupbit) ? 1 : 0;
-  return {atom->x[0], atom->radius, atom->tag, atom->mask, groupbit, eligible.data(), atom->nlocal};
+  return {atom->x[0], atom->radius, keys.data(), atom->mask, groupbit, eligible.data(), atom->nlocal};
 }
 
 void FixTriboCharge::ensure_candidates()
@@ -201,20 +206,20 @@ bigint FixTriboCharge::contact_round()
   contacts.detect(candidates, contact_grains(), nullptr);
   contacts.group(nlocal);
   const int stride = 2 * ninc + 1;
-  std::vector<double> keys, values, ai(ninc), aj(ninc);
+  std::vector<double> partners, values, ai(ninc), aj(ninc);
   for (int i = 0; i < nlocal; i++) {
     const int c0 = contacts.begin(i), c1 = contacts.end(i);
     if (c1 - c0 > maxcontact)
       error->one(FLERR, "Fix {}: grain {} has {} contacts, more than maxcontact = {}; increase maxcontact",
                  style, tag[i], c1 - c0, maxcontact);
-    keys.clear();
+    partners.clear();
     values.clear();
     for (int c = c0; c < c1; c++) {
       const int j = contacts.grouped(c).hi;
-      const double key = static_cast<double>(tag[j]);
+      const double key = static_cast<double>(keys[j]);    // the partner's grain key: unchanged by renumbering
       const double remembered = contact_memory.recall(i, key, NO_MEMORY);
       double keep = remembered;
-      keys.push_back(key);
+      partners.push_back(key);
       if (decide(i, j, remembered, keep, ai.data(), aj.data())) {
         round.attempts.push_back({i, 0, j, 0, c - c0, 0.0, 1});
         proposed.insert(proposed.end(), ai.begin(), ai.end());
@@ -225,14 +230,14 @@ bigint FixTriboCharge::contact_round()
         values.push_back(keep);
       }
     }
-    contact_memory.store(i, c1 - c0, keys.data(), values.data());
+    contact_memory.store(i, c1 - c0, partners.data(), values.data());
   }
 
   std::string id_error;
-  const double keybase = round.key_base(world, nlocal, tag, id_error);
+  const double keybase = round.key_base(world, nlocal, keys.data(), id_error);
   if (!id_error.empty()) error->all(FLERR, "Fix {} {}", style, id_error);
   if (keybase <= 0.0) return 0;
-  round.post_keys(tag, keybase, *this);
+  round.post_keys(keys.data(), keybase, *this);
   bigint nwon = 0;
   for (size_t k = 0; k < round.attempts.size(); k++) {
     const Attempt &t = round.attempts[k];
@@ -371,12 +376,14 @@ void FixTriboCharge::grow_arrays(int nmax)
   for (int i = 0; i < nmax; i++)
     for (int m = 0; m < ninc; m++) inc[i][m] = 0.0;
   contact_memory.grow(nmax);
+  keys.grow(nmax);
   round.grow(nmax);
 }
 
 void FixTriboCharge::copy_arrays(int i, int j, int)
 {
   for (int m = 0; m < nstate; m++) state[j][m] = state[i][m];
+  keys.copy(i, j);
   contact_memory.copy(i, j);
 }
 
@@ -384,19 +391,25 @@ void FixTriboCharge::set_arrays(int i)
 {
   for (int m = 0; m < nstate; m++) state[i][m] = 0.0;
   contact_memory.forget(i);
+  keys.forget(i);    // keyed at the next init or reneighbouring (tribo_grain_keys.h)
   if (atom->mask[i] & groupbit) init_grain(i);
 }
 
+// model state, grain key, contact memory
 int FixTriboCharge::pack_state(int i, double *buf) const
 {
   for (int m = 0; m < nstate; m++) buf[m] = state[i][m];
-  return nstate + contact_memory.pack(i, buf + nstate);
+  buf[nstate] = keys.pack(i);
+  return nstate + 1 + contact_memory.pack(i, buf + nstate + 1);
 }
 
-int FixTriboCharge::unpack_state(int i, const double *buf)
+// with_key false: restart files before grain keys (the grain keeps the key it has, its ID)
+int FixTriboCharge::unpack_state(int i, const double *buf, bool with_key)
 {
   for (int m = 0; m < nstate; m++) state[i][m] = buf[m];
-  return nstate + contact_memory.unpack(i, buf + nstate);
+  if (with_key) keys.unpack(i, buf[nstate]);
+  const int m = nstate + (with_key ? 1 : 0);
+  return m + contact_memory.unpack(i, buf + m);
 }
 
 int FixTriboCharge::pack_exchange(int i, double *buf)
@@ -421,18 +434,18 @@ void FixTriboCharge::unpack_restart(int nlocal, int nth)
   double **extra = atom->extra;
   int m = 0;
   for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
-  unpack_state(nlocal, &extra[nlocal][m + 1]);
+  unpack_state(nlocal, &extra[nlocal][m + 1], restart_keys);
   restored(nlocal);
 }
 
 int FixTriboCharge::size_restart(int i)
 {
-  return 1 + nstate + 1 + 2 * contact_memory.size(i);
+  return 1 + nstate + 1 + 1 + 2 * contact_memory.size(i);
 }
 
 int FixTriboCharge::maxsize_restart()
 {
-  return 1 + nstate + contact_memory.packed_max();
+  return 1 + nstate + 1 + contact_memory.packed_max();
 }
 
 /* ---------------------------------------------------------------------- */
@@ -444,6 +457,7 @@ int FixTriboCharge::pack_forward_comm(int n, int *list, double *buf, int, int *)
     const int i = list[ii];
     if (comm_mode == COMM_STATE) {
       buf[m++] = atom->q[i];
+      buf[m++] = keys.pack(i);
       for (int k = 0; k < nstate; k++) buf[m++] = state[i][k];
     } else {
       m += round.pack_keys(i, &buf[m]);
@@ -458,6 +472,7 @@ void FixTriboCharge::unpack_forward_comm(int n, int first, double *buf)
   for (int i = first; i < first + n; i++) {
     if (comm_mode == COMM_STATE) {
       atom->q[i] = buf[m++];
+      keys.unpack(i, buf[m++]);
       for (int k = 0; k < nstate; k++) state[i][k] = buf[m++];
     } else {
       round.unpack_keys(i, &buf[m]);
@@ -509,7 +524,7 @@ void FixTriboCharge::write_restart(FILE *fp)
   if (comm->me != 0) return;
   std::vector<double> list = {RESTART_FORMAT, static_cast<double>(transfers.grain_grain), static_cast<double>(nstate),
                               static_cast<double>(maxcontact), static_cast<double>(transfers.grain_wall),
-                              transfers.wall_charge};
+                              transfers.wall_charge, static_cast<double>(keys.largest())};
   for (double v : restart_values()) list.push_back(v);
   int size = static_cast<int>(list.size() * sizeof(double));
   fwrite(&size, sizeof(int), 1, fp);
@@ -519,15 +534,18 @@ void FixTriboCharge::write_restart(FILE *fp)
 void FixTriboCharge::restart(char *buf)
 {
   auto *list = reinterpret_cast<double *>(buf);
-  if (list[0] != RESTART_FORMAT && list[0] != RESTART_FORMAT_V1)
+  if (list[0] != RESTART_FORMAT && list[0] != RESTART_FORMAT_V2 && list[0] != RESTART_FORMAT_V1)
     error->all(FLERR, "Fix {}: the restart file is not of this fix's format", style);
   transfers.grain_grain = static_cast<bigint>(list[1]);
-  // the first format had no wall counts (its grain-wall transfers were not counted)
-  const int first_model = list[0] == RESTART_FORMAT ? 6 : 4;
-  if (first_model == 6) {
+  // the first format had no wall counts (its grain-wall transfers were not counted), the
+  // first two no grain keys (the grains keep their IDs as keys, which their memory used)
+  restart_keys = list[0] == RESTART_FORMAT;
+  const int first_model = restart_keys ? 7 : (list[0] == RESTART_FORMAT_V2 ? 6 : 4);
+  if (first_model >= 6) {
     transfers.grain_wall = static_cast<bigint>(list[4]);
     transfers.wall_charge = list[5];
   }
+  if (restart_keys) keys.restore_largest(static_cast<GrainKey>(list[6]));
   if (static_cast<int>(list[2]) != nstate || static_cast<int>(list[3]) != maxcontact)
     error->all(FLERR, "Fix {}: the restart file has {} state values and maxcontact {} per grain, this fix {} "
                "and {}: use the same walls and maxcontact", style, static_cast<int>(list[2]),
@@ -541,5 +559,5 @@ void FixTriboCharge::restart(char *buf)
 double FixTriboCharge::memory_usage()
 {
   const double nmax = atom->nmax;
-  return nmax * (nstate + ninc + 1) * sizeof(double) + contact_memory.bytes();
+  return nmax * (nstate + ninc + 1) * sizeof(double) + nmax * sizeof(GrainKey) + contact_memory.bytes();
 }

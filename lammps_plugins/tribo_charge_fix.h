@@ -20,6 +20,7 @@
 #include "tribo_contact_list.h"
 #include "tribo_contact_memory.h"
 #include "tribo_contact_set.h"
+#include "tribo_grain_keys.h"
 #include "tribo_transfer_round.h"
 #include "tribo_wall_region.h"
 
@@ -91,7 +92,7 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   // owned grains created since the last call take their final state (their radius and type are
   // set by now): at the start of a run and at reneighbouring steps, before the ghosts are updated
   virtual void settle_new_grains() {}
-  // a decided contact of owned lower-ID grain i with j; remembered: the memory value
+  // a decided contact of owned lower-key grain i with j; remembered: the memory value
   // (NO_MEMORY: a new contact). Returns true to propose a transfer: its increments for i and j
   // (ninc each) and the memory value kept if it wins; else `keep` is the memory value kept.
   virtual bool decide(int i, int j, double remembered, double &keep, double *inc_i, double *inc_j) = 0;
@@ -115,6 +116,10 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   bigint candidates_built;
   TriboDEM::ContactSet contacts;
   TriboDEM::ContactMemory contact_memory;
+  // grain keys (tribo_grain_keys.h): who decides a contact and the partner key of its memory,
+  // unchanged when LAMMPS renumbers atom IDs; migrate, go into restarts, forwarded to ghosts
+  TriboDEM::GrainKeys keys;
+  bool restart_keys = true;    // the per-atom restart data carry keys (files before them did not)
   TriboDEM::TransferRound round;
   TriboDEM::ChargeTotals totals;
   std::vector<int> eligible;
@@ -124,7 +129,7 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   long long ncontact_last;
   bigint vector_step;
 
-  TriboDEM::ContactGrains<tagint> contact_grains();
+  TriboDEM::ContactGrains<TriboDEM::GrainKey> contact_grains();
   void ensure_candidates();
   bigint contact_round();
   bool wall_round();
@@ -133,7 +138,7 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   double image_energy_all = 0.0;
   void image_forces(int vflag);
   int pack_state(int i, double *buf) const;
-  int unpack_state(int i, const double *buf);
+  int unpack_state(int i, const double *buf, bool with_key = true);
 };
 
 }    // namespace LAMMPS_NS

@@ -1,11 +1,11 @@
 /* ----------------------------------------------------------------------
    Contact memory of the contact-charging fixes: per grain, the contacts
-   with higher-ID partners it decided at its last step, each as (partner
+   with higher-key partners it decided at its last step, each as (partner
    key, value). The value is what the model remembers of the contact: the
    patch pair code of its last settled attempt (fix tribo/patch), whether
    its onset packet was settled (tribo/trapped), the contact area of the
-   last settled step (tribo/condenser). Partner keys are stable grain keys
-   (the patch key, unchanged by ID renumbering). Rows migrate with the
+   last settled step (tribo/condenser). Partner keys are grain keys
+   (tribo_grain_keys.h, unchanged by ID renumbering). Rows migrate with the
    grains (pack/unpack) and go into restarts. No LAMMPS dependency.
 ------------------------------------------------------------------------- */
 

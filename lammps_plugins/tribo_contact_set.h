@@ -1,12 +1,16 @@
 /* ----------------------------------------------------------------------
    Grain-grain contacts of one step, as every contact-charging fix sees them
    (fix tribo/patch, tribo/condenser, tribo/trapped): the candidate pairs
-   (tribo_contact_list.h) that touch, lower-ID grain first, and those decided
-   on this rank grouped by their owned lower-ID grain. The owner of the lower
-   ID decides a contact: the candidates hold every owned-owned pair once and
-   every owned-ghost pair on both ranks, so it always sees it; a contact
-   whose lower-ID grain is a ghost here is only recorded (its owned side is
-   updated when the transfer round is applied). No LAMMPS dependency.
+   (tribo_contact_list.h) that touch, lower-key grain first, and those
+   decided on this rank grouped by their owned lower-key grain. Grains are
+   ordered by their grain keys (tribo_grain_keys.h), not by atom IDs: a key
+   does not change when LAMMPS renumbers IDs, so a contact keeps its deciding
+   grain, and the memory that grain holds of it, through reset_atoms id or
+   delete_atoms compress. The owner of the lower key decides a contact: the
+   candidates hold every owned-owned pair once and every owned-ghost pair on
+   both ranks, so it always sees it; a contact whose lower-key grain is a
+   ghost here is only recorded (its owned side is updated when the transfer
+   round is applied). No LAMMPS dependency.
 ------------------------------------------------------------------------- */
 
 #ifndef TRIBODEM_TRIBO_CONTACT_SET_H
@@ -20,14 +24,14 @@
 namespace TriboDEM {
 
 struct Contact {
-  int lo, hi;    // local indices, lo = lower ID
+  int lo, hi;    // local indices, lo = lower grain key
 };
 
 // the grains of a fix on this rank (nall rows; x contiguous, 3 per grain)
-template <class Tag> struct ContactGrains {
+template <class Key> struct ContactGrains {
   const double *x;
   const double *radius;
-  const Tag *tag;
+  const Key *key;    // grain keys (unique, unchanged by ID renumbering; ghosts: their owner's)
   const int *mask;
   int groupbit;
   const int *eligible;    // nonzero: the grain takes part (e.g. its patch count)
@@ -35,14 +39,14 @@ template <class Tag> struct ContactGrains {
 };
 
 // The listed pairs that touch. STORE: keep, in store[], those whose grains can still transfer
-// to each other (open: open_sides() per grain, nullptr: every grain open), lower-ID grain
-// first, and return their number; else return the number of touching pairs whose lower-ID
+// to each other (open: open_sides() per grain, nullptr: every grain open), lower-key grain
+// first, and return their number; else return the number of touching pairs whose lower-key
 // grain is owned (each contact once globally).
-template <bool STORE, class Tag>
-long long scan_touching(const ContactCandidates &cand, const ContactGrains<Tag> &g, const int *open, Contact *store)
+template <bool STORE, class Key>
+long long scan_touching(const ContactCandidates &cand, const ContactGrains<Key> &g, const int *open, Contact *store)
 {
   const double *radius = g.radius;
-  const Tag *tag = g.tag;
+  const Key *key = g.key;
   const int *mask = g.mask;
   const int *elig = g.eligible;
   const int groupbit = g.groupbit;
@@ -57,15 +61,15 @@ long long scan_touching(const ContactCandidates &cand, const ContactGrains<Tag> 
     if (STORE && oi == 0) continue;    // a closed grain transfers with nobody
     const int k1 = cand.end(i);
     const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
-    const Tag ti = tag[i];
+    const Key ki = key[i];
     for (int k = cand.begin(i); k < k1; k++) {
       const int j = partner[k];
       const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
       const double radsum = ri + radius[j];
       const bool touch = (dx * dx + dy * dy + dz * dz < radsum * radsum) & ((mask[j] & groupbit) != 0) &
-          (elig[j] != 0) & (tag[j] != ti);
-      // lower ID first, selected by mask (the ID order of a pair is unpredictable)
-      const int lower_i = -static_cast<int>(ti < tag[j]);
+          (elig[j] != 0) & (key[j] != ki);    // not its own periodic image
+      // lower key first, selected by mask (the key order of a pair is unpredictable)
+      const int lower_i = -static_cast<int>(ki < key[j]);
       const int lo = (i & lower_i) | (j & ~lower_i);
       if (STORE) {
         store[n] = {lo, (j & lower_i) | (i & ~lower_i)};
@@ -81,7 +85,7 @@ long long scan_touching(const ContactCandidates &cand, const ContactGrains<Tag> 
 class ContactSet {
  public:
   // this step's contacts that can transfer (see scan_touching), then grouped()
-  template <class Tag> int detect(const ContactCandidates &cand, const ContactGrains<Tag> &g, const int *open)
+  template <class Key> int detect(const ContactCandidates &cand, const ContactGrains<Key> &g, const int *open)
   {
     // room for every candidate, so the scan stores without a branch per pair (whether a
     // candidate pair touches is unpredictable)
@@ -89,7 +93,7 @@ class ContactSet {
     ncontacts = static_cast<int>(scan_touching<true>(cand, g, open, contacts.data()));
     return ncontacts;
   }
-  // the decided contacts grouped by their owned lower-ID grain (counting sort: linear in the
+  // the decided contacts grouped by their owned lower-key grain (counting sort: linear in the
   // number of contacts; the order within a grain does not matter)
   void group(int nlocal);
 

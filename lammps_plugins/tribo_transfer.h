@@ -15,7 +15,7 @@ enum TransferRule {
   RULE_EVERY_STEP = 1    // attempt at every step the two patches touch
 };
 
-// patch-pair memory code of a contact: which patches (a on the lower-ID grain,
+// patch-pair memory code of a contact: which patches (a on the lower-key grain,
 // b on the other) touched when the last attempt was settled; NO_PAIR before any
 inline int patch_pair_code(int a, int b, int maxpatch) { return a * maxpatch + b; }
 constexpr int NO_PAIR = -1;

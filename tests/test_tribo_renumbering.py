@@ -1,0 +1,186 @@
+"""Contact memory through renumbering of atom IDs (docs/fix_tribo_patch.md, "Patch keys";
+docs/fix_tribo_trapped.md, docs/fix_tribo_condenser.md): a contact that goes on while LAMMPS
+renumbers the atoms (`reset_atoms id`, with and without `sort yes`, `delete_atoms ... compress
+yes`) is the same contact, as pair granular's history is: no charge moves that would not have
+moved without the renumbering.
+
+The beds are static (no integrator): every contact exists from the first step to the last, so
+each makes its onset exchange once (tribo/trapped, tribo/patch under `rule onset`) or moves
+charge only while its area grows (tribo/condenser: once). Each deck is run for real with `lmp -in`
+on 1 and 2 ranks; the transfer count after the second run must equal the one of the same deck
+without the renumbering (for the deletion: with `compress no`), and be the same on 1 and 2 ranks.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+LMP = Path(sys.executable).parent / "lmp"
+MPIRUN = Path(sys.executable).parent / "mpirun"
+
+# 4 x 4 x 4 grains, periodic, each touching its 6 neighbours: 192 contacts; the upper half is
+# created first, so sorting by position renumbers most of the grains
+BED = """
+atom_style hybrid sphere charge
+atom_modify map array
+boundary p p p
+comm_modify vel yes
+lattice sc {lattice} origin 0.5 0.5 0.5
+region box block 0 4 0 4 0 4
+region upper block 0 4 0 4 2 4
+region lower block 0 4 0 4 0 2
+region hole sphere 1.5 1.5 2.5 0.2 units lattice
+region bottom block 0 4 0 4 0 1
+create_box 2 box
+create_atoms 1 region upper
+create_atoms 1 region lower
+{types}
+set group all diameter {diameter}
+set group all density {density}
+pair_style granular
+pair_coeff * * hooke {kn} 0.7 tangential linear_history {kt} 0.0 0.6 damping coeff_restitution
+"""
+
+SI = dict(lattice=0.00095, diameter=0.001, density=2500, kn=200.0, kt=57.1)
+LJ = dict(lattice=1.0 / 0.95 ** 3, diameter=1.0, density=1.0, kn=200.0, kt=57.1)
+
+MODELS = {
+    "trapped": ("units si", SI, "", "fix tc all tribo/trapped rho_H 2e7 2e7 e_q 4e-11", 60),
+    # the bottom layer of another material: its neighbours charge, the middle layer does not, so
+    # a contact between them seen as new again would move charge
+    "condenser": ("units si", SI, "set region bottom type 2", "fix tc all tribo/condenser work_function 4.5 5.0 z0 5e-8", 60),
+    "patch": ("units lj", LJ, "", "fix tc all tribo/patch npatch 8 p 0.5 dq 0.01 qmax_count 10 seed 4711 "
+              "electrostatics no", 4),
+}
+
+RENUMBER = {
+    "reset sort": ("reset_atoms id sort yes", ""),
+    "reset": ("reset_atoms id", ""),
+    "delete compress": ("delete_atoms region hole compress yes", "delete_atoms region hole compress no"),
+}
+
+REPORT = """
+variable ntr equal f_tc[3]
+variable ncon equal f_tc[4]
+variable idz equal z[{probe}]
+thermo_style custom step f_tc[3] f_tc[4]
+thermo 1
+run {steps}
+print "FIRST ${{ntr}} ${{ncon}}"
+{between}
+print "PROBE ${{idz}}"
+run {steps}
+print "SECOND ${{ntr}} ${{ncon}}"
+"""
+
+
+def deck(model: str, between: str) -> str:
+    units, bed, types, fix, steps = MODELS[model]
+    # atom 1 is in the upper half; after sorting by position its ID names a grain of the lower half
+    return "\n".join([units, BED.format(types=types, **bed), fix,
+                      REPORT.format(steps=steps, between=between, probe=1)])
+
+
+def run_deck(tmp_path: Path, name: str, text: str, nprocs: int) -> dict:
+    folder = tmp_path / f"{name}_{nprocs}"
+    folder.mkdir()
+    (folder / "in.bed").write_text(text)
+    cmd = [str(LMP), "-in", "in.bed", "-log", "log.lammps"]
+    if nprocs > 1:
+        cmd = [str(MPIRUN), "-np", str(nprocs), *cmd]
+    proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    out = proc.stdout
+    first = re.search(r"^FIRST (\S+) (\S+)$", out, re.M)
+    second = re.search(r"^SECOND (\S+) (\S+)$", out, re.M)
+    probe = re.search(r"^PROBE (\S+)$", out, re.M)
+    return {"first": float(first[1]), "contacts": float(first[2]), "second": float(second[1]),
+            "contacts_after": float(second[2]), "probe_z": float(probe[1])}
+
+
+@pytest.mark.parametrize("renumber", list(RENUMBER))
+@pytest.mark.parametrize("model", list(MODELS))
+def test_renumbered_contacts_are_the_same_contacts(tmp_path, model, renumber):
+    command, reference = RENUMBER[renumber]
+    got = {}
+    for nprocs in (1, 2):
+        ref = run_deck(tmp_path, "reference", deck(model, reference), nprocs)
+        new = run_deck(tmp_path, "renumbered", deck(model, command), nprocs)
+        assert ref["first"] > 0                               # the bed charged
+        assert ref["contacts"] == 192
+        assert new["first"] == ref["first"]
+        # a static bed: the renumbering moved no grain and made no new contact ...
+        assert new["contacts_after"] == ref["contacts_after"]
+        # ... so no transfer may follow that would not have followed without it
+        assert new["second"] == ref["second"], (
+            f"{nprocs} rank(s): {new['second'] - new['first']:g} transfers after `{command}`, "
+            f"{ref['second'] - ref['first']:g} without")
+        got[nprocs] = new
+    assert got[1]["second"] == got[2]["second"]               # rank-independent
+
+
+@pytest.mark.parametrize("model", list(MODELS))
+def test_sorting_renumbers_the_bed(tmp_path, model):
+    # the premise of the test above: reset_atoms id sort yes gives atom 1 to another grain
+    # (atom 1 is created in the upper half, z > 2 lattice spacings)
+    units, bed, *_ = MODELS[model]
+    a = (1.0 / bed["lattice"]) ** (1 / 3) if units == "units lj" else bed["lattice"]
+    res = run_deck(tmp_path, "probe", deck(model, "reset_atoms id sort yes"), 1)
+    assert res["probe_z"] < 2 * a
+
+
+RESTARTED = """
+{units}
+atom_modify map array
+read_restart ../bed.restart
+pair_style granular
+pair_coeff * * hooke {kn} 0.7 tangential linear_history {kt} 0.0 0.6 damping coeff_restitution
+comm_modify vel yes
+{fix}
+variable ntr equal f_tc[3]
+variable ncon equal f_tc[4]
+variable idz equal z[1]
+thermo_style custom step f_tc[3] f_tc[4]
+run 0
+print "FIRST ${{ntr}} ${{ncon}}"
+reset_atoms id
+print "PROBE ${{idz}}"
+run {steps}
+print "SECOND ${{ntr}} ${{ncon}}"
+"""
+
+
+@pytest.mark.parametrize("model", list(MODELS))
+def test_keys_survive_a_restart_on_another_rank_count(tmp_path, model):
+    # renumbered, written on 2 ranks after the onsets, read on 1, renumbered again: the restored
+    # contacts are the same contacts (the grain keys come from the restart file: keys taken from
+    # the IDs at read_restart would not match the partners the memory names)
+    units, bed, _, fix, steps = MODELS[model]
+    written = run_deck(tmp_path, "written", deck(model, "reset_atoms id sort yes\nwrite_restart ../bed.restart"), 2)
+    text = RESTARTED.format(units=units, fix=fix, steps=steps, **bed)
+    read = run_deck(tmp_path, "read", text, 1)
+    assert read["first"] == written["first"] > 0
+    assert read["contacts_after"] == 192
+    assert read["second"] == read["first"]          # no onset again, no growth from zero
+
+
+REFILL = """delete_atoms region hole compress yes
+create_atoms 1 single 1.5 1.5 2.5
+set region hole diameter 0.001
+set region hole density 2500"""
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_a_grain_created_after_renumbering_makes_new_contacts(tmp_path, nprocs):
+    # a grain is deleted (IDs compressed, so the largest ID is free again) and one created in its
+    # place, which takes that ID: it gets a key of its own, its 6 contacts are new and make their
+    # onset exchange once, every other contact goes on
+    res = run_deck(tmp_path, "refill", deck("trapped", REFILL), nprocs)
+    assert res["first"] == 192
+    assert res["contacts_after"] == 192
+    assert res["second"] == 192 + 6
