@@ -79,10 +79,10 @@ print "SECOND ${{ntr}} ${{ncon}}"
 """
 
 
-def deck(model: str, between: str) -> str:
+def deck(model: str, between: str, prefix: str = "") -> str:
     units, bed, types, fix, steps = MODELS[model]
     # atom 1 is in the upper half; after sorting by position its ID names a grain of the lower half
-    return "\n".join([units, BED.format(types=types, **bed), fix,
+    return "\n".join([units, prefix, BED.format(types=types, **bed), fix,
                       REPORT.format(steps=steps, between=between, probe=1)])
 
 
@@ -122,6 +122,17 @@ def test_renumbered_contacts_are_the_same_contacts(tmp_path, model, renumber):
             f"{ref['second'] - ref['first']:g} without")
         got[nprocs] = new
     assert got[1]["second"] == got[2]["second"]               # rank-independent
+
+
+@pytest.mark.parametrize("model", list(MODELS))
+def test_renumbering_under_comm_style_tiled_after_balance(tmp_path, model):
+    # the fix's communication (keys to the ghosts, the round's keys) through CommTiled after rcb
+    # balancing, then IDs are renumbered
+    tiled = "newton off\ncomm_style tiled"
+    ref = run_deck(tmp_path, "reference", deck(model, "balance 1.0 rcb", tiled), 2)
+    new = run_deck(tmp_path, "renumbered", deck(model, "balance 1.0 rcb\nreset_atoms id sort yes", tiled), 2)
+    assert ref["first"] > 0 and new["contacts_after"] == ref["contacts_after"] == 192
+    assert new["second"] == ref["second"]
 
 
 @pytest.mark.parametrize("model", list(MODELS))
