@@ -454,8 +454,8 @@ def test_the_patch_list_follows_turning_patches_and_gives_the_direct_kernels_for
     assert np.allclose(held_list, held_direct, rtol=0, atol=1e-12 * max(scale))
     # growing grains (fix adapt): the pair laws follow the radii (a rebuild each step, whatever the skin)
     adapt = "variable d equal 1.0+0.002*step\nfix grow all adapt 1 atom diameter v_d reset no"
-    grown_list, grown_builds = run("patchlist/skin 2.0", adapt)
-    grown_direct, _ = run("patchlist no", adapt)
+    grown_list, grown_builds = run("patchlist/skin 2.0 rmax 0.6", adapt)
+    grown_direct, _ = run("patchlist no rmax 0.6", adapt)
     assert np.allclose(grown_list[:, :, :6], grown_direct[:, :, :6], rtol=0, atol=1e-12 * scale[0])
     assert grown_builds > 30
 
