@@ -480,8 +480,12 @@ def load_file(path: Path) -> dict[str, Any]:
             data = load(text) or {}
         except YamlError as exc:
             raise ConfigError(f"--config {path}:{exc.line}: {exc}") from None
-    if not isinstance(data, dict) or any(isinstance(v, (dict, list)) for v in data.values()):
+    if not isinstance(data, dict):
         raise ConfigError(f"--config {path}: must be a flat table of parameter = value")
+    nested = [str(k) for k, v in data.items() if isinstance(v, (dict, list))]
+    if nested:
+        raise ConfigError(f"--config {path}: {', '.join(nested)}: must be a single value (a number, word or "
+                          "true/false), not a list or table; the file is a flat table of parameter = value")
     bad_keys = [k for k in data if not isinstance(k, str)]
     if bad_keys:
         raise ConfigError(f"--config {path}: parameter names are words, got {bad_keys[0]!r}")

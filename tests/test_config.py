@@ -95,6 +95,15 @@ def test_unknown_preset_and_bad_config_file(driver_cli, tmp_path):
     assert out.returncode == 2 and "unknown parameter 'friction'" in out.stderr
 
 
+def test_a_config_value_that_is_a_list_or_table_is_named(driver_cli, tmp_path):
+    (tmp_path / "c.yaml").write_text("omega_rpm: 20\nn_grains: [1, 2]\nbase: {bond: 1}\n")
+    out = driver_cli("drum", "--config", "c.yaml", "--render-only")
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "n_grains, base" in lines[0] and "omega_rpm" not in lines[0], out.stderr
+    assert not (tmp_path / "runs").exists()
+
+
 def test_config_file_yaml_and_toml_and_precedence(tmp_path):
     from driver.cli import make_parser, resolve_parameters
 
