@@ -47,6 +47,48 @@ def summaries(results: Path) -> dict[str, bytes]:
     return {p.parents[1].name: p.read_bytes() for p in results.glob("*/run/summary.json")}
 
 
+def run_groups(results: Path) -> list[int]:
+    """The process groups of the study's runs (each run is its own group; launch.json has its id)."""
+    launches = [json.loads(p.read_text()) for p in results.glob("*/launch.json")]
+    return [launch["pid"] for launch in launches if "pid" in launch]
+
+
+def kill_study(proc: subprocess.Popen, results: Path) -> None:
+    """SIGKILL to the study's process group and to those of its runs (as a lost machine would)."""
+    for group in [proc.pid, *run_groups(results)]:
+        try:
+            os.killpg(group, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    proc.wait(timeout=30)
+
+
+def descendants(pid: int) -> set[int]:
+    """Every process below `pid` now (children, their children, ...), from /proc."""
+    parents: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    found, todo = set(), [pid]
+    while todo:
+        parent = todo.pop()
+        children = {p for p, pp in parents.items() if pp == parent} - found
+        found |= children
+        todo.extend(children)
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
 @pytest.fixture(scope="module")
 def resumed(tmp_path_factory):
     """The tiny study killed (SIGKILL, whole process group) after its first finished run, then run again."""
@@ -61,8 +103,7 @@ def resumed(tmp_path_factory):
         while not summaries(results) and time.time() < deadline and proc.poll() is None:
             time.sleep(0.1)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)  # the study and the run it had started
-        proc.wait(timeout=30)
+        kill_study(proc, results)  # the study and the run it had started
     before = summaries(results)
     rerun = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=folder, capture_output=True, text=True, timeout=300)
     return {"path": path, "results": results, "before": before, "rerun": rerun, "study": load_study(path)}
@@ -181,3 +222,40 @@ def test_quick_cohesion_study_runs_and_plots_theta_with_the_dury_fit(tmp_path):
     table = pd.read_csv(results / "results.csv")
     assert len(table) == 6 and set(table["state"]) == {"complete"}
     assert sorted(table["cohesion_force"].unique())[0] == 0.0  # Bo = 0 runs have no cohesion
+
+
+def test_sigterm_stops_the_study_and_its_runs_and_records_them_interrupted(tmp_path):
+    """SIGTERM to `study run` while its two runs are running: it forwards the signal, waits for them,
+    records them interrupted and exits 143; no process of it is left running."""
+    path = tmp_path / "stop.yaml"
+    path.write_text(TINY.replace("study: tiny-run", "study: stop").replace("repeats: 2", "repeats: 1")
+                    .replace("run_time: 0.3", "run_time: 20"))
+    results = tmp_path / "res"
+    proc = subprocess.Popen(study_cmd(path, "run", "--jobs", "2", "--quiet"), cwd=tmp_path, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen: set[int] = set()
+    try:
+        deadline = time.time() + 180
+        while len(list(results.glob("*/run/dump.lammpstrj"))) < 2:  # both runs are in their simulation
+            assert proc.poll() is None, proc.communicate()
+            assert time.time() < deadline, "the runs did not start"
+            seen |= descendants(proc.pid)
+            time.sleep(0.2)
+        seen |= descendants(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=180)
+    finally:
+        kill_study(proc, results)
+        for pid in seen:
+            if alive(pid):
+                os.kill(pid, signal.SIGKILL)
+    assert proc.returncode == 143, out + err
+    assert err.count("\n") == 1 and err.startswith("interrupted (SIGTERM)") and "Traceback" not in err, err
+    assert seen and not [pid for pid in seen if alive(pid)], "a process of the study outlived it"
+    index = json.loads((results / "index.json").read_text())
+    assert [r["state"] for r in index["runs"]] == ["interrupted", "interrupted"], index
+    for r in index["runs"]:
+        folder = results / r["run_id"]
+        assert not (folder / "run" / "summary.json").exists()
+        assert json.loads((folder / "run" / "status.json").read_text())["state"] == "interrupted"
+        assert json.loads((folder / "launch.json").read_text())["state"] == "interrupted"

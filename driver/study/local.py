@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import datetime as _dt
+import os
 import shlex
+import signal
 import socket
 import subprocess
 import sys
@@ -12,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..console import Interrupted, Interrupts, error
 from ..session import is_complete, write_json_atomic
 from .plan import local_slots
 from .spec import Run, Study
@@ -19,6 +22,9 @@ from .workspace import (INDEX, LAUNCH, RUN_LOG, RUN_SUBDIR, _read_json, child_en
                         git_commit, local_mpirun, prepare_run, run_state, write_index)
 
 TAIL_LINES = 15
+# after SIGINT / SIGTERM: how long the running runs get to stop at their next chunk and record
+# `interrupted` before their process groups are killed
+STOP_WAIT = 60.0
 
 
 @dataclass
@@ -44,12 +50,17 @@ def _launch(study: Study, run: Run, results: Path, commit: str | None) -> Active
                                         "launched": _dt.datetime.now().isoformat(timespec="seconds"),
                                         "git_commit": commit, "command": shlex.join(cmd)})
     log = open(folder / RUN_LOG, "w")
+    # its own process group: a signal reaches it only through us (_stop, once), and it is stopped
+    # as a whole (mpirun and its ranks); the group's id (= pid) is in launch.json
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                            env=child_environment(), cwd=folder)
+                            env=child_environment(), cwd=folder, process_group=0)
+    write_json_atomic(folder / LAUNCH, {**_read_json(folder / LAUNCH), "pid": proc.pid})
     return Active(run, proc, log, time.perf_counter())
 
 
-def _finish(active: Active, results: Path) -> dict[str, Any]:
+def _finish(active: Active, results: Path, stopped_by: int | None = None) -> dict[str, Any]:
+    """The run's outcome (complete, failed, or interrupted when we stopped it with `stopped_by`),
+    recorded in its launch.json."""
     active.log.close()
     folder = results / active.run.run_id
     launch = _read_json(folder / LAUNCH)
@@ -59,10 +70,13 @@ def _finish(active: Active, results: Path) -> dict[str, Any]:
         launch.update(state="complete", returncode=0, wall_time=wall)
         write_json_atomic(folder / LAUNCH, launch)
         return {"state": "complete", "wall_time": wall}
-    error = _tail(folder / RUN_LOG) or f"exit code {code}"
-    launch.update(state="failed", returncode=code, wall_time=wall, error=error)
+    if stopped_by is not None:
+        state, reason = "interrupted", f"stopped by {signal.Signals(stopped_by).name} to the study"
+    else:
+        state, reason = "failed", _tail(folder / RUN_LOG) or f"exit code {code}"
+    launch.update(state=state, returncode=code, wall_time=wall, error=reason)
     write_json_atomic(folder / LAUNCH, launch)
-    return {"state": "failed", "returncode": code, "error": error, "wall_time": wall}
+    return {"state": state, "returncode": code, "error": reason, "wall_time": wall}
 
 
 def run_local(study: Study, results: Path, args) -> int:
@@ -79,38 +93,77 @@ def run_local(study: Study, results: Path, args) -> int:
     write_index(study, results, states)
     commit = git_commit()
     failed = 0
-    with _StudyProgress(len(todo), quiet=args.quiet) as bar:
+    with Interrupts() as interrupts, _StudyProgress(len(todo), quiet=args.quiet) as bar:
         pending: list[Run] = list(todo)
         active: list[Active] = []
         try:
-            while pending or active:
-                while pending and len(active) < slots:
+            while (pending or active) and not interrupts.triggered:
+                while pending and len(active) < slots and not interrupts.triggered:
                     run = pending.pop(0)
                     active.append(_launch(study, run, results, commit))
                     states[run.run_id] = {"state": "running"}
                 time.sleep(0.2)
                 for a in [a for a in active if a.proc.poll() is not None]:
                     active.remove(a)
-                    states[a.run.run_id] = _finish(a, results)
-                    if states[a.run.run_id]["state"] == "failed":
-                        failed += 1
-                        bar.note(f"run {a.run.run_id} ({_label(a.run)}) failed: "
-                                 f"{headline(states[a.run.run_id]['error'])}")
+                    failed += _record(a, results, states, bar)
                     write_index(study, results, states)
                     bar.advance(failed)
-        except BaseException:
-            for a in active:  # our own children only
-                a.proc.terminate()
-            for a in active:
-                a.proc.wait(timeout=30)
-                a.log.close()
-                states[a.run.run_id] = {"state": "incomplete"}
+            if interrupts.triggered:
+                _stop(active, results, states, interrupts.signum)
+                write_index(study, results, states)
+        except BaseException:  # an error of our own: our children stop with us, never orphaned
+            _stop(active, results, states, signal.SIGTERM)
             write_index(study, results, states)
             raise
+    if interrupts.triggered:
+        return _interrupted_message(study, results, states, interrupts.signum)
     complete = sum(s["state"] == "complete" for s in states.values())
     print(f"done: {complete}/{len(study.runs)} complete, {failed} failed"
           + (f" (errors in {results / INDEX})" if failed else ""))
     return 1 if failed else 0
+
+
+def _record(active: Active, results: Path, states: dict, bar: "_StudyProgress") -> int:
+    """The state of a finished run into `states`; 1 if it failed (its error noted), else 0."""
+    state = states[active.run.run_id] = _finish(active, results)
+    if state["state"] != "failed":
+        return 0
+    bar.note(f"run {active.run.run_id} ({_label(active.run)}) failed: {headline(state['error'])}")
+    return 1
+
+
+def _signal_group(proc: subprocess.Popen, signum: int) -> None:
+    """`signum` to the run's process group (mpirun and its ranks), if it still exists."""
+    try:
+        os.killpg(proc.pid, signum)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _stop(active: list[Active], results: Path, states: dict, signum: int, wait: float = STOP_WAIT) -> None:
+    """Forward `signum` to every running run, wait for them (at most `wait` s, then SIGKILL), and
+    record each: complete if it finished anyway, else interrupted (launch.json and `states`)."""
+    for a in active:
+        _signal_group(a.proc, signum)
+    deadline = time.monotonic() + wait
+    for a in active:
+        try:
+            a.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            _signal_group(a.proc, signal.SIGKILL)
+            a.proc.wait()
+        _signal_group(a.proc, signal.SIGKILL)  # a rank left behind by its mpirun
+        states[a.run.run_id] = _finish(a, results, stopped_by=signum)
+    active.clear()
+
+
+def _interrupted_message(study: Study, results: Path, states: dict, signum: int) -> int:
+    stopped = sum(s["state"] == "interrupted" for s in states.values())
+    complete = sum(s["state"] == "complete" for s in states.values())
+    name = Interrupted(signum)
+    return error(f"interrupted ({name}): study {study.settings.study}: {stopped} running run(s) stopped "
+                 f"(interrupted), {complete}/{len(study.runs)} complete; no further run started; "
+                 f"the same command resumes it ({results / INDEX})", name.code, prefix="")
 
 
 def _mark_complete(folder: Path) -> None:

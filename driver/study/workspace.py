@@ -76,16 +76,17 @@ def child_environment() -> dict[str, str]:
 
 
 def run_state(folder: Path) -> dict[str, Any]:
-    """complete / failed / incomplete / pending, with the error of a failed run."""
+    """complete / failed / interrupted / incomplete / pending, with the error of a failed or
+    interrupted run (interrupted: stopped by a signal, its own or the study's; redone by `run`)."""
     run_dir = folder / RUN_SUBDIR
     if is_complete(run_dir):
         return {"state": "complete"}
     status = _read_json(run_dir / "status.json")
-    if status.get("state") == "failed":
-        return {"state": "failed", "error": status.get("error")}
     launch = _read_json(folder / LAUNCH)
-    if launch.get("state") == "failed":
-        return {"state": "failed", "error": launch.get("error"), "returncode": launch.get("returncode")}
+    for record in (status, launch):
+        if record.get("state") in ("failed", "interrupted"):
+            return {"state": record["state"], "error": record.get("error"),
+                    **({"returncode": record["returncode"]} if "returncode" in record else {})}
     return {"state": "incomplete" if run_dir.exists() or launch else "pending"}
 
 
