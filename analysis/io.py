@@ -78,9 +78,12 @@ def write_csv_atomic(path: str | os.PathLike, frame) -> None:
         frame.to_csv(tmp, index=False)
 
 
-def save_figure_atomic(fig, path: str | os.PathLike, dpi: int = 150, tight: bool = True) -> None:
+def save_figure_atomic(fig, path: str | os.PathLike, dpi: int = 150, tight: bool = True,
+                       metadata: dict[str, str] | None = None) -> None:
     """Save a matplotlib figure to `path` atomically; the format follows `path`'s suffix.
-    tight=False keeps the figure's own size (snapshot.png: the size of a movie frame)."""
+    tight=False keeps the figure's own size (snapshot.png: the size of a movie frame); metadata:
+    text entries of the file (PNG: tEXt chunks, e.g. Description)."""
     path = Path(path)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or None, bbox_inches="tight" if tight else None)
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or None, bbox_inches="tight" if tight else None,
+                    metadata=metadata)

@@ -14,6 +14,9 @@ not separate curves). Theory is drawn beside the data where the study asks for i
 Points where a run's bed does not flow (theta_valid false: flow_regime slipping, aggregate,
 centrifuging, ...; analysis/regime.py) are marked with a red cross on the angle and fluctuation plots.
 Figures from the runs' files (time series, histograms, sampled columns) are in study_series.py.
+A study with runs not complete (pending, failed, interrupted) draws its complete runs; every figure
+then says so, in red below the axes and in the PNG's Description: "INCOMPLETE: 2 of 4 runs
+complete; missing: omega_rpm=40 (2 runs)" (incomplete_note).
 """
 
 from __future__ import annotations
@@ -324,14 +327,38 @@ def panel_figures(rows: pd.DataFrame, spec, units: dict[str, str], title: str):
         yield panel_figure(part, spec, units, f"{title}, {spec.by} = {_fmt(level)}"), f"{name}_{spec.by}_{_fmt(level)}.png"
 
 
+def incomplete_note(table: pd.DataFrame, swept: list[str], shown: int = 3) -> str | None:
+    """What a figure of an unfinished study says about it: 'INCOMPLETE: 2 of 4 runs complete;
+    missing: omega_rpm=40 (2 runs)' (the first `shown` points without all their runs); None when
+    every run is complete."""
+    missing = table[table["state"] != "complete"]
+    if missing.empty:
+        return None
+    labels = []
+    for _, rows in missing.groupby("point_id", sort=False):
+        point = ", ".join(f"{n}={_fmt(rows[n].iloc[0])}" for n in swept if n in rows)
+        labels.append(f"{point or 'the point'} ({len(rows)} run{'s' if len(rows) > 1 else ''})")
+    more = f"; and {len(labels) - shown} more points" if len(labels) > shown else ""
+    return (f"INCOMPLETE: {len(table) - len(missing)} of {len(table)} runs complete; "
+            f"missing: {'; '.join(labels[:shown])}{more}")
+
+
+def mark_incomplete(fig: Figure, note: str) -> None:
+    """The note of an unfinished study on the figure itself, in red below the axes."""
+    fig.supxlabel(note, color="red", fontsize="small", wrap=True)
+
+
 def _figure_name(spec, y: str) -> str:
     if spec.name is None:
         return f"{y}_vs_{spec.x}.png"
     return f"{spec.name}.png" if len(spec.y) == 1 else f"{spec.name}_{y}.png"
 
 
-def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path) -> tuple[list[Path], list[str]]:
-    """Every figure the study asks for, written to outdir; returns (written files, notes)."""
+def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path,
+                  incomplete: str | None = None) -> tuple[list[Path], list[str]]:
+    """Every figure the study asks for, written to outdir; returns (written files, notes).
+    `incomplete` (incomplete_note): the study is unfinished; every figure says so, on itself and in
+    its PNG's Description."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     settings = study.settings.plots
@@ -345,7 +372,9 @@ def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path) -> tu
 
     def save(fig: Figure | None, name: str) -> None:
         if fig is not None:
-            save_figure_atomic(fig, outdir / name)
+            if incomplete:
+                mark_incomplete(fig, incomplete)
+            save_figure_atomic(fig, outdir / name, metadata={"Description": incomplete} if incomplete else None)
             written.append(outdir / name)
 
     def present(column: str) -> bool:

@@ -259,3 +259,39 @@ def test_sigterm_stops_the_study_and_its_runs_and_records_them_interrupted(tmp_p
         assert not (folder / "run" / "summary.json").exists()
         assert json.loads((folder / "run" / "status.json").read_text())["state"] == "interrupted"
         assert json.loads((folder / "launch.json").read_text())["state"] == "interrupted"
+
+
+def blocked_study(tmp_path: Path, name: str, omegas: str, blocked: list[int]) -> tuple[Path, dict]:
+    """A tiny one-repeat study whose runs at the `blocked` omega_rpm values fail: their run folder
+    holds a file of the user's, which the driver refuses to touch."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(TINY.replace("study: tiny-run", f"study: {name}").replace("repeats: 2", "repeats: 1")
+                    .replace("omega_rpm: [20, 40]", f"omega_rpm: {omegas}"))
+    runs = {r.swept["omega_rpm"]: r for r in load_study(path).runs}
+    subprocess.run(study_cmd(path, "submit", "--dry-run"), cwd=tmp_path, capture_output=True, check=True, timeout=120)
+    for omega in blocked:
+        folder = tmp_path / "res" / runs[omega].run_id / "run"
+        folder.mkdir(parents=True)
+        (folder / "notes.txt").write_text("mine\n")
+    return path, runs
+
+
+def png_description(path: Path) -> str:
+    from PIL import Image
+
+    with Image.open(path) as image:
+        return image.text.get("Description", "")
+
+
+def test_plot_of_an_incomplete_study_marks_its_figures_and_exits_1(tmp_path):
+    path, runs = blocked_study(tmp_path, "part", "[20, 30, 40]", blocked=[40])
+    subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, timeout=300)
+    plots = tmp_path / "res" / "plots"
+    out = subprocess.run(study_cmd(path, "plot"), cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1, out.stdout + out.stderr
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: study part is incomplete: 2 of 3 runs complete"), out.stderr
+    figure = plots / "theta_vs_omega_rpm.png"
+    assert figure.stat().st_size > 5000
+    assert png_description(figure) == "INCOMPLETE: 2 of 3 runs complete; missing: omega_rpm=40 (1 run)"
+    assert png_description(plots / "sigma_mean_vs_omega_rpm.png").startswith("INCOMPLETE: 2 of 3")

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..console import EXIT_FAILED, error
 from ..session import SUMMARY
 from .batch import SCHEDULERS
 from .spec import Run, Study, StudyError
@@ -102,20 +103,33 @@ def collect(study: Study, results: Path, args) -> int:
 
 
 def plot(study: Study, results: Path, args) -> int:
-    from analysis.study_plots import study_figures
-
     if not results.is_dir():
         raise StudyError(f"plot: {results}: no results folder (run or submit the study first)")
+    return draw_plots(study, results)
+
+
+def draw_plots(study: Study, results: Path) -> int:
+    """The table (as `collect`) and the study's figures of its complete runs in RESULTS/plots/
+    (`plot`, and `run` at its end). An unfinished study's figures say so on themselves; the exit
+    code is then 1, with one line, as it is when no figure could be drawn; else 0."""
+    from analysis.study_plots import incomplete_note, study_figures
+
     table = collect_table(study, results)
     write_table(table, results)
     complete = table[table["state"] == "complete"]
     if complete.empty:
         raise StudyError(f"plot: no complete run in {results} yet")
-    written, notes = study_figures(study, complete, results, results / "plots")
+    incomplete = incomplete_note(table, study.swept)
+    written, notes = study_figures(study, complete, results, results / "plots", incomplete=incomplete)
     for note in notes:
         print(f"note: {note}", file=sys.stderr)
-    print(f"study {study.settings.study}: {len(complete)}/{len(table)} runs complete, {len(written)} plots in "
-          f"{results / 'plots'}")
+    name = study.settings.study
+    print(f"study {name}: {len(complete)}/{len(table)} runs complete, {len(written)} plots in {results / 'plots'}")
     for path in written:
         print(f"  {path.name}")
+    if not written:
+        return error(f"study {name}: no plot drawn from {results} (the notes above say why)", EXIT_FAILED)
+    if incomplete:
+        return error(f"study {name} is incomplete: {len(complete)} of {len(table)} runs complete; its plots "
+                     f"are marked INCOMPLETE (run the study again to finish it)", EXIT_FAILED)
     return 0
