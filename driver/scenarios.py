@@ -52,6 +52,15 @@ class Scenario(Generic[P]):
     module: ScenarioModule[P]
     presets: dict[str, dict[str, Any]] = field(default_factory=dict)
     default_preset: str | None = None
+    # the keys its analysis writes to summary.json (the results columns of a study's table), as
+    # names or fnmatch patterns (Q_by_type.*: a dict's entries); a study's plots are checked
+    # against them (and the parameters) before anything runs
+    results: tuple[str, ...] = ()
+
+    def is_result(self, name: str) -> bool:
+        from fnmatch import fnmatchcase
+
+        return any(fnmatchcase(name, pattern) for pattern in self.results)
 
     def analyze(self, folder: Path) -> dict[str, Any]:
         return self.module.analyze(Path(folder))
@@ -142,6 +151,42 @@ TUBE_PRESETS: dict[str, dict[str, Any]] = {
     "insulating": dict(p=0.0, p_D=1.0, wall="insulating"),
 }
 
+# summary.json keys of each scenario's analysis (analysis/summary.py, charge.py, charge_models.py,
+# regime.py, shape.py, wall.py; recoater.py, recoater_charge.py; tube.py): keep in step with them
+PROVENANCE_RESULTS = ("edited_in_deck", "parameters_from")  # analysis/deck_values.py provenance
+CHARGE_RESULTS = (
+    "charging", "charging_parameter", "Q_transferred", "Q_net", "Q_by_type", "Q_by_type.*", "Q_net_type*",
+    "saturation_time", "saturated", "Q_transferred_theory", "Q_transferred_over_theory", "Q_transferred_bound",
+    "n_transfers", "n_transfers_grain_grain", "n_transfers_grain_wall", "grain_charge_std", "grain_charge_max_abs",
+    "patch_sign_violations", "patch_charge_max_abs", "body_charge_*", "n_bodies", "coulomb_every",
+    "coulomb_force_change_*", "coulomb_torque_change_*",
+)
+DRUM_RESULTS = (
+    "theta", "theta_top", "theta_bottom", "delta_theta", "sigma_mean", "n_sigma_bins", "sigma_coverage_min",
+    "froude", "bond", "n_frames", "first_step", "last_step", "interface_slope", "interface_intercept_m",
+    "velocity_cells", "dimension", "drum_radius", "radius", "omega", "omega_rpm", "n_grains",
+    "shape", "star_ratio", "star_spikes", "circularity", "clump_circularity", "theta_centres", "sigma_mean_centres",
+    "dilatancy", "dilatancy_std", "packing_fraction_rest", "bed_area_rest", "bed_area_moving", "rest_step",
+    "flow_regime", "theta_valid", "regime_*",
+    "Q_net_grains", "Q_net_wall", "Q_net_wall_*", "transfers_grain_wall", "transfers_grain_wall_*",
+    *CHARGE_RESULTS, *PROVENANCE_RESULTS,
+)
+RECOATER_RESULTS = (
+    "sigma_star", "sigma_mean", "sigma_m", "packing_fraction", "packing_mean", "packing_fraction_final",
+    "mean_height_m", "empty_bins", "n_bins", "n_layers", "steps", "bond", "radius", "container_length", "layer_m",
+    "speed", "gap", "layer_thickness", "wall",
+    "Q_abs_*", "Q_net_*", "Q_blades", "Q_deleted", "Q_ground", "Q_machine", "Q_walls", "charge_balance_*",
+    "charge_final_step", "charged_wall_patches", "grains_by_layer", "grains_final", "n_deleted", "transfers_by_wall",
+    "transfers_grain_grain", "transfers_grain_wall", "trapped",
+    *CHARGE_RESULTS, *PROVENANCE_RESULTS,
+)
+TUBE_RESULTS = (
+    "scenario", "n_grains", "angle", "length_factor", "tube_length", "wall", "p", "p_D", "Q_all", "Q_cup", "n_cup",
+    "n_stuck", "n_elsewhere", "Q_mean_per_grain", "Q_wall", "transfers_grain_wall", "transfers_grain_grain",
+    "run_time", "halted", "wall_time", "tribo",
+    *CHARGE_RESULTS, *PROVENANCE_RESULTS,
+)
+
 SCENARIOS: dict[str, Scenario[Any]] = {
     "drum": Scenario(
         name="drum",
@@ -150,6 +195,7 @@ SCENARIOS: dict[str, Scenario[Any]] = {
         module=drum,
         presets=DRUM_PRESETS,
         default_preset="tribo-mono",
+        results=DRUM_RESULTS,
     ),
     "recoater": Scenario(
         name="recoater",
@@ -158,6 +204,7 @@ SCENARIOS: dict[str, Scenario[Any]] = {
         module=recoater,
         presets=RECOATER_PRESETS,
         default_preset="cohesive",
+        results=RECOATER_RESULTS,
     ),
     "tube": Scenario(
         name="tube",
@@ -166,6 +213,7 @@ SCENARIOS: dict[str, Scenario[Any]] = {
         module=tube,
         presets=TUBE_PRESETS,
         default_preset="grounded",
+        results=TUBE_RESULTS,
     ),
 }
 

@@ -396,14 +396,39 @@ def test_study_figures_write_pngs_and_the_dury_fit(tmp_path):
     from analysis.study_plots import study_figures
 
     path = write(tmp_path, TINY.replace("  omega_rpm: [20, 40]\n", "  omega_rpm: [10, 30, 50, 70]\n  bond: [0, 2]\n")
-                 .replace("preset: granular2d", "preset: granular2d\nplots: {results: [theta, sigma_mean, nope], "
+                 .replace("preset: granular2d", "preset: granular2d\nplots: {results: [theta, sigma_mean, Q_transferred], "
                                                 "theory: [dury]}"))
     study = load_study(path)
     written, notes = study_figures(study, synthetic_table(study), tmp_path, tmp_path / "plots")
     names = {p.name for p in written}
     assert {"theta_vs_omega_rpm.png", "theta_vs_bond.png", "sigma_mean_vs_omega_rpm.png", "dury_fit.csv"} <= names
-    assert any("'nope'" in n for n in notes)
+    assert any("'Q_transferred'" in n for n in notes)  # a result of tribocharged runs only
     assert all((tmp_path / "plots" / n).stat().st_size > 5000 for n in names if n.endswith(".png"))
     fits = pd.read_csv(tmp_path / "plots" / "dury_fit.csv")
     assert sorted(fits["bond"]) == [0, 2]
     assert fits["c"].to_numpy() == pytest.approx([300, 300], rel=0.25)  # the c the data were made with
+
+
+@pytest.mark.parametrize("plots, key, name", [
+    ("{results: [theta, thetaa]}", "plots.results", "thetaa"),
+    ("{figures: [{x: omega_rpm, y: [sigma_men]}]}", "plots.figures.y", "sigma_men"),
+    ("{figures: [{x: omega, y: [theta], series: [bnod]}]}", "plots.figures.series", "bnod"),
+    ("{figures: [{x: omega_rmp, y: [theta]}]}", "plots.figures.x", "omega_rmp"),
+])
+def test_an_unknown_plotted_name_is_refused_before_anything_runs(tmp_path, capsys, plots, key, name):
+    path = write(tmp_path, TINY + f"plots: {plots}\n")
+    line = line_of(path, "plots:")
+    for action in ("plan", "run"):
+        code, out, err = cli(capsys, "study", str(path), action)
+        assert code == 2 and out == "", (out, err)
+        first = err.splitlines()[0]
+        assert first.startswith(f"error: {path}:{line}: {key}: '{name}' is not a column of the drum results"), err
+        assert "allowed: the results theta, theta_top" in first and "or a parameter of drum" in first
+        assert "nothing was run" in err and len(err.strip().splitlines()) == 2
+    assert not (tmp_path / "runs").exists()
+
+
+def test_plotted_names_may_be_results_samples_parameters_and_derived_columns(tmp_path):
+    plots = ("{results: [theta, Q_by_type.1, n_transfers], samples: [{name: q_end, y: Q_abs}], "
+             "figures: [{x: bond_q, y: [q_end, flow_regime], series: [seed]}, {x: omega, y: [summary.bond]}]}")
+    load_study(write(tmp_path, TINY + f"plots: {plots}\n"))  # no error

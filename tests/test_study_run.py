@@ -149,6 +149,11 @@ def test_collect_makes_one_table_with_parameters_results_and_provenance(resumed)
         summary = json.loads((resumed["results"] / row.run_id / "run" / "summary.json").read_text())
         assert row.theta == pytest.approx(summary["theta"])
     assert table.groupby("point_id").size().tolist() == [2, 2]
+    # every column is one a study's plots may name (spec._check_plotted_names): the declarations hold
+    from driver.study.spec import _table_columns
+
+    known = _table_columns(study.scenario, study.runs)
+    assert [c for c in table if c not in known and not study.scenario.is_result(c.removeprefix("summary."))] == []
     pytest.importorskip("pyarrow")
     parquet = pd.read_parquet(resumed["results"] / "results.parquet")
     assert parquet["theta"].tolist() == pytest.approx(table["theta"].tolist())

@@ -28,6 +28,7 @@ changes the seeds (hence the folders) of the runs already there.
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import itertools
 import json
@@ -727,7 +728,48 @@ def expand(source: Source, settings: StudySettings, quick: bool = False) -> Stud
         more = "" if len(errors) < MAX_ERRORS else f"\n(stopped after {MAX_ERRORS} errors)"
         raise StudyError("\n".join(errors[:MAX_ERRORS]) + more)
     _check_plots(source, settings, [f.names for f in factors], scenario)
+    _check_plotted_names(source, settings, scenario, runs)
     return Study(source, settings, scenario, factors, runs, quick)
+
+
+def _table_columns(scenario: Scenario, runs: list[Run]) -> set[str]:
+    """The columns a study's results table has besides the summary's results: its bookkeeping and
+    provenance, every parameter (resolved and derived) and the derived columns (table.run_row)."""
+    from .table import BOOKKEEPING, DERIVED, PROVENANCE
+
+    names = {*BOOKKEEPING, *PROVENANCE.values(), *DERIVED, *scenario.schema.model_fields}
+    for run in runs:
+        names.update(run.resolved)
+    return names
+
+
+def _check_plotted_names(source: Source, settings: StudySettings, scenario: Scenario, runs: list[Run]) -> None:
+    """Every column a plot names (plots.results, a figure's x, y, series, panels_by, by) is a result of
+    the scenario's summary (Scenario.results), a sample of plots.samples or a column of the table;
+    StudyError (one `FILE:LINE: reason` per unknown name) else, before anything runs."""
+    plots = settings.plots
+    samples = [s.name for s in plots.samples]
+    columns = _table_columns(scenario, runs)
+    named: list[tuple[Path_, str]] = [(("plots", "results", i), n) for i, n in enumerate(plots.results)]
+    for i, spec in enumerate(plots.figures):
+        named += [(("plots", "figures", i, "x"), spec.x)]
+        named += [(("plots", "figures", i, "y", j), n) for j, n in enumerate(spec.y)]
+        named += [(("plots", "figures", i, "series", j), n) for j, n in enumerate(spec.series or [])]
+        named += [(("plots", "figures", i, key), getattr(spec, key)) for key in ("panels_by", "by")
+                  if getattr(spec, key) is not None]
+    errors = []
+    for loc, name in named:
+        if name in columns or name in samples or scenario.is_result(name.removeprefix("summary.")):
+            continue
+        key = ".".join(str(p) for p in loc if not isinstance(p, int))
+        guess = difflib.get_close_matches(name, [*scenario.results, *samples, *sorted(columns)], n=1)
+        errors.append(f"{source.where(loc)}: {key}: '{name}' is not a column of the {scenario.name} results"
+                      + (f" (did you mean '{guess[0]}'?)" if guess else "")
+                      + f"; allowed: the results {', '.join(scenario.results)}"
+                      + (f", the samples {', '.join(samples)}" if samples else "")
+                      + f", or a parameter of {scenario.name}")
+    if errors:
+        raise StudyError("\n".join(errors[:MAX_ERRORS]))
 
 
 def _check_plots(source: Source, settings: StudySettings, groups: list[list[str]], scenario: Scenario) -> None:

@@ -13,6 +13,11 @@ from .batch import SCHEDULERS
 from .spec import Run, Study, StudyError
 from .workspace import LAUNCH, RUN_LOG, RUN_SUBDIR, _read_json, run_state
 
+# the table's columns of study bookkeeping (besides parameters, results and PROVENANCE), and the
+# derived ones (_derived_columns); study files' plots are checked against these names too
+BOOKKEEPING = ("study", "run_id", "point_id", "point_index", "repeat", "state", "error", "seed", "git_commit",
+               "launched_via", "job", "log")
+DERIVED = ("bond_q",)
 PROVENANCE = {"tribodem": "toolkit_version", "lammps": "lammps_version", "host": "host", "ranks": "ranks",
               "wall_time": "wall_time", "loop_time": "loop_time", "started": "started", "finished": "finished",
               "python": "python_version", "atom_steps_per_second": "atom_steps_per_second"}
