@@ -14,6 +14,8 @@ not separate curves). Theory is drawn beside the data where the study asks for i
 Points where a run's bed does not flow (theta_valid false: flow_regime slipping, aggregate,
 centrifuging, ...; analysis/regime.py) are marked with a red cross on the angle and fluctuation plots.
 Figures from the runs' files (time series, histograms, sampled columns) are in study_series.py.
+A study of one state point (or whose complete runs are all of one point) draws each result's
+repeats instead (repeats_figure: each repeat's value, the mean and mean ± std).
 A study with runs not complete (pending, failed, interrupted) draws its complete runs; every figure
 then says so, in red below the axes and in the PNG's Description: "INCOMPLETE: 2 of 4 runs
 complete; missing: omega_rpm=40 (2 runs)" (incomplete_note).
@@ -348,6 +350,27 @@ def mark_incomplete(fig: Figure, note: str) -> None:
     fig.supxlabel(note, color="red", fontsize="small", wrap=True)
 
 
+def repeats_figure(table: pd.DataFrame, y: str, swept: list[str], units: dict[str, str], title: str) -> Figure:
+    """A study of one state point: y of each repeat, their mean and mean ± std (ddof = 1)."""
+    values = pd.to_numeric(table[y], errors="coerce")
+    rows = table.assign(_y=values).dropna(subset=["_y"])
+    sy = _scale_of(y)
+    fig = _figure()
+    ax = fig.add_subplot()
+    ax.plot(rows["repeat"].to_numpy(int), rows["_y"] * sy, "o", label=f"{y} of each repeat")
+    mean, std = rows["_y"].mean() * sy, rows["_y"].std(ddof=1) * sy
+    ax.axhline(mean, color="k", linewidth=1, label=f"mean {mean:.4g}")
+    if np.isfinite(std):
+        ax.axhspan(mean - std, mean + std, color="0.5", alpha=0.2, label=f"mean ± std ({std:.3g})")
+    ax.set_xlabel("repeat")
+    ax.set_ylabel(axis_label(y, units))
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    point = ", ".join(f"{n} = {_fmt(table[n].iloc[0], n)}" for n in swept if n in table)
+    ax.set_title(f"{title}\n{y} of {len(rows)} repeat(s)" + (f" at {point}" if point else ""), fontsize="medium")
+    ax.legend(fontsize="x-small")
+    return fig
+
+
 def _figure_name(spec, y: str) -> str:
     if spec.name is None:
         return f"{y}_vs_{spec.x}.png"
@@ -383,16 +406,20 @@ def study_figures(study, table: pd.DataFrame, results: Path, outdir: Path,
         notes.append(f"'{column}' is not a numeric column of the results; skipped")
         return False
 
+    one_point = table["point_id"].nunique() == 1
     for y in settings.results:
         if not present(y):
             continue
-        for x in swept if settings.against is None else settings.against:
+        axes = swept if settings.against is None else settings.against
+        for x in axes:
             if table[x].nunique(dropna=True) < 2:
                 continue  # one value (e.g. a quick variant): nothing to draw against
             partners = study.zip_partners(x)
             series = [n for n in swept if n not in partners]
             save(result_figure(table, x, y, series, units, title=title, theory=settings.theory, fits=fits),
                  f"{y}_vs_{x}.png")
+        if axes and one_point:  # one state point (of the complete runs): its repeats
+            save(repeats_figure(table, y, swept, units, title), f"{y}_repeats.png")
     for spec in settings.figures:
         rows = study_series.filter_at(table, spec.at)
         if spec.panels_by is not None:

@@ -300,3 +300,14 @@ def test_plot_of_an_incomplete_study_marks_its_figures_and_exits_1(tmp_path):
     assert figure.stat().st_size > 5000
     assert png_description(figure) == "INCOMPLETE: 2 of 3 runs complete; missing: omega_rpm=40 (1 run)"
     assert png_description(plots / "sigma_mean_vs_omega_rpm.png").startswith("INCOMPLETE: 2 of 3")
+
+
+def test_a_one_point_study_plots_its_repeats(tmp_path):
+    path = tmp_path / "one.yaml"
+    path.write_text(TINY.replace("study: tiny-run", "study: one").replace("omega_rpm: [20, 40]", "omega_rpm: [20]"))
+    out = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    out = subprocess.run(study_cmd(path, "plot"), cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "2/2 runs complete, 2 plots" in out.stdout, out.stdout + out.stderr
+    for name in ("theta_repeats.png", "sigma_mean_repeats.png"):
+        assert (tmp_path / "res" / "plots" / name).stat().st_size > 5000, name

@@ -133,7 +133,8 @@ def draw_plots(study: Study, results: Path) -> int:
     for path in written:
         print(f"  {path.name}")
     if not written:
-        return error(f"study {name}: no plot drawn from {results} (the notes above say why)", EXIT_FAILED)
+        why = "the notes above say why" if notes else "its `plots` settings draw nothing for these runs"
+        return error(f"study {name}: no plot drawn from {results} ({why})", EXIT_FAILED)
     if incomplete:
         return error(f"study {name} is incomplete: {len(complete)} of {len(table)} runs complete; its plots "
                      f"are marked INCOMPLETE (run the study again to finish it)", EXIT_FAILED)
