@@ -119,6 +119,11 @@ def test_a_killed_study_resumes_without_redoing_finished_runs(resumed):
     assert all(after[k] == v for k, v in before.items())  # finished runs untouched
     index = json.loads((resumed["results"] / "index.json").read_text())
     assert [r["state"] for r in index["runs"]] == ["complete"] * 4
+    # `run` draws the study's figures at its end, as `plot` does
+    assert "2 plots in" in rerun.stdout, rerun.stdout
+    for name in ("theta_vs_omega_rpm.png", "sigma_mean_vs_omega_rpm.png"):
+        assert (resumed["results"] / "plots" / name).stat().st_size > 5000
+        assert png_description(resumed["results"] / "plots" / name) == ""  # complete: no INCOMPLETE mark
 
 
 def test_every_run_folder_can_be_rerun_alone(resumed):

@@ -11,13 +11,14 @@ schema, errors as `FILE:LINE: reason`). Layout of the results folder (signac-lik
     RESULTS/<run_id>/run/          the driver's run folder: params.json, deck, log, dumps,
                                    status.json, summary.json (written last: complete)
     RESULTS/results.parquet|csv    `collect`: one row per run, parameters + results + provenance
-    RESULTS/plots/*.png            `plot`
+    RESULTS/plots/*.png            `plot`, and `run` at its end (marked INCOMPLETE while runs are missing)
 
 A run is re-run alone, exactly, with
     mpirun -np R python -m driver SCENARIO --preset none --config RESULTS/<id>/request.yaml --out RESULTS/<id>/run
 Each run is its own process, so a failing run is recorded and the others go on; `run` and
 `submit` skip complete runs (summary.json present) and redo the others, so a study killed
-half-way resumes without losing a finished run.
+half-way resumes without losing a finished run. SIGINT / SIGTERM to `run` is forwarded to its
+running runs (each its own process group), which are recorded `interrupted`; exit 130 / 143.
 """
 
 from __future__ import annotations

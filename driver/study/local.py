@@ -14,10 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..console import Interrupted, Interrupts, error
+from ..console import EXIT_FAILED, Interrupted, Interrupts, error
 from ..session import is_complete, write_json_atomic
 from .plan import local_slots
 from .spec import Run, Study
+from .table import draw_plots
 from .workspace import (INDEX, LAUNCH, RUN_LOG, RUN_SUBDIR, _read_json, child_environment, driver_command,
                         git_commit, local_mpirun, prepare_run, run_state, write_index)
 
@@ -119,8 +120,10 @@ def run_local(study: Study, results: Path, args) -> int:
         return _interrupted_message(study, results, states, interrupts.signum)
     complete = sum(s["state"] == "complete" for s in states.values())
     print(f"done: {complete}/{len(study.runs)} complete, {failed} failed"
-          + (f" (errors in {results / INDEX})" if failed else ""))
-    return 1 if failed else 0
+          + (f" (errors in {results / INDEX})" if failed else ""), flush=True)
+    if not complete:
+        return error(f"study {study.settings.study}: no run complete, so no plots", EXIT_FAILED)
+    return max(1 if failed else 0, draw_plots(study, results))  # the study's figures, as `study plot`
 
 
 def _record(active: Active, results: Path, states: dict, bar: "_StudyProgress") -> int:
