@@ -109,14 +109,14 @@ def run_local(study: Study, results: Path, args) -> int:
                     failed += _record(a, results, states, bar)
                     write_index(study, results, states)
                     bar.advance(failed)
-            if interrupts.triggered:
+            if interrupts.signum is not None:
                 _stop(active, results, states, interrupts.signum)
                 write_index(study, results, states)
         except BaseException:  # an error of our own: our children stop with us, never orphaned
             _stop(active, results, states, signal.SIGTERM)
             write_index(study, results, states)
             raise
-    if interrupts.triggered:
+    if interrupts.signum is not None:
         return _interrupted_message(study, results, states, interrupts.signum)
     complete = sum(s["state"] == "complete" for s in states.values())
     print(f"done: {complete}/{len(study.runs)} complete, {failed} failed"
