@@ -256,9 +256,12 @@ def test_sigterm_stops_the_study_and_its_runs_and_records_them_interrupted(tmp_p
         out, err = proc.communicate(timeout=180)
     finally:
         kill_study(proc, results)
-        for pid in seen:
-            if alive(pid):
-                os.kill(pid, signal.SIGKILL)
+        for pid in seen:  # only this test's own processes (their command names its folder)
+            try:
+                if alive(pid) and str(tmp_path).encode() in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    os.kill(pid, signal.SIGKILL)
+            except (OSError, ProcessLookupError):
+                pass  # it ended meanwhile
     assert proc.returncode == 143, out + err
     assert err.count("\n") == 1 and err.startswith("interrupted (SIGTERM)") and "Traceback" not in err, err
     assert seen and not [pid for pid in seen if alive(pid)], "a process of the study outlived it"
