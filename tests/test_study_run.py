@@ -263,7 +263,7 @@ def test_sigterm_stops_the_study_and_its_runs_and_records_them_interrupted(tmp_p
             except (OSError, ProcessLookupError):
                 pass  # it ended meanwhile
     assert proc.returncode == 143, out + err
-    assert err.count("\n") == 1 and err.startswith("interrupted (SIGTERM)") and "Traceback" not in err, err
+    assert err.count("\n") == 1 and err.startswith("interrupted (SIGTERM): study stop: 2 running run(s) stopped"), err
     assert seen and not [pid for pid in seen if alive(pid)], "a process of the study outlived it"
     index = json.loads((results / "index.json").read_text())
     assert [r["state"] for r in index["runs"]] == ["interrupted", "interrupted"], index

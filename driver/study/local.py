@@ -97,6 +97,7 @@ def run_local(study: Study, results: Path, args) -> int:
     with Interrupts() as interrupts, _StudyProgress(len(todo), quiet=args.quiet) as bar:
         pending: list[Run] = list(todo)
         active: list[Active] = []
+        stopped = 0
         try:
             while (pending or active) and not interrupts.triggered:
                 while pending and len(active) < slots and not interrupts.triggered:
@@ -110,14 +111,14 @@ def run_local(study: Study, results: Path, args) -> int:
                     write_index(study, results, states)
                     bar.advance(failed)
             if interrupts.signum is not None:
-                _stop(active, results, states, interrupts.signum)
+                stopped = _stop(active, results, states, interrupts.signum)
                 write_index(study, results, states)
         except BaseException:  # an error of our own: our children stop with us, never orphaned
             _stop(active, results, states, signal.SIGTERM)
             write_index(study, results, states)
             raise
     if interrupts.signum is not None:
-        return _interrupted_message(study, results, states, interrupts.signum)
+        return _interrupted_message(study, results, states, interrupts.signum, stopped)
     complete = sum(s["state"] == "complete" for s in states.values())
     print(f"done: {complete}/{len(study.runs)} complete, {failed} failed"
           + (f" (errors in {results / INDEX})" if failed else ""), flush=True)
@@ -143,9 +144,10 @@ def _signal_group(proc: subprocess.Popen, signum: int) -> None:
         pass
 
 
-def _stop(active: list[Active], results: Path, states: dict, signum: int, wait: float = STOP_WAIT) -> None:
+def _stop(active: list[Active], results: Path, states: dict, signum: int, wait: float = STOP_WAIT) -> int:
     """Forward `signum` to every running run, wait for them (at most `wait` s, then SIGKILL), and
-    record each: complete if it finished anyway, else interrupted (launch.json and `states`)."""
+    record each: complete if it finished anyway, else interrupted (launch.json and `states`); the
+    number of runs stopped."""
     for a in active:
         _signal_group(a.proc, signum)
     deadline = time.monotonic() + wait
@@ -157,11 +159,12 @@ def _stop(active: list[Active], results: Path, states: dict, signum: int, wait: 
             a.proc.wait()
         _signal_group(a.proc, signal.SIGKILL)  # a rank left behind by its mpirun
         states[a.run.run_id] = _finish(a, results, stopped_by=signum)
+    stopped = sum(states[a.run.run_id]["state"] == "interrupted" for a in active)
     active.clear()
+    return stopped
 
 
-def _interrupted_message(study: Study, results: Path, states: dict, signum: int) -> int:
-    stopped = sum(s["state"] == "interrupted" for s in states.values())
+def _interrupted_message(study: Study, results: Path, states: dict, signum: int, stopped: int) -> int:
     complete = sum(s["state"] == "complete" for s in states.values())
     name = Interrupted(signum)
     return error(f"interrupted ({name}): study {study.settings.study}: {stopped} running run(s) stopped "
