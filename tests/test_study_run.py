@@ -47,6 +47,48 @@ def summaries(results: Path) -> dict[str, bytes]:
     return {p.parents[1].name: p.read_bytes() for p in results.glob("*/run/summary.json")}
 
 
+def run_groups(results: Path) -> list[int]:
+    """The process groups of the study's runs (each run is its own group; launch.json has its id)."""
+    launches = [json.loads(p.read_text()) for p in results.glob("*/launch.json")]
+    return [launch["pid"] for launch in launches if "pid" in launch]
+
+
+def kill_study(proc: subprocess.Popen, results: Path) -> None:
+    """SIGKILL to the study's process group and to those of its runs (as a lost machine would)."""
+    for group in [proc.pid, *run_groups(results)]:
+        try:
+            os.killpg(group, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    proc.wait(timeout=30)
+
+
+def descendants(pid: int) -> set[int]:
+    """Every process below `pid` now (children, their children, ...), from /proc."""
+    parents: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    found, todo = set(), [pid]
+    while todo:
+        parent = todo.pop()
+        children = {p for p, pp in parents.items() if pp == parent} - found
+        found |= children
+        todo.extend(children)
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
 @pytest.fixture(scope="module")
 def resumed(tmp_path_factory):
     """The tiny study killed (SIGKILL, whole process group) after its first finished run, then run again."""
@@ -61,8 +103,7 @@ def resumed(tmp_path_factory):
         while not summaries(results) and time.time() < deadline and proc.poll() is None:
             time.sleep(0.1)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)  # the study and the run it had started
-        proc.wait(timeout=30)
+        kill_study(proc, results)  # the study and the run it had started
     before = summaries(results)
     rerun = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=folder, capture_output=True, text=True, timeout=300)
     return {"path": path, "results": results, "before": before, "rerun": rerun, "study": load_study(path)}
@@ -78,6 +119,11 @@ def test_a_killed_study_resumes_without_redoing_finished_runs(resumed):
     assert all(after[k] == v for k, v in before.items())  # finished runs untouched
     index = json.loads((resumed["results"] / "index.json").read_text())
     assert [r["state"] for r in index["runs"]] == ["complete"] * 4
+    # `run` draws the study's figures at its end, as `plot` does
+    assert "2 plots in" in rerun.stdout, rerun.stdout
+    for name in ("theta_vs_omega_rpm.png", "sigma_mean_vs_omega_rpm.png"):
+        assert (resumed["results"] / "plots" / name).stat().st_size > 5000
+        assert png_description(resumed["results"] / "plots" / name) == ""  # complete: no INCOMPLETE mark
 
 
 def test_every_run_folder_can_be_rerun_alone(resumed):
@@ -108,6 +154,11 @@ def test_collect_makes_one_table_with_parameters_results_and_provenance(resumed)
         summary = json.loads((resumed["results"] / row.run_id / "run" / "summary.json").read_text())
         assert row.theta == pytest.approx(summary["theta"])
     assert table.groupby("point_id").size().tolist() == [2, 2]
+    # every column is one a study's plots may name (spec._check_plotted_names): the declarations hold
+    from driver.study.spec import _table_columns
+
+    known = _table_columns(study.scenario, study.runs)
+    assert [c for c in table if c not in known and not study.scenario.is_result(c.removeprefix("summary."))] == []
     pytest.importorskip("pyarrow")
     parquet = pd.read_parquet(resumed["results"] / "results.parquet")
     assert parquet["theta"].tolist() == pytest.approx(table["theta"].tolist())
@@ -181,3 +232,90 @@ def test_quick_cohesion_study_runs_and_plots_theta_with_the_dury_fit(tmp_path):
     table = pd.read_csv(results / "results.csv")
     assert len(table) == 6 and set(table["state"]) == {"complete"}
     assert sorted(table["cohesion_force"].unique())[0] == 0.0  # Bo = 0 runs have no cohesion
+
+
+def test_sigterm_stops_the_study_and_its_runs_and_records_them_interrupted(tmp_path):
+    """SIGTERM to `study run` while its two runs are running: it forwards the signal, waits for them,
+    records them interrupted and exits 143; no process of it is left running."""
+    path = tmp_path / "stop.yaml"
+    path.write_text(TINY.replace("study: tiny-run", "study: stop").replace("repeats: 2", "repeats: 1")
+                    .replace("run_time: 0.3", "run_time: 20"))
+    results = tmp_path / "res"
+    proc = subprocess.Popen(study_cmd(path, "run", "--jobs", "2", "--quiet"), cwd=tmp_path, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen: set[int] = set()
+    try:
+        deadline = time.time() + 180
+        while len(list(results.glob("*/run/dump.lammpstrj"))) < 2:  # both runs are in their simulation
+            assert proc.poll() is None, proc.communicate()
+            assert time.time() < deadline, "the runs did not start"
+            seen |= descendants(proc.pid)
+            time.sleep(0.2)
+        seen |= descendants(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=180)
+    finally:
+        kill_study(proc, results)
+        for pid in seen:  # only this test's own processes (their command names its folder)
+            try:
+                if alive(pid) and str(tmp_path).encode() in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    os.kill(pid, signal.SIGKILL)
+            except (OSError, ProcessLookupError):
+                pass  # it ended meanwhile
+    assert proc.returncode == 143, out + err
+    assert err.count("\n") == 1 and err.startswith("interrupted (SIGTERM): study stop: 2 running run(s) stopped"), err
+    assert seen and not [pid for pid in seen if alive(pid)], "a process of the study outlived it"
+    index = json.loads((results / "index.json").read_text())
+    assert [r["state"] for r in index["runs"]] == ["interrupted", "interrupted"], index
+    for r in index["runs"]:
+        folder = results / r["run_id"]
+        assert not (folder / "run" / "summary.json").exists()
+        assert json.loads((folder / "run" / "status.json").read_text())["state"] == "interrupted"
+        assert json.loads((folder / "launch.json").read_text())["state"] == "interrupted"
+
+
+def blocked_study(tmp_path: Path, name: str, omegas: str, blocked: list[int]) -> tuple[Path, dict]:
+    """A tiny one-repeat study whose runs at the `blocked` omega_rpm values fail: their run folder
+    holds a file of the user's, which the driver refuses to touch."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(TINY.replace("study: tiny-run", f"study: {name}").replace("repeats: 2", "repeats: 1")
+                    .replace("omega_rpm: [20, 40]", f"omega_rpm: {omegas}"))
+    runs = {r.swept["omega_rpm"]: r for r in load_study(path).runs}
+    subprocess.run(study_cmd(path, "submit", "--dry-run"), cwd=tmp_path, capture_output=True, check=True, timeout=120)
+    for omega in blocked:
+        folder = tmp_path / "res" / runs[omega].run_id / "run"
+        folder.mkdir(parents=True)
+        (folder / "notes.txt").write_text("mine\n")
+    return path, runs
+
+
+def png_description(path: Path) -> str:
+    from PIL import Image
+
+    with Image.open(path) as image:
+        return image.text.get("Description", "")
+
+
+def test_plot_of_an_incomplete_study_marks_its_figures_and_exits_1(tmp_path):
+    path, runs = blocked_study(tmp_path, "part", "[20, 30, 40]", blocked=[40])
+    subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, timeout=300)
+    plots = tmp_path / "res" / "plots"
+    out = subprocess.run(study_cmd(path, "plot"), cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1, out.stdout + out.stderr
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: study part is incomplete: 2 of 3 runs complete"), out.stderr
+    figure = plots / "theta_vs_omega_rpm.png"
+    assert figure.stat().st_size > 5000
+    assert png_description(figure) == "INCOMPLETE: 2 of 3 runs complete; missing: omega_rpm=40 (1 run)"
+    assert png_description(plots / "sigma_mean_vs_omega_rpm.png").startswith("INCOMPLETE: 2 of 3")
+
+
+def test_a_one_point_study_plots_its_repeats(tmp_path):
+    path = tmp_path / "one.yaml"
+    path.write_text(TINY.replace("study: tiny-run", "study: one").replace("omega_rpm: [20, 40]", "omega_rpm: [20]"))
+    out = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    out = subprocess.run(study_cmd(path, "plot"), cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "2/2 runs complete, 2 plots" in out.stdout, out.stdout + out.stderr
+    for name in ("theta_repeats.png", "sigma_mean_repeats.png"):
+        assert (tmp_path / "res" / "plots" / name).stat().st_size > 5000, name
