@@ -31,6 +31,7 @@
 #include "fix_tribo_patch.h"
 
 #include "tribo_clump_ids.h"
+#include "tribo_neighbour_exclusions.h"
 #include "tribo_contact_list.h"
 #include "tribo_contact_model.h"
 #include "tribo_outputs.h"
@@ -305,6 +306,7 @@ void FixTriboPatch::ensure_candidates(bool every_grain)
   if (candidates_built == neighbor->ncalls && (candidates_every_grain || !every_grain)) return;
   candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin,
                    every_grain ? nullptr : open.data(), TriboDEM::clump_ids(atom, clump));
+  TriboDEM::drop_excluded_pairs(neighbor, atom, candidates);
   candidates_built = neighbor->ncalls;
   candidates_every_grain = every_grain;
 }

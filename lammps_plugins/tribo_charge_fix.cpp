@@ -20,6 +20,7 @@
 #include "tribo_charge_fix.h"
 
 #include "tribo_clump_ids.h"
+#include "tribo_neighbour_exclusions.h"
 #include "tribo_args.h"
 
 #include "atom.h"
@@ -192,6 +193,7 @@ void FixTriboCharge::ensure_candidates()
   if (candidates_built == neighbor->ncalls) return;
   candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin,
                    nullptr, TriboDEM::clump_ids(atom, clump));
+  TriboDEM::drop_excluded_pairs(neighbor, atom, candidates);
   candidates_built = neighbor->ncalls;
 }
 

@@ -2,7 +2,7 @@
    The clump (rigid body) of each owned and ghost grain for ContactCandidates:
    LAMMPS' molecule IDs, as fix rigid/small molecule uses them. Grains of one
    nonzero molecule ID never charge each other (docs/fix_tribo_patch.md,
-   "Clumps"); without molecule IDs there are no clumps (nullptr).
+   "Clumps and exclusions"); without molecule IDs there are no clumps (nullptr).
 ------------------------------------------------------------------------- */
 #ifndef TRIBODEM_TRIBO_CLUMP_IDS_H
 #define TRIBODEM_TRIBO_CLUMP_IDS_H

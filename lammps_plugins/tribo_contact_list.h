@@ -26,9 +26,24 @@ class ContactCandidates {
   // of two wanted grains: the others are neither binned nor listed (fix tribo/patch passes
   // open_sides, so a saturated bed lists nothing). With `body` (nall body IDs, e.g. LAMMPS
   // molecule IDs), no pair of two grains with the same nonzero ID: the spheres of one rigid
-  // clump never touch each other (docs/fix_tribo_patch.md, "Clumps").
+  // clump never touch each other (docs/fix_tribo_patch.md, "Clumps and exclusions").
   void build(const double *x, const double *radius, int nlocal, int nall, double skin,
              const int *wanted = nullptr, const long long *body = nullptr);
+
+  // removes the pairs (i, j) for which excluded(i, j) holds (e.g. LAMMPS' neigh_modify exclude:
+  // tribo_neighbour_exclusions.h), keeping the order of the others
+  template <class Excluded> void drop(Excluded excluded)
+  {
+    int kept = 0;
+    for (int i = 0; i + 1 < static_cast<int>(start.size()); i++) {
+      const int b = start[i], e = start[i + 1];
+      start[i] = kept;
+      for (int k = b; k < e; k++)
+        if (!excluded(i, partner[k])) partner[kept++] = partner[k];
+    }
+    if (!start.empty()) start.back() = kept;
+    partner.resize(kept);
+  }
 
   // partners of owned grain i: partners()[begin(i) .. end(i))
   int begin(int i) const { return start[i]; }

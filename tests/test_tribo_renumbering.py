@@ -9,6 +9,8 @@ each makes its onset exchange once (tribo/trapped, tribo/patch under `rule onset
 charge only while its area grows (tribo/condenser: once). Each deck is run for real with `lmp -in`
 on 1 and 2 ranks; the transfer count after the second run must equal the one of the same deck
 without the renumbering (for the deletion: with `compress no`), and be the same on 1 and 2 ranks.
+The same beds also check that pairs `neigh_modify exclude` leaves out never charge
+(docs/fix_tribo_patch.md, "Clumps and exclusions").
 """
 
 from __future__ import annotations
@@ -195,3 +197,31 @@ def test_a_grain_created_after_renumbering_makes_new_contacts(tmp_path, nprocs):
     assert res["first"] == 192
     assert res["contacts_after"] == 192
     assert res["second"] == 192 + 6
+
+
+# ----------------------------------------------------------------------------- neigh_modify exclude
+
+EXCLUDE = {
+    "type": "neigh_modify exclude type 1 2",
+    "group": "group low region lower\ngroup high region upper\nneigh_modify exclude group low high",
+}
+
+
+@pytest.mark.parametrize("how", list(EXCLUDE))
+@pytest.mark.parametrize("model", list(MODELS))
+def test_pairs_excluded_from_the_neighbour_lists_do_not_charge(tmp_path, model, how):
+    """The same beds, their upper half of type 2: the 32 contacts across the two interfaces (the
+    bed is periodic) are excluded from LAMMPS' neighbour lists, so pair granular never sees them
+    and the fixes must not charge them either: 160 contacts are left, on 1 and 2 ranks."""
+    units, bed, _, fix, steps = MODELS[model]
+    got = {}
+    for name, exclusion in (("all", ""), ("excluded", EXCLUDE[how])):
+        text = "\n".join([units, BED.format(types="set region upper type 2", **bed), exclusion, fix,
+                          REPORT.format(steps=steps, between="", probe=1)])
+        got[name] = [run_deck(tmp_path, f"{name}_{how}", text, nprocs) for nprocs in (1, 2)]
+    for nprocs in (0, 1):
+        assert got["all"][nprocs]["contacts"] == 192
+        assert got["excluded"][nprocs]["contacts"] == 160
+        if model != "condenser":  # (the condenser charges only across the two materials)
+            assert 0 < got["excluded"][nprocs]["first"] < got["all"][nprocs]["first"]
+    assert got["excluded"][0] == got["excluded"][1]
