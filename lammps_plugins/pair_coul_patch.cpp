@@ -78,7 +78,7 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
   nextra = 1 + NSTALE + 2;
   pvector = new double[nextra];
   std::fill(pvector, pvector + nextra, 0.0);
-  comm_reverse = 6;
+  comm_reverse = 7;    // a multi-rate refresh's force, torque and per-atom energy
 }
 
 PairCoulPatch::~PairCoulPatch()
@@ -389,9 +389,9 @@ double PairCoulPatch::pair_energies(int i, int nreach, int newton_pair)
 double PairCoulPatch::pair_energy(int i, int j, double e, int newton_pair)
 {
   const bool full = newton_pair || j < atom->nlocal;
-  if (eflag_atom) {
-    eatom[i] += 0.5 * e;
-    if (full) eatom[j] += 0.5 * e;
+  if (atom_energy) {
+    atom_energy[i] += 0.5 * e;
+    if (full) atom_energy[j] += 0.5 * e;
   }
   return full ? e : 0.5 * e;
 }
@@ -809,6 +809,7 @@ void PairCoulPatch::compute(int eflag, int vflag)
   // points (held forces would stop it at once): minimize computes fresh forces whatever every is
   if (every == 1 || update->whichflag == 2) {
     const int newton_pair = force->newton_pair;
+    atom_energy = eflag_atom ? eatom : nullptr;
     const double e = patch_forces(newton_pair);
     // newton on: ghosts' shares go home with the reverse communication of f and torque;
     // off: the owner of every ghost computes the same pairs itself
@@ -846,13 +847,18 @@ void PairCoulPatch::multirate_compute()
     }
     for (int i = 0; i < nall; i++)
       for (int k = 0; k < 6; k++) fnew[i][k] = 0.0;
+    enew.assign(nall, 0.0);
     const int newton_pair = force->newton_pair;
+    atom_energy = enew.data();
     held_energy = energy_of_held_forces(newton_pair);
+    atom_energy = nullptr;
     patch_forces_to_grains(newton_pair ? nall : nlocal, fnew, fnew, 3);
     if (newton_pair) comm->reverse_comm(this);
     if (last_refresh >= 0) measure_staleness(nlocal, held);
-    for (int i = 0; i < nlocal; i++)
+    for (int i = 0; i < nlocal; i++) {
       for (int k = 0; k < 6; k++) held[i][k] = fnew[i][k];
+      held[i][6] = enew[i];
+    }
     last_refresh = step;
   }
   double **f = atom->f;
@@ -863,6 +869,10 @@ void PairCoulPatch::multirate_compute()
       torque[i][k] += held[i][3 + k];
     }
   if (eflag_global) eng_coul += held_energy;
+  // the owners' per-atom energies of the held forces (the ghosts' shares were summed home at the
+  // refresh, so the ghosts get none here)
+  if (eflag_atom)
+    for (int i = 0; i < nlocal; i++) eatom[i] += held[i][6];
 }
 
 // the patch forces of a refresh and their energy, computed whether or not this step asked for it:
@@ -913,8 +923,10 @@ void PairCoulPatch::measure_staleness(int nlocal, double **held)
 int PairCoulPatch::pack_reverse_comm(int n, int first, double *buf)
 {
   int m = 0;
-  for (int i = first; i < first + n; i++)
+  for (int i = first; i < first + n; i++) {
     for (int k = 0; k < 6; k++) buf[m++] = fnew[i][k];
+    buf[m++] = enew[i];
+  }
   return m;
 }
 
@@ -924,6 +936,7 @@ void PairCoulPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
   for (int ii = 0; ii < n; ii++) {
     const int i = list_recv[ii];
     for (int k = 0; k < 6; k++) fnew[i][k] += buf[m++];
+    enew[i] += buf[m++];
   }
 }
 

@@ -42,6 +42,7 @@ class PairCoulPatch : public Pair {
   std::string hold_id;
   TriboDEM::CoulombKernel kernel;
   TriboDEM::CoulombSettings coulomb;    // law, cut-off and softening (tribo_coulomb_settings.h)
+  double *atom_energy = nullptr;    // where pair_energy adds per-atom energies (eatom, enew or none)
   std::vector<double> maxrad;    // largest radius per type (neighbour cut-off; tribo_radius_bound.h)
   double rmax_user;              // keyword rmax: the cut-off is sized for grains up to this radius
 
@@ -50,6 +51,7 @@ class PairCoulPatch : public Pair {
   bigint last_refresh;
   int maxheld;
   double **fnew;              // force (3) and torque (3) per atom being computed
+  std::vector<double> enew;    // per-atom energy being computed (column 6 of the hold)
   double held_energy;    // the held forces' energy (on this rank), computed at every refresh
   // change of the held forces at a refresh (docs/pair_coul_patch.md, "Multi-rate update"):
   // RMS force change, at the last refresh and its mean over the run; means over the run of the

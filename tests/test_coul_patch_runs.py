@@ -59,7 +59,9 @@ fix             tp all tribo/patch {TRIBO} presaturate yes
 fix             integrate all nve/sphere
 timestep        0.002
 compute         cp all pair coul/patch
-thermo_style    custom step pe c_cp
+compute         peratom all pe/atom pair
+compute         peratom_sum all reduce sum c_peratom
+thermo_style    custom step pe c_cp c_peratom_sum
 thermo_modify   norm no format float %.15g
 thermo          {thermo_every}
 run             24
@@ -70,7 +72,7 @@ run             24
 def test_held_steps_report_the_energy_of_the_held_forces(bed, nprocs):
     """docs/pair_coul_patch.md, "Multi-rate update": with `every 3` the energy (pe and compute pair) on
     a held step is that of the preceding refresh (steps 0, 3, 6, ...), whether or not the refresh step
-    itself was an output step: thermo every step and thermo every 2 (refresh steps 3, 9, ... not
+    itself was an output step, and so are the per-atom energies (compute pe/atom): thermo every step and thermo every 2 (refresh steps 3, 9, ... not
     output, their held steps 4, 10, ... are) give the same values at their common steps. Moving
     grains, so the refreshes differ; the same on 1 and 2 ranks as on 1."""
     every_step = run_ok(multirate_deck(1), nprocs, bed)
@@ -82,6 +84,8 @@ def test_held_steps_report_the_energy_of_the_held_forces(bed, nprocs):
     assert np.array_equal(energy, refresh)
     assert np.all(energy != 0.0)
     assert len(set(energy[::3])) == len(energy[::3])    # the grains moved: every refresh its own energy
+    # the per-atom energies (compute pe/atom) are held with the forces: they add up to pe on every step
+    assert np.allclose(every_step[:, 3], energy, rtol=1e-12, atol=0)
     every_other = run_ok(multirate_deck(2), nprocs, bed)
     assert list(every_other[:, 0].astype(int)) == list(range(0, 25, 2))
     assert np.array_equal(every_other[:, 1:], every_step[::2, 1:])
