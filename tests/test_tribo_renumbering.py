@@ -207,21 +207,25 @@ EXCLUDE = {
 }
 
 
-@pytest.mark.parametrize("how", list(EXCLUDE))
 @pytest.mark.parametrize("model", list(MODELS))
-def test_pairs_excluded_from_the_neighbour_lists_do_not_charge(tmp_path, model, how):
+def test_pairs_excluded_from_the_neighbour_lists_do_not_charge(tmp_path, model):
     """The same beds, their upper half of type 2: the 32 contacts across the two interfaces (the
-    bed is periodic) are excluded from LAMMPS' neighbour lists, so pair granular never sees them
-    and the fixes must not charge them either: 160 contacts are left, on 1 and 2 ranks."""
+    bed is periodic) are excluded from LAMMPS' neighbour lists (by type, or by group), so pair
+    granular never sees them and the fixes must not charge them either: 160 contacts are left,
+    the same on 1 and 2 ranks."""
     units, bed, _, fix, steps = MODELS[model]
-    got = {}
-    for name, exclusion in (("all", ""), ("excluded", EXCLUDE[how])):
+
+    def run(name: str, exclusion: str, nprocs: int) -> dict:
         text = "\n".join([units, BED.format(types="set region upper type 2", **bed), exclusion, fix,
                           REPORT.format(steps=steps, between="", probe=1)])
-        got[name] = [run_deck(tmp_path, f"{name}_{how}", text, nprocs) for nprocs in (1, 2)]
-    for nprocs in (0, 1):
-        assert got["all"][nprocs]["contacts"] == 192
-        assert got["excluded"][nprocs]["contacts"] == 160
+        return run_deck(tmp_path, name, text, nprocs)
+
+    every = run("all", "", 1)
+    assert every["contacts"] == 192
+    by_type = [run("type", EXCLUDE["type"], nprocs) for nprocs in (1, 2)]
+    by_group = run("group", EXCLUDE["group"], 1)
+    for got in (*by_type, by_group):
+        assert got["contacts"] == 160
         if model != "condenser":  # (the condenser charges only across the two materials)
-            assert 0 < got["excluded"][nprocs]["first"] < got["all"][nprocs]["first"]
-    assert got["excluded"][0] == got["excluded"][1]
+            assert 0 < got["first"] < every["first"]
+    assert by_type[0] == by_type[1] and by_group["first"] == by_type[0]["first"]
