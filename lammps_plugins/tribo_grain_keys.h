@@ -12,8 +12,9 @@
      - grains created since (create_atoms, read_data add) get keys above
        every key given so far, in the order of their IDs (assign, collective,
        at every init: rank-independent);
-     - grains inserted during a run (fix pour, fix deposit) take ID + shift
-       (key_of), above every key since IDs only grow within a run.
+     - grains inserted during a run (fix pour, fix deposit) take ID + the
+       largest key given before the run (key_of): above every earlier key,
+       and unique among themselves since live IDs are.
    No LAMMPS dependency; the communicator is passed in.
 ------------------------------------------------------------------------- */
 
@@ -68,8 +69,8 @@ class GrainKeys {
   // far, in the order of their IDs; then the shift for grains inserted during the run
   template <class Tag> void assign(MPI_Comm world, int nlocal, const Tag *tag)
   {
-    // max over ranks of: assigned key, -(lowest unkeyed ID), highest unkeyed ID, highest ID
-    GrainKey local[4] = {0, -std::numeric_limits<GrainKey>::max(), 0, 0}, global[4];
+    // max over ranks of: assigned key, -(lowest unkeyed ID), highest unkeyed ID
+    GrainKey local[3] = {0, -std::numeric_limits<GrainKey>::max(), 0}, global[3];
     for (int i = 0; i < nlocal; i++) {
       const GrainKey t = static_cast<GrainKey>(tag[i]);
       if (k[i] > 0) local[0] = std::max(local[0], k[i]);
@@ -77,9 +78,8 @@ class GrainKeys {
         local[1] = std::max(local[1], -t);
         local[2] = std::max(local[2], t);
       }
-      local[3] = std::max(local[3], t);
     }
-    MPI_Allreduce(local, global, 4, MPI_LONG_LONG, MPI_MAX, world);
+    MPI_Allreduce(local, global, 3, MPI_LONG_LONG, MPI_MAX, world);
     keymax = std::max(keymax, global[0]);
     if (global[2] > 0) {    // unkeyed grains somewhere
       const GrainKey lowest = -global[1];
@@ -87,7 +87,9 @@ class GrainKeys {
         if (k[i] <= 0) k[i] = keymax + (static_cast<GrainKey>(tag[i]) - lowest + 1);
       keymax += global[2] - lowest + 1;
     }
-    shift = std::max<GrainKey>(0, keymax - global[3]);
+    // (above every key given so far whatever the inserted grain's ID: an ID freed by a deletion
+    // during the run, e.g. fix evaporate, is given again by fix deposit / pour)
+    shift = keymax;
   }
 
   // the key of owned grain i, given now if it arrived during the run without one

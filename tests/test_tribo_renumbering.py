@@ -229,3 +229,41 @@ def test_pairs_excluded_from_the_neighbour_lists_do_not_charge(tmp_path, model):
         if model != "condenser":  # (the condenser charges only across the two materials)
             assert 0 < got["first"] < every["first"]
     assert by_type[0] == by_type[1] and by_group["first"] == by_type[0]["first"]
+
+
+def test_a_grain_inserted_with_a_freed_id_gets_a_key_of_its_own(tmp_path):
+    """After a deletion with compress and a renumbering, keys no longer follow the IDs; fix
+    evaporate then frees the highest ID during the run and fix deposit gives it again: the new
+    grain's key (per-atom column 7) must be above every other key, not the key of a living grain
+    (two grains with one key would be taken for one grain's periodic images and never touch)."""
+    text = """units lj
+atom_style hybrid sphere charge
+atom_modify map array
+boundary p p p
+comm_modify vel yes
+region box block 0 10 0 4 0 4
+create_box 1 box
+create_atoms 1 single 8.5 2 2
+create_atoms 1 single 6.5 2 2
+create_atoms 1 single 4.5 2 2
+create_atoms 1 single 2.5 2 2
+set group all diameter 1.0
+set group all density 1.0
+pair_style granular
+pair_coeff * * hooke 200 0.7 tangential linear_history 57.1 0 0.6 damping coeff_restitution
+fix tc all tribo/patch npatch 8 p 0.5 dq 0.01 qmax_count 10 seed 4711 electrostatics no
+group first id 1
+delete_atoms group first compress yes
+reset_atoms id sort yes
+region evap block 5.5 7.5 0 4 0 4
+region ins block 8 9 1.5 2.5 1.5 2.5
+fix ev all evaporate 1 1 evap 38
+fix dep all deposit 1 1 1000 12345 region ins near 0.9 id max
+run 2
+write_dump all custom keys.txt id f_tc[7] modify sort id
+"""
+    run_deck(tmp_path, "inserted", text + 'print "FIRST 0 0"\nprint "PROBE 0"\nprint "SECOND 0 0"\n', 1)
+    rows = [line.split() for line in (tmp_path / "inserted_1" / "keys.txt").read_text().splitlines()[9:]]
+    keys = {int(tag): int(float(key)) for tag, key in rows}
+    assert len(keys) == 3 and len(set(keys.values())) == 3, keys
+    assert keys[3] > max(keys[1], keys[2]), keys  # the inserted grain (ID 3 again)
