@@ -69,8 +69,9 @@ class GrainKeys {
   // far, in the order of their IDs; then the shift for grains inserted during the run
   template <class Tag> void assign(MPI_Comm world, int nlocal, const Tag *tag)
   {
-    // max over ranks of: assigned key, -(lowest unkeyed ID), highest unkeyed ID
-    GrainKey local[3] = {0, -std::numeric_limits<GrainKey>::max(), 0}, global[3];
+    // max over ranks of: assigned key (also those given during the last run to grains deleted
+    // since, so that no key is given twice), -(lowest unkeyed ID), highest unkeyed ID
+    GrainKey local[3] = {given, -std::numeric_limits<GrainKey>::max(), 0}, global[3];
     for (int i = 0; i < nlocal; i++) {
       const GrainKey t = static_cast<GrainKey>(tag[i]);
       if (k[i] > 0) local[0] = std::max(local[0], k[i]);
@@ -95,7 +96,7 @@ class GrainKeys {
   // the key of owned grain i, given now if it arrived during the run without one
   template <class Tag> GrainKey key_of(int i, const Tag *tag)
   {
-    if (k[i] <= 0) k[i] = static_cast<GrainKey>(tag[i]) + shift;
+    if (k[i] <= 0) given = std::max(given, k[i] = static_cast<GrainKey>(tag[i]) + shift);
     return k[i];
   }
   // key_of for every owned grain (before the keys are sent to the ghosts)
@@ -108,6 +109,7 @@ class GrainKeys {
   std::vector<GrainKey> k;    // per grain (owned and ghost)
   GrainKey keymax = 0;        // largest key given so far (global)
   GrainKey shift = 0;         // keys of grains inserted during a run: ID + shift
+  GrainKey given = 0;         // the largest key key_of gave on this rank
 };
 
 }    // namespace TriboDEM

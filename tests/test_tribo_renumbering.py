@@ -267,3 +267,48 @@ write_dump all custom keys.txt id f_tc[7] modify sort id
     keys = {int(tag): int(float(key)) for tag, key in rows}
     assert len(keys) == 3 and len(set(keys.values())) == 3, keys
     assert keys[3] > max(keys[1], keys[2]), keys  # the inserted grain (ID 3 again)
+
+
+def test_no_key_is_given_twice_across_runs(tmp_path):
+    """A grain fix deposit inserts in one run and that is deleted before the next keeps its key out
+    of use: the grain the next run inserts (with the same, freed ID) gets another key, so no
+    memory of the deleted grain's contacts can attach to it."""
+    text = """units lj
+atom_style hybrid sphere charge
+atom_modify map array
+boundary p p p
+comm_modify vel yes
+region box block 0 10 0 4 0 4
+create_box 1 box
+create_atoms 1 single 8.5 2 2
+create_atoms 1 single 6.5 2 2
+create_atoms 1 single 4.5 2 2
+create_atoms 1 single 2.5 2 2
+set group all diameter 1.0
+set group all density 1.0
+pair_style granular
+pair_coeff * * hooke 200 0.7 tangential linear_history 57.1 0 0.6 damping coeff_restitution
+fix tc all tribo/patch npatch 8 p 0.5 dq 0.01 qmax_count 10 seed 4711 electrostatics no
+region ins block 0.5 1.5 1.5 2.5 1.5 2.5
+fix dep all deposit 1 1 1 12345 region ins near 0.9 id max
+run 2
+write_dump all custom first.txt id f_tc[7] modify sort id
+group inserted id 5
+delete_atoms group inserted
+unfix dep
+fix dep2 all deposit 1 1 1 54321 region ins near 0.9 id max
+run 2
+write_dump all custom second.txt id f_tc[7] modify sort id
+print "FIRST 0 0"
+print "PROBE 0"
+print "SECOND 0 0"
+"""
+    run_deck(tmp_path, "again", text, 1)
+
+    def keys(name: str) -> dict[int, int]:
+        rows = (tmp_path / "again_1" / name).read_text().splitlines()[9:]
+        return {int(tag): int(float(key)) for tag, key in (row.split() for row in rows)}
+
+    first, second = keys("first.txt"), keys("second.txt")
+    assert sorted(first) == sorted(second) == [1, 2, 3, 4, 5]
+    assert second[5] != first[5] and second[5] > max(first.values()), (first, second)
