@@ -231,12 +231,9 @@ def test_pairs_excluded_from_the_neighbour_lists_do_not_charge(tmp_path, model):
     assert by_type[0] == by_type[1] and by_group["first"] == by_type[0]["first"]
 
 
-def test_a_grain_inserted_with_a_freed_id_gets_a_key_of_its_own(tmp_path):
-    """After a deletion with compress and a renumbering, keys no longer follow the IDs; fix
-    evaporate then frees the highest ID during the run and fix deposit gives it again: the new
-    grain's key (per-atom column 7) must be above every other key, not the key of a living grain
-    (two grains with one key would be taken for one grain's periodic images and never touch)."""
-    text = """units lj
+# four grains in a row, apart, with fix tribo/patch (keys: their IDs), for the tests of keys of
+# inserted grains
+FOUR_GRAINS = """units lj
 atom_style hybrid sphere charge
 atom_modify map array
 boundary p p p
@@ -252,7 +249,22 @@ set group all density 1.0
 pair_style granular
 pair_coeff * * hooke 200 0.7 tangential linear_history 57.1 0 0.6 damping coeff_restitution
 fix tc all tribo/patch npatch 8 p 0.5 dq 0.01 qmax_count 10 seed 4711 electrostatics no
-group first id 1
+"""
+END_MARKS = 'print "FIRST 0 0"\nprint "PROBE 0"\nprint "SECOND 0 0"\n'    # what run_deck reads
+
+
+def keys_in(path: Path) -> dict[int, int]:
+    """grain ID -> key (fix tribo/patch per-atom column 7) of a write_dump ... id f_tc[7]"""
+    rows = path.read_text().splitlines()[9:]
+    return {int(tag): int(float(key)) for tag, key in (row.split() for row in rows)}
+
+
+def test_a_grain_inserted_with_a_freed_id_gets_a_key_of_its_own(tmp_path):
+    """After a deletion with compress and a renumbering, keys no longer follow the IDs; fix
+    evaporate then frees the highest ID during the run and fix deposit gives it again: the new
+    grain's key (per-atom column 7) must be above every other key, not the key of a living grain
+    (two grains with one key would be taken for one grain's periodic images and never touch)."""
+    text = FOUR_GRAINS + """group first id 1
 delete_atoms group first compress yes
 reset_atoms id sort yes
 region evap block 5.5 7.5 0 4 0 4
@@ -262,9 +274,8 @@ fix dep all deposit 1 1 1000 12345 region ins near 0.9 id max
 run 2
 write_dump all custom keys.txt id f_tc[7] modify sort id
 """
-    run_deck(tmp_path, "inserted", text + 'print "FIRST 0 0"\nprint "PROBE 0"\nprint "SECOND 0 0"\n', 1)
-    rows = [line.split() for line in (tmp_path / "inserted_1" / "keys.txt").read_text().splitlines()[9:]]
-    keys = {int(tag): int(float(key)) for tag, key in rows}
+    run_deck(tmp_path, "inserted", text + END_MARKS, 1)
+    keys = keys_in(tmp_path / "inserted_1" / "keys.txt")
     assert len(keys) == 3 and len(set(keys.values())) == 3, keys
     assert keys[3] > max(keys[1], keys[2]), keys  # the inserted grain (ID 3 again)
 
@@ -273,23 +284,7 @@ def test_no_key_is_given_twice_across_runs(tmp_path):
     """A grain fix deposit inserts in one run and that is deleted before the next keeps its key out
     of use: the grain the next run inserts (with the same, freed ID) gets another key, so no
     memory of the deleted grain's contacts can attach to it."""
-    text = """units lj
-atom_style hybrid sphere charge
-atom_modify map array
-boundary p p p
-comm_modify vel yes
-region box block 0 10 0 4 0 4
-create_box 1 box
-create_atoms 1 single 8.5 2 2
-create_atoms 1 single 6.5 2 2
-create_atoms 1 single 4.5 2 2
-create_atoms 1 single 2.5 2 2
-set group all diameter 1.0
-set group all density 1.0
-pair_style granular
-pair_coeff * * hooke 200 0.7 tangential linear_history 57.1 0 0.6 damping coeff_restitution
-fix tc all tribo/patch npatch 8 p 0.5 dq 0.01 qmax_count 10 seed 4711 electrostatics no
-region ins block 0.5 1.5 1.5 2.5 1.5 2.5
+    text = FOUR_GRAINS + """region ins block 0.5 1.5 1.5 2.5 1.5 2.5
 fix dep all deposit 1 1 1 12345 region ins near 0.9 id max
 run 2
 write_dump all custom first.txt id f_tc[7] modify sort id
@@ -299,16 +294,8 @@ unfix dep
 fix dep2 all deposit 1 1 1 54321 region ins near 0.9 id max
 run 2
 write_dump all custom second.txt id f_tc[7] modify sort id
-print "FIRST 0 0"
-print "PROBE 0"
-print "SECOND 0 0"
 """
-    run_deck(tmp_path, "again", text, 1)
-
-    def keys(name: str) -> dict[int, int]:
-        rows = (tmp_path / "again_1" / name).read_text().splitlines()[9:]
-        return {int(tag): int(float(key)) for tag, key in (row.split() for row in rows)}
-
-    first, second = keys("first.txt"), keys("second.txt")
+    run_deck(tmp_path, "again", text + END_MARKS, 1)
+    first, second = keys_in(tmp_path / "again_1" / "first.txt"), keys_in(tmp_path / "again_1" / "second.txt")
     assert sorted(first) == sorted(second) == [1, 2, 3, 4, 5]
     assert second[5] != first[5] and second[5] > max(first.values()), (first, second)
