@@ -82,9 +82,11 @@ def test_deck_is_plain_lammps_with_one_layer_frame_per_pass():
     assert sum(c == "run ${stroke_steps}" for c in [" ".join(c.split()) for c in commands]) == 6
 
 
-def test_deck_step_counts_are_the_ones_in_params(lmp):
+def test_deck_step_counts_are_the_ones_in_params(lmp, tmp_path, monkeypatch):
     """The deck computes its phase lengths from its own (hand-editable) variables; they must be
-    the numbers derived() puts in params.json, or the analysis would look for the wrong frames."""
+    the numbers derived() puts in params.json, or the analysis would look for the wrong frames.
+    (Run in a folder of its own, as a deck is: its first command writes deck_finished.json.)"""
+    monkeypatch.chdir(tmp_path)
     p = params(length=123, speed=0.137, fill_time=0.21, lower_time=0.07, rest_time=0.13)
     d = recoater.derived(p)
     deck = render(recoater.TEMPLATE, recoater.context(p))
