@@ -847,11 +847,8 @@ void PairCoulPatch::multirate_compute()
     }
     for (int i = 0; i < nall; i++)
       for (int k = 0; k < 6; k++) fnew[i][k] = 0.0;
-    enew.assign(nall, 0.0);
     const int newton_pair = force->newton_pair;
-    atom_energy = enew.data();
     held_energy = energy_of_held_forces(newton_pair);
-    atom_energy = nullptr;
     patch_forces_to_grains(newton_pair ? nall : nlocal, fnew, fnew, 3);
     if (newton_pair) comm->reverse_comm(this);
     if (last_refresh >= 0) measure_staleness(nlocal, held);
@@ -875,13 +872,17 @@ void PairCoulPatch::multirate_compute()
     for (int i = 0; i < nlocal; i++) eatom[i] += held[i][6];
 }
 
-// the patch forces of a refresh and their energy, computed whether or not this step asked for it:
-// the held steps until the next refresh report it (an output step need not be a refresh step)
+// the patch forces of a refresh and their energy, the per-atom energies in enew, computed whether
+// or not this step asked for them: the held steps until the next refresh report them (an output
+// step need not be a refresh step)
 double PairCoulPatch::energy_of_held_forces(int newton_pair)
 {
   const int asked = eflag_either;
   eflag_either = 1;
+  enew.assign(atom->nlocal + atom->nghost, 0.0);
+  atom_energy = enew.data();
   const double energy = patch_forces(newton_pair);
+  atom_energy = nullptr;
   eflag_either = asked;
   return energy;
 }
@@ -1018,6 +1019,6 @@ double PairCoulPatch::memory_usage()
       sizeof(double);
   bytes += static_cast<double>(slot_start.capacity() + list_start.capacity() + patch_grain.capacity() +
                                charged_prev.capacity()) * sizeof(int);
-  bytes += static_cast<double>(list_radius.capacity()) * sizeof(double);
+  bytes += static_cast<double>(list_radius.capacity() + enew.capacity()) * sizeof(double);
   return bytes;
 }
