@@ -43,9 +43,8 @@ def check_folder(folder: Path) -> dict:
     from analysis.deck_values import read_deck_values
 
     from .config import ConfigError
-    from .folders import PARAMS, STATUS, read_json
+    from .folders import PARAMS, STATUS, read_json, run_finished
     from .scenarios import SCENARIOS
-    from .folders import run_finished
     from .session import check_dumps, read_run_params
 
     if not folder.is_dir():
