@@ -1009,11 +1009,12 @@ void FixTriboPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
 
 void FixTriboPatch::write_restart(FILE *fp)
 {
+  const GrainKey largest_key = keys.largest(world);    // collective
   if (comm->me != 0) return;
   // first entry: the format (negative, where files before patch keys held the transfer count)
   double list[RESTART_GLOBAL] = {RESTART_FORMAT, static_cast<double>(transfers.grain_grain),
                                  static_cast<double>(maxpatch), static_cast<double>(settings.seed),
-                                 static_cast<double>(settings.maxcontact), static_cast<double>(keys.largest()),
+                                 static_cast<double>(settings.maxcontact), static_cast<double>(largest_key),
                                  static_cast<double>(transfers.grain_wall), transfers.wall_charge};
   int size = RESTART_GLOBAL * sizeof(double);
   fwrite(&size, sizeof(int), 1, fp);

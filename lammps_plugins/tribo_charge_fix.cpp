@@ -523,10 +523,11 @@ void FixTriboCharge::forward_keys()
 
 void FixTriboCharge::write_restart(FILE *fp)
 {
+  const GrainKey largest_key = keys.largest(world);    // collective
   if (comm->me != 0) return;
   std::vector<double> list = {RESTART_FORMAT, static_cast<double>(transfers.grain_grain), static_cast<double>(nstate),
                               static_cast<double>(maxcontact), static_cast<double>(transfers.grain_wall),
-                              transfers.wall_charge, static_cast<double>(keys.largest())};
+                              transfers.wall_charge, static_cast<double>(largest_key)};
   for (double v : restart_values()) list.push_back(v);
   int size = static_cast<int>(list.size() * sizeof(double));
   fwrite(&size, sizeof(int), 1, fp);

@@ -14,7 +14,9 @@
        at every init: rank-independent);
      - grains inserted during a run (fix pour, fix deposit) take ID + the
        largest key given before the run (key_of): above every earlier key,
-       and unique among themselves since live IDs are.
+       and unique among themselves since live IDs are;
+     - a restart keeps the largest key given so far, those given during the
+       run it is written in included.
    No LAMMPS dependency; the communicator is passed in.
 ------------------------------------------------------------------------- */
 
@@ -50,8 +52,15 @@ class GrainKeys {
     return d;
   }
   void unpack(int i, double d) { std::memcpy(&k[i], &d, sizeof d); }
-  // the largest key given so far (global; kept in the fixes' global restart data)
-  GrainKey largest() const { return keymax; }
+  // collective (write_restart runs on every rank): the largest key given so far, with those key_of
+  // gave during this run (a restart written mid-run must keep the keys of grains inserted and
+  // deleted since the run began out of use after it is read)
+  GrainKey largest(MPI_Comm world) const
+  {
+    GrainKey mine = std::max(keymax, given), all = 0;
+    MPI_Allreduce(&mine, &all, 1, MPI_LONG_LONG, MPI_MAX, world);
+    return all;
+  }
   void restore_largest(GrainKey m) { keymax = std::max(keymax, m); }
 
   // collective, when the fix is defined: the nlocal grains present take their IDs

@@ -299,3 +299,34 @@ write_dump all custom second.txt id f_tc[7] modify sort id
     first, second = keys_in(tmp_path / "again_1" / "first.txt"), keys_in(tmp_path / "again_1" / "second.txt")
     assert sorted(first) == sorted(second) == [1, 2, 3, 4, 5]
     assert second[5] != first[5] and second[5] > max(first.values()), (first, second)
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_a_restart_written_mid_run_keeps_the_keys_given_in_that_run(tmp_path, nprocs):
+    """A grain fix deposit inserts and fix evaporate deletes within one run, before a restart
+    written during that run (`restart N`): the grain inserted after reading the restart gets a key
+    above the deleted grain's, whose key stays out of use (its contacts may be remembered)."""
+    first = FOUR_GRAINS + """region ins block 0.5 1.5 1.5 2.5 1.5 2.5
+fix dep all deposit 1 1 1 12345 region ins near 0.9 id max
+fix ev all evaporate 2 1 ins 38
+dump keys all custom 1 keys.*.txt id f_tc[7]
+dump_modify keys sort id
+restart 3 mid.restart
+run 3
+"""
+    run_deck(tmp_path, "mid", first + END_MARKS, nprocs)
+    folder = tmp_path / f"mid_{nprocs}"
+    inserted = keys_in(folder / "keys.1.txt")
+    assert sorted(inserted) == [1, 2, 3, 4, 5] and sorted(keys_in(folder / "keys.3.txt")) == [1, 2, 3, 4]
+    second = f"""read_restart {folder / 'mid.restart.3'}
+comm_modify vel yes
+fix tc all tribo/patch npatch 8 p 0.5 dq 0.01 qmax_count 10 seed 4711 electrostatics no
+region ins block 0.5 1.5 1.5 2.5 1.5 2.5
+fix dep2 all deposit 1 1 1 54321 region ins near 0.9 id max
+run 2
+write_dump all custom after.txt id f_tc[7] modify sort id
+"""
+    run_deck(tmp_path, "after", second + END_MARKS, nprocs)
+    after = keys_in(tmp_path / f"after_{nprocs}" / "after.txt")
+    assert sorted(after) == [1, 2, 3, 4, 5]
+    assert after[5] > inserted[5], (inserted, after)
