@@ -234,44 +234,83 @@ def test_quick_cohesion_study_runs_and_plots_theta_with_the_dury_fit(tmp_path):
     assert sorted(table["cohesion_force"].unique())[0] == 0.0  # Bo = 0 runs have no cohesion
 
 
-def test_sigterm_stops_the_study_and_its_runs_and_records_them_interrupted(tmp_path):
-    """SIGTERM to `study run` while its two runs are running: it forwards the signal, waits for them,
-    records them interrupted and exits 143; no process of it is left running."""
-    path = tmp_path / "stop.yaml"
-    path.write_text(TINY.replace("study: tiny-run", "study: stop").replace("repeats: 2", "repeats: 1")
+def study_in_its_runs(tmp_path: Path, name: str) -> tuple[subprocess.Popen, Path, set[int]]:
+    """A two-run study started in a session of its own, returned once both runs are in their
+    simulation, with every process seen below it so far."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(TINY.replace("study: tiny-run", f"study: {name}").replace("repeats: 2", "repeats: 1")
                     .replace("run_time: 0.3", "run_time: 20"))
     results = tmp_path / "res"
     proc = subprocess.Popen(study_cmd(path, "run", "--jobs", "2", "--quiet"), cwd=tmp_path, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     seen: set[int] = set()
+    deadline = time.time() + 180
     try:
-        deadline = time.time() + 180
         while len(list(results.glob("*/run/dump.lammpstrj"))) < 2:  # both runs are in their simulation
             assert proc.poll() is None, proc.communicate()
             assert time.time() < deadline, "the runs did not start"
             seen |= descendants(proc.pid)
             time.sleep(0.2)
         seen |= descendants(proc.pid)
+    except BaseException:
+        clean_up(proc, results, seen, tmp_path)
+        raise
+    return proc, results, seen
+
+
+def clean_up(proc: subprocess.Popen, results: Path, seen: set[int], tmp_path: Path) -> None:
+    kill_study(proc, results)
+    for pid in seen:  # only this test's own processes (their command names its folder)
+        try:
+            if alive(pid) and str(tmp_path).encode() in Path(f"/proc/{pid}/cmdline").read_bytes():
+                os.kill(pid, signal.SIGKILL)
+        except (OSError, ProcessLookupError):
+            pass  # it ended meanwhile
+
+
+def assert_runs_interrupted(results: Path) -> None:
+    index = json.loads((results / "index.json").read_text())
+    for r in index["runs"]:
+        folder = results / r["run_id"]
+        assert not (folder / "run" / "summary.json").exists()
+        assert json.loads((folder / "run" / "status.json").read_text())["state"] == "interrupted"
+
+
+def test_sigterm_stops_the_study_and_its_runs_and_records_them_interrupted(tmp_path):
+    """SIGTERM to `study run` while its two runs are running: it forwards the signal, waits for them,
+    records them interrupted and exits 143; no process of it is left running."""
+    proc, results, seen = study_in_its_runs(tmp_path, "stop")
+    try:
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=180)
     finally:
-        kill_study(proc, results)
-        for pid in seen:  # only this test's own processes (their command names its folder)
-            try:
-                if alive(pid) and str(tmp_path).encode() in Path(f"/proc/{pid}/cmdline").read_bytes():
-                    os.kill(pid, signal.SIGKILL)
-            except (OSError, ProcessLookupError):
-                pass  # it ended meanwhile
+        clean_up(proc, results, seen, tmp_path)
     assert proc.returncode == 143, out + err
     assert err.count("\n") == 1 and err.startswith("interrupted (SIGTERM): study stop: 2 running run(s) stopped"), err
     assert seen and not [pid for pid in seen if alive(pid)], "a process of the study outlived it"
     index = json.loads((results / "index.json").read_text())
     assert [r["state"] for r in index["runs"]] == ["interrupted", "interrupted"], index
+    assert_runs_interrupted(results)
     for r in index["runs"]:
-        folder = results / r["run_id"]
-        assert not (folder / "run" / "summary.json").exists()
-        assert json.loads((folder / "run" / "status.json").read_text())["state"] == "interrupted"
-        assert json.loads((folder / "launch.json").read_text())["state"] == "interrupted"
+        assert json.loads((results / r["run_id"] / "launch.json").read_text())["state"] == "interrupted"
+
+
+def test_the_runs_of_a_sigkilled_study_stop_and_record_interrupted(tmp_path):
+    """SIGKILL to the study process alone (its runs are in process groups of their own, which it
+    cannot forward the signal to): the kernel's parent-death signal stops each run as a SIGTERM
+    would, so no process of the study outlives it and each run records `interrupted`."""
+    proc, results, seen = study_in_its_runs(tmp_path, "killed")
+    try:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        deadline = time.time() + 120
+        while [pid for pid in seen if alive(pid)] and time.time() < deadline:
+            time.sleep(0.2)
+        survivors = [pid for pid in seen if alive(pid)]
+    finally:
+        clean_up(proc, results, seen, tmp_path)
+    assert seen and not survivors, "a run of the killed study went on"
+    assert_runs_interrupted(results)
 
 
 def blocked_study(tmp_path: Path, name: str, omegas: str, blocked: list[int]) -> tuple[Path, dict]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import datetime as _dt
 import os
 import shlex
@@ -44,6 +45,30 @@ def _tail(path: Path, n: int = TAIL_LINES) -> str:
     return "\n".join(lines[-n:])
 
 
+_PR_SET_PDEATHSIG = 1    # linux/prctl.h
+
+
+def _stopped_with_the_study():
+    """A `preexec_fn` for a run (Linux; None elsewhere): the kernel sends the run's mpirun SIGTERM
+    when the study process ends, however it ends (SIGKILL included, which the study cannot forward),
+    and the run then stops as on the study's own SIGTERM and records `interrupted`. libc is looked
+    up here, in the study, so that the forked child only makes the call."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    study_pid, term = os.getpid(), int(signal.SIGTERM)
+
+    def arm() -> None:
+        prctl(_PR_SET_PDEATHSIG, term, 0, 0, 0)
+        if os.getppid() != study_pid:    # the study ended before the signal was armed
+            os.kill(os.getpid(), term)
+
+    return arm
+
+
 def _launch(study: Study, run: Run, results: Path, commit: str | None) -> Active:
     folder = prepare_run(study, run, results)
     cmd = driver_command(study, folder, python=sys.executable, mpirun=local_mpirun(study.settings.ranks))
@@ -54,7 +79,8 @@ def _launch(study: Study, run: Run, results: Path, commit: str | None) -> Active
     # its own process group: a signal reaches it only through us (_stop, once), and it is stopped
     # as a whole (mpirun and its ranks); the group's id (= pid) is in launch.json
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                            env=child_environment(), cwd=folder, process_group=0)
+                            env=child_environment(), cwd=folder, process_group=0,
+                            preexec_fn=_stopped_with_the_study())
     write_json_atomic(folder / LAUNCH, {**_read_json(folder / LAUNCH), "pid": proc.pid})
     return Active(run, proc, log, time.perf_counter())
 
