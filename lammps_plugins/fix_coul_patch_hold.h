@@ -1,6 +1,6 @@
 /* -*- c++ -*- ----------------------------------------------------------
    fix COUL/PATCH/HOLD: internal per-atom store of pair coul/patch's held
-   patch forces, torques and per-atom energies (multi-rate update, docs/pair_coul_patch.md),
+   patch forces, torques, per-atom energies and virials (multi-rate update, docs/pair_coul_patch.md),
    created and deleted by the pair, migrating with the atoms (as pair
    granular keeps its history in an internal fix). Not for input decks.
 ------------------------------------------------------------------------- */
@@ -14,7 +14,8 @@ namespace LAMMPS_NS {
 
 class FixCoulPatchHold : public Fix {
  public:
-  static constexpr int NVALUES = 7;    // force (3), torque (3), per-atom energy
+  // per grain: force (3), torque (3), per-atom energy, per-atom virial (6)
+  static constexpr int ENERGY = 6, VIRIAL = 7, NVALUES = 13;
   FixCoulPatchHold(class LAMMPS *, int, char **);
   ~FixCoulPatchHold() override;
   int setmask() override { return 0; }

@@ -35,6 +35,7 @@
 
 #include "atom.h"
 #include "comm.h"
+#include "compute.h"
 #include "error.h"
 #include "force.h"
 #include "memory.h"
@@ -55,6 +56,11 @@ using namespace LAMMPS_NS;
 using namespace TriboDEM;
 
 namespace {
+// the columns of the held values (fix coul/patch/hold)
+constexpr int HOLD_ENERGY = FixCoulPatchHold::ENERGY, HOLD_VIRIAL = FixCoulPatchHold::VIRIAL;
+}    // namespace
+
+namespace {
 constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hold the patch forces
 }    // namespace
 
@@ -62,7 +68,7 @@ constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hol
 
 PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
     Pair(lmp), patches(nullptr), hold(nullptr), rmax_user(0.0), every(1), last_refresh(-1),
-    maxheld(0), fnew(nullptr), held_energy(0.0), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
+    maxheld(0), fnew(nullptr), held_energy(0.0), held_virial{}, hold_peratom_virial(false), nstale(0), stale_last(0.0), stale_mean{}, kernel_path(KernelPath::generic),
     mixed(false), use_mixed(false), list_wanted(LIST_AUTO), skin_wanted(-1.0), use_list(false), listing(false), list_all(false), list_skin(0.0), nlist_builds(0), changed_since_decision(false),
     charging(false), decision_step(-1), ncharging_steps(0), owned_patches(0)
 {
@@ -78,7 +84,7 @@ PairCoulPatch::PairCoulPatch(LAMMPS *lmp) :
   nextra = 1 + NSTALE + 2;
   pvector = new double[nextra];
   std::fill(pvector, pvector + nextra, 0.0);
-  comm_reverse = 7;    // a multi-rate refresh's force, torque and per-atom energy
+  comm_reverse = FixCoulPatchHold::NVALUES;    // a multi-rate refresh's force, torque, per-atom energy and virial
 }
 
 PairCoulPatch::~PairCoulPatch()
@@ -160,6 +166,10 @@ void PairCoulPatch::settings(int narg, char **arg)
   }
   kernel.style = coulomb.law;
   kernel.lambda = coulomb.lambda;
+  // held forces are not the forces of the current positions, so F dot r over them (this style's
+  // or hybrid's) is no virial: with every K the style adds the held virial itself (hybrid reads
+  // this flag from its sub-styles after their settings)
+  no_virial_fdotr_compute = every > 1 ? 1 : 0;
 }
 
 // the fix tribo/patch this pair takes its charges from, for that fix's check of its companion
@@ -228,6 +238,7 @@ void PairCoulPatch::init_style()
   if (comm->me == 0 && note != kernel_note) utils::logmesg(lmp, note);
   kernel_note = note;
   last_refresh = -1;    // a run starts with fresh patch forces
+  hold_peratom_virial = every > 1 && peratom_virial_computed();
   list_built = {};    // and a new patch-pair list, of the charged patches
   list_all = false;
   charged_prev.clear();    // and no sign yet of charging
@@ -260,6 +271,15 @@ double PairCoulPatch::init_one(int i, int j)
 /* ----------------------------------------------------------------------
    terms of a grain pair: cut-off, softening, shifted-force constants
 ------------------------------------------------------------------------- */
+
+// a compute of per-atom stress (stress/atom, centroid/stress/atom) is defined: with every K each
+// refresh then computes the per-atom virials for its held steps
+bool PairCoulPatch::peratom_virial_computed() const
+{
+  for (const Compute *c : modify->get_compute_list())
+    if (c->pressatomflag) return true;
+  return false;
+}
 
 PairCoulPatch::PairTerms PairCoulPatch::pair_terms(double radi, double radj) const
 {
@@ -779,10 +799,12 @@ double PairCoulPatch::listed_energy(int newton_pair)
 
 /* ----------------------------------------------------------------------
    add each of the first ngrains grains' patch forces to its force f[i][0..2]
-   and torque t[i][toff..toff+2] = sum over its patches of (r_a - r_i) x F_a
+   and torque t[i][toff..toff+2] = sum over its patches of (r_a - r_i) x F_a;
+   with virial, also x_i (x) F_i to it: over the owned grains and the ghosts
+   with newton on, that is the virial of this rank's pairs (LAMMPS' F dot r)
 ------------------------------------------------------------------------- */
 
-void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const
+void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, int toff, double *virial_of) const
 {
   double **x = atom->x;
   for (int i = 0; i < ngrains; i++) {
@@ -794,6 +816,12 @@ void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, 
     for (int k = 0; k < 3; k++) {
       f[i][k] += fti[k];
       t[i][toff + k] += fti[3 + k];
+    }
+    if (virial_of) {
+      const double *xi = x[i];
+      const double v[6] = {xi[0] * fti[0], xi[1] * fti[1], xi[2] * fti[2],
+                           xi[0] * fti[1], xi[0] * fti[2], xi[1] * fti[2]};
+      for (int k = 0; k < 6; k++) virial_of[k] += v[k];
     }
   }
 }
@@ -814,9 +842,12 @@ void PairCoulPatch::compute(int eflag, int vflag)
     // newton on: ghosts' shares go home with the reverse communication of f and torque;
     // off: the owner of every ghost computes the same pairs itself
     patch_forces_to_grains(newton_pair ? atom->nlocal + atom->nghost : atom->nlocal, atom->f,
-                           atom->torque, 0);
+                           atom->torque, 0, vflag_global && newton_pair ? virial : nullptr);
     if (eflag_global) eng_coul += e;
     if (vflag_fdotr) virial_fdotr_compute();
+    // (vflag_global is unset where F dot r gives the virial)
+    if (vflag_atom || (vflag_global && !newton_pair))
+      tally_pair_virials(newton_pair, newton_pair ? nullptr : virial, vflag_atom ? vatom : nullptr);
     return;
   }
   multirate_compute();
@@ -849,12 +880,13 @@ void PairCoulPatch::multirate_compute()
       for (int k = 0; k < 6; k++) fnew[i][k] = 0.0;
     const int newton_pair = force->newton_pair;
     held_energy = energy_of_held_forces(newton_pair);
-    patch_forces_to_grains(newton_pair ? nall : nlocal, fnew, fnew, 3);
+    held_virials(newton_pair);
     if (newton_pair) comm->reverse_comm(this);
     if (last_refresh >= 0) measure_staleness(nlocal, held);
     for (int i = 0; i < nlocal; i++) {
       for (int k = 0; k < 6; k++) held[i][k] = fnew[i][k];
-      held[i][6] = enew[i];
+      held[i][HOLD_ENERGY] = enew[i];
+      for (int k = 0; k < 6; k++) held[i][HOLD_VIRIAL + k] = hold_peratom_virial ? vnew[6 * i + k] : 0.0;
     }
     last_refresh = step;
   }
@@ -866,10 +898,36 @@ void PairCoulPatch::multirate_compute()
       torque[i][k] += held[i][3 + k];
     }
   if (eflag_global) eng_coul += held_energy;
-  // the owners' per-atom energies of the held forces (the ghosts' shares were summed home at the
-  // refresh, so the ghosts get none here)
+  if (vflag_global)
+    for (int k = 0; k < 6; k++) virial[k] += held_virial[k];
+  // the owners' per-atom energies and virials of the held forces (the ghosts' shares were summed
+  // home at the refresh, so the ghosts get none here)
   if (eflag_atom)
-    for (int i = 0; i < nlocal; i++) eatom[i] += held[i][6];
+    for (int i = 0; i < nlocal; i++) eatom[i] += held[i][HOLD_ENERGY];
+  if (vflag_atom) {
+    if (!hold_peratom_virial)
+      error->all(FLERR, "Pair coul/patch: a per-atom virial (compute stress/atom) with every {} needs the "
+                 "compute defined before the run, so that each refresh computes it for the held steps", every);
+    for (int i = 0; i < nlocal; i++)
+      for (int k = 0; k < 6; k++) vatom[i][k] += held[i][HOLD_VIRIAL + k];
+  }
+}
+
+// the held forces' virial (global, this rank's part) and, when a per-atom virial is wanted
+// (hold_peratom_virial), the per-atom virials in vnew; also adds the refresh's grain sums to fnew
+void PairCoulPatch::held_virials(int newton_pair)
+{
+  const int nall = atom->nlocal + atom->nghost;
+  std::fill(held_virial, held_virial + 6, 0.0);
+  patch_forces_to_grains(newton_pair ? nall : atom->nlocal, fnew, fnew, 3, newton_pair ? held_virial : nullptr);
+  if (!hold_peratom_virial) {
+    if (!newton_pair) tally_pair_virials(newton_pair, held_virial, nullptr);
+    return;
+  }
+  vnew.assign(6 * static_cast<size_t>(nall), 0.0);
+  std::vector<double *> rows(nall);
+  for (int i = 0; i < nall; i++) rows[i] = &vnew[6 * static_cast<size_t>(i)];
+  tally_pair_virials(newton_pair, newton_pair ? nullptr : held_virial, rows.data());
 }
 
 // the patch forces of a refresh and their energy, the per-atom energies in enew, computed whether
@@ -927,6 +985,8 @@ int PairCoulPatch::pack_reverse_comm(int n, int first, double *buf)
   for (int i = first; i < first + n; i++) {
     for (int k = 0; k < 6; k++) buf[m++] = fnew[i][k];
     buf[m++] = enew[i];
+    if (hold_peratom_virial)
+      for (int k = 0; k < 6; k++) buf[m++] = vnew[6 * static_cast<size_t>(i) + k];
   }
   return m;
 }
@@ -938,29 +998,19 @@ void PairCoulPatch::unpack_reverse_comm(int n, int *list_recv, double *buf)
     const int i = list_recv[ii];
     for (int k = 0; k < 6; k++) fnew[i][k] += buf[m++];
     enew[i] += buf[m++];
+    if (hold_peratom_virial)
+      for (int k = 0; k < 6; k++) vnew[6 * static_cast<size_t>(i) + k] += buf[m++];
   }
 }
 
 /* ----------------------------------------------------------------------
-   single(): energy of grains i and j; fforce is the central part of the
-   force on i (F_i . del / r^2, del = x_i - x_j); svector holds the full
-   force on i and the torques on i and j. Pair by pair with the kernel of
-   compute() (patch_kernel).
+   the patch forces of grains i and j on each other, pair by pair in double
+   (the reference the kernels are tested against): adds the force on i to
+   fi, the torques on i and j to ti and tj; returns the pair's energy
 ------------------------------------------------------------------------- */
 
-double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double, double &fforce)
+double PairCoulPatch::grain_pair_forces(int i, int j, double *fi, double *ti, double *tj) const
 {
-  // the patch forces depend on where grains i and j are and how they are turned, not on r alone:
-  // only a call for the actual pair (compute pair/local) has a meaning; pair_write asks for
-  // distances the pair does not have (docs/pair_coul_patch.md, "Restrictions")
-  double **xa = atom->x;
-  const double dx = xa[i][0] - xa[j][0], dy = xa[i][1] - xa[j][1], dz = xa[i][2] - xa[j][2];
-  const double actual = dx * dx + dy * dy + dz * dz;
-  if (std::fabs(actual - rsq) > 1.0e-8 * std::max(actual, rsq))
-    error->one(FLERR, "Pair coul/patch: single() was asked for a distance grains {} and {} do not have "
-               "(pair_write is not supported: the patch forces depend on the grains' orientations, not on r)",
-               atom->tag[i], atom->tag[j]);
-  double fi[3] = {0.0, 0.0, 0.0}, ti[3] = {0.0, 0.0, 0.0}, tj[3] = {0.0, 0.0, 0.0};
   const PatchPoints cp = patches->charged_patches();
   const int *start = cp.start;
   const double *px = cp.x, *py = cp.y, *pz = cp.z;
@@ -993,6 +1043,73 @@ double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double,
         e += eab;
       }
   });
+  return e;
+}
+
+/* ----------------------------------------------------------------------
+   the virial of the patch forces pair by pair (docs/pair_coul_patch.md,
+   "Output info"): each grain pair of the half neighbour list within reach
+   adds del (x) F_ij, del = x_i - x_j, as LAMMPS' ev_tally does: to global
+   (whole with newton on or an owned j, else half) and half to each grain's
+   peratom entry (j's with newton on or an owned j). Scalar; used where the
+   forces' grain sums cannot give it (newton off, per-atom virial)
+------------------------------------------------------------------------- */
+
+void PairCoulPatch::tally_pair_virials(int newton_pair, double *global, double **peratom) const
+{
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const int nlocal = atom->nlocal;
+  const int *start = patches->charged_patches().start;
+  for (int ii = 0; ii < list->inum; ii++) {
+    const int i = list->ilist[ii];
+    if (start[i] == start[i + 1]) continue;
+    const int *jlist = list->firstneigh[i];
+    for (int jj = 0; jj < list->numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      if (start[j] == start[j + 1]) continue;
+      const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+      const double span = pair_terms(radius[i], radius[j]).rc + radius[i] + radius[j];
+      if (del[0] * del[0] + del[1] * del[1] + del[2] * del[2] > span * span) continue;
+      double fij[3] = {0.0, 0.0, 0.0}, ti[3] = {0.0, 0.0, 0.0}, tj[3] = {0.0, 0.0, 0.0};
+      grain_pair_forces(i, j, fij, ti, tj);
+      const double v[6] = {del[0] * fij[0], del[1] * fij[1], del[2] * fij[2],
+                           del[0] * fij[1], del[0] * fij[2], del[1] * fij[2]};
+      const bool j_counts = newton_pair || j < nlocal;
+      const double share = j_counts ? 1.0 : 0.5;
+      for (int k = 0; k < 6; k++) {
+        if (global) global[k] += share * v[k];
+        if (peratom) {
+          peratom[i][k] += 0.5 * v[k];
+          if (j_counts) peratom[j][k] += 0.5 * v[k];
+        }
+      }
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   single(): energy of grains i and j; fforce is the central part of the
+   force on i (F_i . del / r^2, del = x_i - x_j); svector holds the full
+   force on i and the torques on i and j. Pair by pair with the kernel of
+   compute() (patch_kernel).
+------------------------------------------------------------------------- */
+
+double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double, double &fforce)
+{
+  // the patch forces depend on where grains i and j are and how they are turned, not on r alone:
+  // only a call for the actual pair (compute pair/local) has a meaning; pair_write asks for
+  // distances the pair does not have (docs/pair_coul_patch.md, "Restrictions")
+  double **xa = atom->x;
+  const double dx = xa[i][0] - xa[j][0], dy = xa[i][1] - xa[j][1], dz = xa[i][2] - xa[j][2];
+  const double actual = dx * dx + dy * dy + dz * dz;
+  if (std::fabs(actual - rsq) > 1.0e-8 * std::max(actual, rsq))
+    error->one(FLERR, "Pair coul/patch: single() was asked for a distance grains {} and {} do not have "
+               "(pair_write is not supported: the patch forces depend on the grains' orientations, not on r)",
+               atom->tag[i], atom->tag[j]);
+  double fi[3] = {0.0, 0.0, 0.0}, ti[3] = {0.0, 0.0, 0.0}, tj[3] = {0.0, 0.0, 0.0};
+  const double e = grain_pair_forces(i, j, fi, ti, tj);
+  double **x = atom->x;
   const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
   fforce = (rsq > 0.0) ? (fi[0] * del[0] + fi[1] * del[1] + fi[2] * del[2]) / rsq : 0.0;
   for (int k = 0; k < 3; k++) {
@@ -1019,6 +1136,6 @@ double PairCoulPatch::memory_usage()
       sizeof(double);
   bytes += static_cast<double>(slot_start.capacity() + list_start.capacity() + patch_grain.capacity() +
                                charged_prev.capacity()) * sizeof(int);
-  bytes += static_cast<double>(list_radius.capacity() + enew.capacity()) * sizeof(double);
+  bytes += static_cast<double>(list_radius.capacity() + enew.capacity() + vnew.capacity()) * sizeof(double);
   return bytes;
 }

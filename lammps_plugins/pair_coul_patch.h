@@ -53,6 +53,11 @@ class PairCoulPatch : public Pair {
   double **fnew;              // force (3) and torque (3) per atom being computed
   std::vector<double> enew;    // per-atom energy being computed (column 6 of the hold)
   double held_energy;    // the held forces' energy (on this rank), computed at every refresh
+  double held_virial[6];    // and their virial (this rank's part)
+  bool hold_peratom_virial;    // each refresh also holds per-atom virials (a compute asks for them)
+  std::vector<double> vnew;    // per-atom virial being computed (6 per atom; columns HOLD_VIRIAL..)
+  bool peratom_virial_computed() const;
+  void held_virials(int newton_pair);
   // change of the held forces at a refresh (docs/pair_coul_patch.md, "Multi-rate update"):
   // RMS force change, at the last refresh and its mean over the run; means over the run of the
   // RMS torque change and of the largest grain's force and torque change
@@ -155,7 +160,9 @@ class PairCoulPatch : public Pair {
   double pair_energy(int i, int j, double e, int newton_pair);
   template <class Fn> void with_kernel(Fn &&fn) const;
   double patch_forces(int newton_pair);
-  void patch_forces_to_grains(int ngrains, double **f, double **t, int toff) const;
+  void patch_forces_to_grains(int ngrains, double **f, double **t, int toff, double *virial_of = nullptr) const;
+  double grain_pair_forces(int i, int j, double *fi, double *ti, double *tj) const;
+  void tally_pair_virials(int newton_pair, double *global, double **peratom) const;
 
   void allocate();
 };

@@ -207,3 +207,101 @@ def test_a_bad_rmax_is_one_error_naming_the_keyword_and_range(lmp, word):
     lmp.commands_string("units lj\natom_style sphere\nregion box block 0 4 0 4 0 4\ncreate_box 1 box\n")
     with pytest.raises(Exception, match=r"Pair coul/patch: rmax \(distance units\) must be a finite number in \(0, "):
         lmp.command(f"pair_style coul/patch tp rmax {word}")
+
+
+# ---------------------------------------------------------------- the virial
+
+PATCH_PAIRS = "pair_style      coul/patch tp soften/radius 0.5{every}\npair_coeff      * *\n"
+HYBRID_PAIRS = f"pair_style      hybrid/overlay granular coul/patch tp soften/radius 0.5{{every}}\n{GRANULAR}pair_coeff      * * coul/patch\n"
+VIRIAL = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))    # LAMMPS' order: xx yy zz xy xz yz
+
+
+def virial_deck(pairs: str, pressure: str, newton: str = "on", every: int = 1, steps: int = 0) -> str:
+    """The bed with charged patches; thermo: the pressure tensor of `pressure` (compute pressure
+    NULL ...) times the volume, i.e. that virial, and the sums of the per-atom stresses (compute
+    stress/atom NULL pair), each step; the per-atom stresses of the first step in stress.0.txt."""
+    moving = "velocity all create 1.0 4711 loop geom\nfix integrate all nve/sphere\ntimestep 0.002\n" if steps else ""
+    return f"""newton {newton}
+{BED}{pairs.format(every=f" every {every}" if every > 1 else "")}fix             tp all tribo/patch {TRIBO} presaturate yes
+{moving}compute         p all pressure NULL {pressure}
+compute         s all stress/atom NULL pair
+compute         ssum all reduce sum c_s[1] c_s[2] c_s[3] c_s[4] c_s[5] c_s[6]
+variable        v equal vol
+{''.join(f'variable        w{k} equal c_p[{k}]*v_v' + chr(10) for k in range(1, 7))}thermo_style    custom step {' '.join(f'v_w{k}' for k in range(1, 7))} {' '.join(f'c_ssum[{k}]' for k in range(1, 7))}
+thermo_modify   norm no format float %.17g
+thermo          1
+dump            ds all custom {max(steps, 1) * 10} stress.*.txt id c_s[1] c_s[2] c_s[3] c_s[4] c_s[5] c_s[6]
+dump_modify     ds format float %.17g sort id
+run             {steps}
+"""
+
+
+def per_atom_stress(path) -> np.ndarray:
+    rows = np.loadtxt(path, skiprows=9, ndmin=2)
+    return rows[np.argsort(rows[:, 0]), 1:]
+
+
+@pytest.fixture
+def reference_virial(bed):
+    """The virial of the bed's patch forces from the pairs themselves (compute pair/local: each
+    grain pair's separation and the full force on i, 1 rank), whole and per atom (half of each
+    pair's to each of its grains)."""
+    deck = BED + PATCH_PAIRS.format(every="") + f"""fix             tp all tribo/patch {TRIBO} presaturate yes
+compute         pl all pair/local dx dy dz p1 p2 p3
+compute         pa all property/local patom1 patom2
+dump            dl all local 1 pairs.txt c_pa[1] c_pa[2] c_pl[1] c_pl[2] c_pl[3] c_pl[4] c_pl[5] c_pl[6]
+dump_modify     dl format float %.17g
+run             0
+"""
+    run_ok(deck, 1, bed)
+    pairs = np.loadtxt(bed / "pairs.txt", skiprows=9)
+    ends, sep, force = pairs[:, :2].astype(int) - 1, pairs[:, 2:5], pairs[:, 5:8]
+    v = np.stack([sep[:, a] * force[:, b] for a, b in VIRIAL], axis=1)
+    per_atom = np.zeros((80, 6))
+    for end in (0, 1):
+        np.add.at(per_atom, ends[:, end], 0.5 * v)
+    return v.sum(axis=0), per_atom
+
+
+def assert_virial(rows: np.ndarray, total: np.ndarray, per_atom_path, per_atom: np.ndarray) -> None:
+    scale = np.abs(total).max()
+    assert scale > 0
+    np.testing.assert_allclose(rows[0, 1:7], total, rtol=0, atol=1e-9 * scale)    # compute pressure
+    np.testing.assert_allclose(rows[0, 7:13], -total, rtol=0, atol=1e-9 * scale)    # sum of stress/atom
+    np.testing.assert_allclose(-per_atom_stress(per_atom_path), per_atom, rtol=0, atol=1e-9 * np.abs(per_atom).max())
+
+
+@pytest.mark.parametrize("newton", ["on", "off"])
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_the_virial_is_that_of_the_grain_pairs(bed, reference_virial, newton, nprocs):
+    """docs/pair_coul_patch.md, "Output info": the global virial (compute pressure) and the per-atom
+    virial (compute stress/atom) of the patch forces are sum over grain pairs of (x_i - x_j) (x) F_ij,
+    half of each pair's to each grain, with newton on (F dot r) and off, on 1 and 2 ranks."""
+    total, per_atom = reference_virial
+    rows = run_ok(virial_deck(PATCH_PAIRS, "pair", newton), nprocs, bed)
+    assert_virial(rows, total, bed / "stress.0.txt", per_atom)
+
+
+@pytest.mark.parametrize("newton", ["on", "off"])
+def test_the_sub_style_reports_its_own_virial_under_hybrid(bed, reference_virial, newton):
+    """compute pressure ... pair/hybrid coul/patch: the virial of coul/patch alone under hybrid/overlay
+    with granular (LAMMPS then asks the sub-style for it, not for F dot r), on 2 ranks."""
+    total, _ = reference_virial
+    rows = run_ok(virial_deck(HYBRID_PAIRS, "pair/hybrid coul/patch", newton), 2, bed)
+    np.testing.assert_allclose(rows[0, 1:7], total, rtol=0, atol=1e-9 * np.abs(total).max())
+
+
+@pytest.mark.parametrize("newton,nprocs", [("on", 1), ("on", 2), ("off", 2)])
+def test_held_steps_report_the_virial_of_the_held_forces(bed, reference_virial, newton, nprocs):
+    """docs/pair_coul_patch.md, "Multi-rate update": with `every 3` the virial of a held step, global
+    and per atom, is that of the preceding refresh (steps 0, 3, 6), as its energy is; the first
+    refresh's is that of the grain pairs at the start. Moving grains, so the refreshes differ."""
+    total, per_atom = reference_virial
+    rows = run_ok(virial_deck(PATCH_PAIRS, "pair", newton, every=3, steps=7), nprocs, bed)
+    assert list(rows[:, 0].astype(int)) == list(range(8))
+    assert_virial(rows, total, bed / "stress.0.txt", per_atom)
+    for refresh in (0, 3, 6):
+        held = rows[refresh:refresh + 3, 1:]
+        assert (held == held[0]).all(), held
+    assert not np.allclose(rows[3, 1:7], rows[0, 1:7])    # the refreshes differ
+    np.testing.assert_allclose(rows[:, 7:13], -rows[:, 1:7], rtol=1e-12, atol=1e-12 * np.abs(rows[:, 1:7]).max())
