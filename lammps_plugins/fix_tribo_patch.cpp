@@ -236,6 +236,7 @@ void FixTriboPatch::init()
   if (comm->style == Comm::TILED && force->newton_pair && !modify->get_fix_by_style("^NEIGH_HISTORY").empty())
     error->all(FLERR, "Fix tribo/patch with comm_style tiled: LAMMPS' pair granular keeps its contact "
                "history only with newton off under comm_style tiled; add: newton off");
+  TriboDEM::check_bonded_grains_supported(lmp, "tribo/patch");
   candidates_built = -1;    // the contact candidates are rebuilt at the next step
   keys.assign(world, atom->nlocal, atom->tag);    // grains created since (tribo_grain_keys.h)
   warn_if_charges_replaced();
@@ -306,7 +307,7 @@ void FixTriboPatch::ensure_candidates(bool every_grain)
   if (candidates_built == neighbor->ncalls && (candidates_every_grain || !every_grain)) return;
   candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin,
                    every_grain ? nullptr : open.data(), TriboDEM::clump_ids(atom, clump));
-  TriboDEM::drop_excluded_pairs(neighbor, atom, candidates);
+  TriboDEM::drop_excluded_pairs(lmp, candidates);
   candidates_built = neighbor->ncalls;
   candidates_every_grain = every_grain;
 }

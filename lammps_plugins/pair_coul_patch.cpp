@@ -272,6 +272,20 @@ double PairCoulPatch::init_one(int i, int j)
    terms of a grain pair: cut-off, softening, shifted-force constants
 ------------------------------------------------------------------------- */
 
+// special_bonds coul, LAMMPS' factor for the Coulomb forces of bonded pairs (read at every compute:
+// hybrid's pair_modify special sets it for its sub-style then): the patch forces of a bonded grain
+// pair are whole (1) or off (0), so the kernels need no factor per pair
+void PairCoulPatch::read_special_coul()
+{
+  for (int k = 1; k < 4; k++) {
+    const double factor = force->special_coul[k];
+    if (factor != 0.0 && factor != 1.0 && atom->molecular != Atom::ATOMIC)
+      error->all(FLERR, "Pair coul/patch: special_bonds coul factors must be 0 or 1, got {:g} for 1-{} "
+                 "neighbours (the patch forces of a bonded grain pair are either whole or off)", factor, k + 1);
+    coul_off[k] = factor == 0.0;
+  }
+}
+
 // a compute of per-atom stress (stress/atom, centroid/stress/atom) is defined: with every K each
 // refresh then computes the per-atom virials for its held steps
 bool PairCoulPatch::peratom_virial_computed() const
@@ -374,7 +388,7 @@ int PairCoulPatch::reach_of(int i, const int *start, double extra)
   double memo_radj = -1.0, span2 = 0.0;
   PairLaw *law = laws.data() - 1;
   for (int jj = 0; jj < jnum; jj++) {
-    const int j = jlist[jj] & NEIGHMASK;
+    const int raw = jlist[jj], j = raw & NEIGHMASK;
     const double *xj = x[j];
     const double dx = xi - xj[0], dy = yi - xj[1], dz = zi - xj[2];
     const double radj = radius[j];
@@ -387,7 +401,8 @@ int PairCoulPatch::reach_of(int i, const int *start, double extra)
     reach[nreach] = ReachTerms{bs[j], bs[j + 1], xj[0], xj[1], xj[2], law};
     jreach[nreach] = j;
     // (& not &&: no branch to mispredict)
-    nreach += static_cast<int>(dx * dx + dy * dy + dz * dz <= span2) & static_cast<int>(bs[j + 1] > bs[j]);
+    nreach += static_cast<int>(dx * dx + dy * dy + dz * dz <= span2) & static_cast<int>(bs[j + 1] > bs[j]) &
+        static_cast<int>(!coul_off[sbmask(raw)]);
   }
   for (int r = 0; r < nreach; r++) epair[r] = 0.0;
   return nreach;
@@ -833,6 +848,7 @@ void PairCoulPatch::compute(int eflag, int vflag)
   ev_init(eflag, vflag);
   // a grain grown past the radius the neighbour cut-off was sized for would lose patch pairs
   check_radii(lmp, "Pair coul/patch", maxrad);
+  read_special_coul();
   // a minimizer's line search moves the grains between calls and needs the forces of each of its
   // points (held forces would stop it at once): minimize computes fresh forces whatever every is
   if (every == 1 || update->whichflag == 2) {
@@ -1067,7 +1083,7 @@ void PairCoulPatch::tally_pair_virials(int newton_pair, double *global, double *
     const int *jlist = list->firstneigh[i];
     for (int jj = 0; jj < list->numneigh[i]; jj++) {
       const int j = jlist[jj] & NEIGHMASK;
-      if (start[j] == start[j + 1]) continue;
+      if (start[j] == start[j + 1] || coul_off[sbmask(jlist[jj])]) continue;
       const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
       const double span = pair_terms(radius[i], radius[j]).rc + radius[i] + radius[j];
       if (del[0] * del[0] + del[1] * del[1] + del[2] * del[2] > span * span) continue;
@@ -1095,8 +1111,11 @@ void PairCoulPatch::tally_pair_virials(int newton_pair, double *global, double *
    compute() (patch_kernel).
 ------------------------------------------------------------------------- */
 
-double PairCoulPatch::single(int i, int j, int, int, double rsq, double, double, double &fforce)
+double PairCoulPatch::single(int i, int j, int, int, double rsq, double factor_coul, double, double &fforce)
 {
+  std::fill(svector, svector + single_extra, 0.0);
+  fforce = 0.0;
+  if (factor_coul == 0.0) return 0.0;    // a bonded pair whose Coulomb forces are off (special_bonds)
   // the patch forces depend on where grains i and j are and how they are turned, not on r alone:
   // only a call for the actual pair (compute pair/local) has a meaning; pair_write asks for
   // distances the pair does not have (docs/pair_coul_patch.md, "Restrictions")

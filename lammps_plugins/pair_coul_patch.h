@@ -43,6 +43,8 @@ class PairCoulPatch : public Pair {
   TriboDEM::CoulombKernel kernel;
   TriboDEM::CoulombSettings coulomb;    // law, cut-off and softening (tribo_coulomb_settings.h)
   double *atom_energy = nullptr;    // where pair_energy adds per-atom energies (eatom, enew or none)
+  bool coul_off[4] = {false, false, false, false};    // by special bits: bonded pairs without patch forces
+  void read_special_coul();
   std::vector<double> maxrad;    // largest radius per type (neighbour cut-off; tribo_radius_bound.h)
   double rmax_user;              // keyword rmax: the cut-off is sized for grains up to this radius
 

@@ -138,6 +138,7 @@ void FixTriboCharge::init()
     w.surface->set_region(region);
   }
   keys.assign(world, atom->nlocal, atom->tag);    // grains created since (create_atoms, read_data add)
+  TriboDEM::check_bonded_grains_supported(lmp, style);
   candidates_built = -1;
 }
 
@@ -193,7 +194,7 @@ void FixTriboCharge::ensure_candidates()
   if (candidates_built == neighbor->ncalls) return;
   candidates.build(atom->x[0], atom->radius, atom->nlocal, atom->nlocal + atom->nghost, neighbor->skin,
                    nullptr, TriboDEM::clump_ids(atom, clump));
-  TriboDEM::drop_excluded_pairs(neighbor, atom, candidates);
+  TriboDEM::drop_excluded_pairs(lmp, candidates);
   candidates_built = neighbor->ncalls;
 }
 

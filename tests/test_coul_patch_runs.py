@@ -305,3 +305,48 @@ def test_held_steps_report_the_virial_of_the_held_forces(bed, reference_virial, 
         assert (held == held[0]).all(), held
     assert not np.allclose(rows[3, 1:7], rows[0, 1:7])    # the refreshes differ
     np.testing.assert_allclose(rows[:, 7:13], -rows[:, 1:7], rtol=1e-12, atol=1e-12 * np.abs(rows[:, 1:7]).max())
+
+
+# ---------------------------------------------------------------- bonded grains (special_bonds coul)
+
+def bonded_pair_deck(special: str) -> str:
+    """Two charged grains 1.5 diameters apart joined by a bond: pe, the Coulomb energy of compute
+    pair/local (single()), the force on grain 1."""
+    return f"""units           lj
+atom_style      hybrid sphere bond
+boundary        f f f
+comm_modify     vel yes
+region          box block 0 10 0 10 0 10
+create_box      1 box bond/types 1 extra/bond/per/atom 1 extra/special/per/atom 2
+create_atoms    1 single 4.0 5 5
+create_atoms    1 single 5.5 5 5
+set             type 1 diameter 1.0
+set             type 1 density 1.0
+bond_style      zero
+bond_coeff      1
+special_bonds   {special}
+create_bonds    single/bond 1 1 2
+pair_style      hybrid/overlay granular coul/patch tp rcut/diameter 2
+{GRANULAR}pair_coeff      * * coul/patch
+fix             tp all tribo/patch {TRIBO} presaturate yes
+compute         pl all pair/local eng
+compute         plsum all reduce sum c_pl inputs local
+variable        fx1 equal fx[1]
+thermo_style    custom step pe c_plsum v_fx1
+thermo_modify   norm no format float %.15g
+run             0
+"""
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_bonded_grains_follow_the_special_bonds_coul_factor(bed, nprocs):
+    """docs/pair_coul_patch.md, "Restrictions": the patch forces of a bonded grain pair are whole
+    with special_bonds coul 1 and off with coul 0 (energy, compute pair/local and forces all 0), as
+    LAMMPS' Coulomb styles weigh bonded pairs; a factor between is refused with one line."""
+    whole = run_ok(bonded_pair_deck("lj 1 1 1 coul 1 1 1"), nprocs, bed)[0]
+    assert whole[1] < 0 and abs(whole[2] - whole[1]) < 1e-12 * abs(whole[1]) and whole[3] != 0, whole
+    off = run_ok(bonded_pair_deck("lj 1 1 1 coul 0 1 1"), nprocs, bed)[0]
+    assert list(off[1:]) == [0.0, 0.0, 0.0], off
+    proc, log = run_lmp_deck(bonded_pair_deck("lj 1 1 1 coul 0.5 1 1"), nprocs, bed)
+    assert proc.returncode != 0
+    assert "special_bonds coul factors must be 0 or 1, got 0.5 for 1-2" in proc.stdout + log

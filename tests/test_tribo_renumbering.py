@@ -231,6 +231,54 @@ def test_pairs_excluded_from_the_neighbour_lists_do_not_charge(tmp_path, model):
     assert by_type[0] == by_type[1] and by_group["first"] == by_type[0]["first"]
 
 
+# two touching grains (types 1 and 2, so that tribo/condenser charges them too) in an atom style
+# with bonds, for the pairs pair granular leaves out through bonds or neigh_modify include
+TWO_GRAINS = """atom_style hybrid sphere charge bond
+atom_modify map array
+boundary f f f
+comm_modify vel yes
+region box block 0 10 0 10 0 10
+create_box 2 box bond/types 1 extra/bond/per/atom 1 extra/special/per/atom 2
+create_atoms 1 single 4.0 5.0 5.0
+create_atoms 2 single 4.95 5.0 5.0
+set group all diameter {diameter}
+set group all density {density}
+bond_style zero
+bond_coeff 1
+{setup}
+pair_style granular
+pair_coeff * * hooke {kn} 0.7 tangential linear_history {kt} 0.0 0.6 damping coeff_restitution
+"""
+
+LEFT_OUT = {    # setup -> whether pair granular sees the contact (and so the grains may charge)
+    "bonded, special_bonds lj 0 (not listed)": ("special_bonds lj 0 1 1 coul 0 1 1\ncreate_bonds single/bond 1 1 2", False),
+    "bonded, special_bonds lj 0 coul 1 (listed, lj factor 0)": ("special_bonds lj 0 1 1 coul 1 1 1\ncreate_bonds single/bond 1 1 2", False),
+    "bonded, special_bonds lj 1": ("special_bonds lj 1 1 1 coul 1 1 1\ncreate_bonds single/bond 1 1 2", True),
+    "neigh_modify include of one grain": ("group inc id 1\natom_modify first inc\nneigh_modify include inc", False),
+    "neigh_modify include of both": ("group inc id 1 2\natom_modify first inc\nneigh_modify include inc", True),
+}
+
+
+@pytest.mark.parametrize("setup", list(LEFT_OUT))
+@pytest.mark.parametrize("model", list(MODELS))
+def test_pairs_pair_granular_leaves_out_do_not_charge(tmp_path, model, setup):
+    """Two touching grains whose contact pair granular never sees (bonded with a special_bonds lj
+    factor 0, whether LAMMPS lists the pair with its special bits or not at all; only one of them in
+    the neigh_modify include group) are no contact for the fix and never charge; the same grains
+    with the contact seen are one. On 1
+    and 2 ranks (the grains on different ranks: the bond seen from the owned grain's list)."""
+    units, bed, _, fix, steps = MODELS[model]
+    commands, seen = LEFT_OUT[setup]
+    lattice = bed["lattice"]    # the grains' spacing scales with the bed's
+    text = "\n".join([units, f"lattice sc {lattice}", TWO_GRAINS.format(setup=commands, **bed), fix,
+                       REPORT.format(steps=steps, between="", probe=1)])
+    for nprocs in (1, 2):
+        got = run_deck(tmp_path, "two", text, nprocs)
+        assert got["contacts"] == (1 if seen else 0), (nprocs, got)    # the fix's count (f_tc[4])
+        if not seen:
+            assert got["first"] == 0, (nprocs, got)
+
+
 # four grains in a row, apart, with fix tribo/patch (keys: their IDs), for the tests of keys of
 # inserted grains
 FOUR_GRAINS = """units lj
