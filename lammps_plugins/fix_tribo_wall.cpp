@@ -98,6 +98,12 @@ FixTriboWall::FixTriboWall(LAMMPS *lmp, int narg, char **arg) :
   create_attribute = 1;
   vector_flag = 1;
   size_vector = SIZE_VECTOR;
+  // the scalar: the wall's electrostatic energy (vector value 11), which fix_modify energy yes
+  // adds to pe; fix_modify virial yes adds the wall forces' virial
+  scalar_flag = 1;
+  extscalar = 1;
+  energy_global_flag = 1;
+  virial_global_flag = virial_peratom_flag = 1;
   // one row per wall patch where the patches are known in advance (cylinder); a region wall's
   // patches exist where grains touch it (see the vector)
   array_flag = cylinder ? 1 : 0;
@@ -251,7 +257,8 @@ void FixTriboWall::parse_bound(const char *arg, int end)
 
 int FixTriboWall::setmask()
 {
-  return POST_FORCE;
+  // MIN_POST_FORCE: the wall's Coulomb forces also under minimize (no transfers there)
+  return POST_FORCE | MIN_POST_FORCE;
 }
 
 void FixTriboWall::init()
@@ -277,11 +284,23 @@ void FixTriboWall::init()
   }
 }
 
-void FixTriboWall::setup(int)
+void FixTriboWall::setup(int vflag)
 {
   update_theta();
-  compute_forces();
+  compute_forces(vflag);
   vector_step = -1;
+}
+
+// minimize: the forces of the wall as it is, at every evaluation of the line search; minimize
+// moves no charge
+void FixTriboWall::min_setup(int vflag)
+{
+  setup(vflag);
+}
+
+void FixTriboWall::min_post_force(int vflag)
+{
+  setup(vflag);
 }
 
 void FixTriboWall::update_theta()
@@ -297,7 +316,7 @@ void FixTriboWall::update_theta()
 
 /* ---------------------------------------------------------------------- */
 
-void FixTriboWall::post_force(int)
+void FixTriboWall::post_force(int vflag)
 {
   update_theta();
   find_proposals();
@@ -305,7 +324,7 @@ void FixTriboWall::post_force(int)
   ntransfer_total += nwon;
   // collective: every rank refreshes, so tribo/patch's outputs stay consistent everywhere
   if (nwon > 0) tribo->wall_transfers_done();
-  compute_forces();
+  compute_forces(vflag);
   vector_step = -1;
 }
 
@@ -476,8 +495,9 @@ void FixTriboWall::apply_won(const Proposal &p)
    phase 3: wall electrostatics on owned grains
 ------------------------------------------------------------------------- */
 
-void FixTriboWall::compute_forces()
+void FixTriboWall::compute_forces(int vflag)
 {
+  v_init(vflag);
   for (double &v : flocal) v = 0.0;
   if (!electrostatics) return;
   if (grounded) image_forces();
@@ -497,7 +517,10 @@ double FixTriboWall::soften2_of(double radius) const
   return eps * eps;
 }
 
-void FixTriboWall::add_patch_force(int i, const double *xa, const double *f)
+// the force f on grain i's patch at xa from the wall point source (the image's midpoint, or a
+// wall patch): to the grain's force and torque and, with fix_modify virial yes, f (x) (x_i - source)
+// to the virial (the grain as a rigid body, as pair coul/patch's virial; docs/fix_tribo_wall.md)
+void FixTriboWall::add_patch_force(int i, const double *xa, const double *f, const double *source)
 {
   double **x = atom->x;
   double **fa = atom->f;
@@ -510,6 +533,11 @@ void FixTriboWall::add_patch_force(int i, const double *xa, const double *f)
   torque[i][0] += r[1] * f[2] - r[2] * f[1];
   torque[i][1] += r[2] * f[0] - r[0] * f[2];
   torque[i][2] += r[0] * f[1] - r[1] * f[0];
+  if (vflag_either) {
+    const double del[3] = {x[i][0] - source[0], x[i][1] - source[1], x[i][2] - source[2]};
+    double v[6] = {f[0] * del[0], f[1] * del[1], f[2] * del[2], f[0] * del[1], f[0] * del[2], f[1] * del[2]};
+    v_tally(i, v);
+  }
 }
 
 // grounded wall (docs/model.md, "Charged walls"): image -q across the tangent plane at the nearest wall
@@ -542,7 +570,7 @@ void FixTriboWall::image_forces()
       double energy;
       const double fs = kernel.force_scale(dist * dist, -q * q, rc, energy);
       const double f[3] = {fs * dist * p.n[0], fs * dist * p.n[1], fs * dist * p.n[2]};
-      add_patch_force(i, &xa[3 * a], f);
+      add_patch_force(i, &xa[3 * a], f, p.at);    // (the wall point: midway to the image)
       flocal[3] += 0.5 * energy;    // the image moves with the charge: half the pair energy
     }
   }
@@ -659,7 +687,7 @@ void FixTriboWall::wall_patch_forces()
               double energy;
               const double fs = kernel.force_scale(r2, qa[a] * wq[k], rc, energy);
               const double f[3] = {fs * r[0], fs * r[1], fs * r[2]};
-              add_patch_force(i, &xa[3 * a], f);
+              add_patch_force(i, &xa[3 * a], f, pw);
               flocal[3] += energy;
             }
           }
@@ -703,6 +731,11 @@ double FixTriboWall::compute_vector(int n)
     vector_step = update->ntimestep;
   }
   return vector_cache[n];
+}
+
+double FixTriboWall::compute_scalar()
+{
+  return compute_vector(SIZE_VECTOR - 1);
 }
 
 /* ----------------------------------------------------------------------

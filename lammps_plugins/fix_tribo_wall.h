@@ -29,6 +29,9 @@ class FixTriboWall : public Fix {
   void init() override;
   void setup(int) override;
   void post_force(int) override;
+  void min_setup(int) override;
+  void min_post_force(int) override;
+  double compute_scalar() override;
   double compute_vector(int) override;
   double compute_array(int, int) override;
 
@@ -95,12 +98,12 @@ class FixTriboWall : public Fix {
   void find_proposals();
   bigint apply_transfers();
   void apply_won(const Proposal &p);
-  void compute_forces();
+  void compute_forces(int vflag);
   void image_forces();
   void wall_patch_forces();
   double cutoff_of(double radius) const;
   double soften2_of(double radius) const;
-  void add_patch_force(int i, const double *xa, const double *f);
+  void add_patch_force(int i, const double *xa, const double *f, const double *source);
   void charged_patches(int i, const TriboDEM::GrainPatches &grain, std::vector<double> &xa,
                        std::vector<double> &qa) const;
 };

@@ -126,7 +126,8 @@ void FixTriboCharge::finish_setup()
 
 int FixTriboCharge::setmask()
 {
-  return PRE_FORCE | POST_FORCE;
+  // MIN_POST_FORCE: the grounded walls' image forces also under minimize (which moves no charge)
+  return PRE_FORCE | POST_FORCE | MIN_POST_FORCE;
 }
 
 void FixTriboCharge::init()
@@ -150,6 +151,16 @@ void FixTriboCharge::setup_pre_force(int vflag)
 }
 
 void FixTriboCharge::setup(int vflag)
+{
+  image_forces(vflag);
+}
+
+void FixTriboCharge::min_setup(int vflag)
+{
+  image_forces(vflag);
+}
+
+void FixTriboCharge::min_post_force(int vflag)
 {
   image_forces(vflag);
 }

@@ -41,6 +41,8 @@ class FixTriboCharge : public Fix, public TriboDEM::GhostKeys {
   void setup(int) override;
   void pre_force(int) override;
   void post_force(int) override;
+  void min_setup(int) override;
+  void min_post_force(int) override;
   void post_run() override;
   double compute_scalar() override;
   double compute_vector(int) override;

@@ -263,6 +263,22 @@ def test_image_energy_and_virial_of_a_grounded_wall(lmp, h):
     assert res["press"] == pytest.approx(res["p_fix"], rel=1e-12, abs=0)
 
 
+def test_minimize_feels_the_image_force(lmp):
+    """Under minimize the grounded wall's image force acts too (the gradient of the image energy
+    that fix_modify energy yes adds to the objective): the grain moves towards the floor, and pe is
+    the image energy at its new height."""
+    h = 2.5 * R
+    lmp.commands_string(IMAGE_DECK.format(z=h, d=2 * R, q=IMAGE_Q, gran=GRAN))
+    lmp.command("run 0 post no")
+    pe0 = lmp.get_thermo("pe")
+    lmp.command(f"min_modify dmax {0.05 * R}")
+    lmp.command("minimize 0 0 3 30")
+    z = np.ctypeslib.as_array(lmp.gather_atoms("x", 1, 3), shape=(3,))[2]
+    kq2 = lmp.extract_global("qqrd2e") * IMAGE_Q**2 / 4
+    assert z < h - 0.01 * R and lmp.get_thermo("pe") < pe0
+    assert lmp.get_thermo("pe") == pytest.approx(-kq2 * (1 / z - 1 / (4 * R)), rel=1e-12, abs=0)
+
+
 IMAGE_RANKS = r"""
 import json
 from mpi4py import MPI

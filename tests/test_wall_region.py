@@ -120,6 +120,48 @@ def test_image_force_on_a_block_face(lmp, gap):
     check_flat_image_force(lmp, deck, 2, -4.0, gap)
 
 
+def floor_grain_deck(gap: float) -> str:
+    """One grain whose patch is `gap` above the floor z = -4 of a block region wall (grounded),
+    the wall's energy in pe and its virial in the pressure (fix_modify energy yes virial yes)."""
+    pos = patch_below_wall(2, -4.0, gap, (0.2, -0.1))
+    deck = single_grain_deck(pos, "rcut 2.0").replace("cylinder x 0 0 4 -4 4", "region room")
+    deck = deck.replace("fix tw", "region room block -4 4 -4 4 -4 4 side in units box\nfix tw")
+    return deck + "fix_modify tw energy yes virial yes\ncompute p all pressure NULL fix\nthermo_style custom step pe\n"
+
+
+def test_the_wall_energy_and_virial_of_a_block_face(lmp):
+    """docs/fix_tribo_wall.md, "Output info": the scalar is the wall's electrostatic energy (vector
+    value 11), in pe with fix_modify energy yes, and -dE/dz is the force; fix_modify virial yes adds
+    f (x) (x_i - wall point) of each patch force: for a flat floor z = -4 only W_zz = F_z (z_i + 4)."""
+    lmp.commands_string(floor_grain_deck(0.3))
+    energies = {}
+    dz = 1e-6
+    for name, move in (("minus", -dz), ("plus", 2 * dz), ("at", -dz)):
+        lmp.command(f"displace_atoms all move 0 0 {move} units box")
+        lmp.command("run 0 post no")
+        energies[name] = lmp.get_thermo("pe")
+    energy = lmp.extract_fix("tw", 0, 0)
+    assert energy < 0 and energy == pytest.approx(wvec(lmp, 10), rel=1e-14, abs=0)
+    assert energies["at"] == pytest.approx(energy, rel=1e-14, abs=0)
+    f = lmp.numpy.extract_atom("f")[0]
+    z = lmp.numpy.extract_atom("x")[0][2]
+    assert f[2] == pytest.approx(-(energies["plus"] - energies["minus"]) / (2 * dz), rel=1e-6)
+    virial = np.array([lmp.extract_compute("p", 0, 1)[k] for k in range(6)]) * 10.0**3    # box -5..5
+    np.testing.assert_allclose(virial, [0, 0, f[2] * (z + 4.0), 0, 0, 0], rtol=0, atol=1e-12 * abs(f[2]))
+
+
+def test_minimize_feels_the_wall_forces(lmp):
+    """Under minimize the wall's Coulomb forces act too (they are the gradient of the energy that
+    fix_modify energy yes adds to the objective): the grain moves towards the floor it is drawn to,
+    and pe falls."""
+    lmp.commands_string(floor_grain_deck(0.5))
+    lmp.command("run 0 post no")
+    z0, pe0 = lmp.numpy.extract_atom("x")[0][2], lmp.get_thermo("pe")
+    lmp.command("min_modify dmax 0.01")
+    lmp.command("minimize 0 0 3 30")
+    assert lmp.numpy.extract_atom("x")[0][2] < z0 - 1e-3 and lmp.get_thermo("pe") < pe0
+
+
 # ------------------------------------------------------------- bookkeeping on block and cone walls
 
 REGIONS = {
