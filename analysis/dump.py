@@ -103,11 +103,18 @@ def read_dump_frames(path: str | os.PathLike) -> list[DumpFrame]:
     return list(iter_dump_frames(path))
 
 
-def check_dump(path: str | os.PathLike) -> int:
-    """The number of frames of a LAMMPS `dump custom` text file, after checking every frame: the
-    header items, the atom count, the box, and n_atoms lines of as many finite numbers as there
-    are columns. ValueError (one line, naming the file, frame and step) for an empty file, a
-    truncated frame (a killed writer, a full disk), a non-number, or a NaN / infinite value."""
+@dataclass(frozen=True)
+class DumpExtent:
+    frames: int
+    last_step: int
+
+
+def check_dump(path: str | os.PathLike) -> DumpExtent:
+    """The number of frames of a LAMMPS `dump custom` text file and the step of its last, after
+    checking every frame: the header items, the atom count, the box, and n_atoms lines of as many
+    finite numbers as there are columns. ValueError (one line, naming the file, frame and step) for
+    an empty file, a truncated frame (a killed writer, a full disk), a non-number, or a NaN /
+    infinite value."""
     path = Path(path)
     if path.stat().st_size == 0:
         raise ValueError(f"{path}: empty (no frame)")
@@ -181,7 +188,7 @@ def check_dump(path: str | os.PathLike) -> int:
             frames += 1
     if frames == 0:
         raise ValueError(f"{path}: empty (no frame)")
-    return frames
+    return DumpExtent(frames, step)
 
 
 def load_params(run_dir: str | os.PathLike) -> dict:

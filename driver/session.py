@@ -272,7 +272,7 @@ def read_run_params(folder: Path) -> dict[str, Any]:
 
 def check_dumps(folder: Path, scenario: Scenario) -> None:
     """Every LAMMPS text dump of the folder is complete and finite (analysis.dump.check_dump), and
-    the scenario's main dump exists; ConfigError (one line) otherwise."""
+    the scenario's main dump exists and reaches the end of the run; ConfigError (one line) otherwise."""
     from analysis.dump import check_dump
 
     main = Path(folder) / scenario.module.DUMP_FILE
@@ -280,11 +280,29 @@ def check_dumps(folder: Path, scenario: Scenario) -> None:
         raise ConfigError(f"{main}: missing (the run wrote no dump; nothing to analyse)")
     for dump in sorted(Path(folder).glob("*.lammpstrj")):
         try:
-            check_dump(dump)
+            extent = check_dump(dump)
         except ValueError as exc:
             raise ConfigError(one_line(exc)) from None
         except OSError as exc:
             raise ConfigError(f"{dump}: cannot read it ({exc.strerror or exc})") from None
+        if dump == main:
+            check_main_dump_reaches_the_end(folder, main, extent.last_step)
+
+
+def check_main_dump_reaches_the_end(folder: Path, main: Path, last_step: int) -> None:
+    """The main dump (a frame every dump_every steps to the deck's end, templates/base.lmp.j2) holds
+    the frame of the last multiple of dump_every before the step the deck ended at: whole frames
+    cut off its end (an interrupted copy) would otherwise pass for a shorter run. Folders whose
+    deck did not record its last step are not checked."""
+    end = read_json(Path(folder) / files.DECK_FINISHED).get("step")
+    every = read_json(Path(folder) / files.DECK_VALUES).get("dump_every")
+    if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in (end, every)):
+        return
+    expected = end - end % every
+    if last_step != expected:
+        raise ConfigError(f"{main}: its last frame is step {last_step}, but the deck ran to step {end} with a frame "
+                          f"every {every} steps, so the last frame is step {expected}: frames are missing from its end "
+                          "(cut short, e.g. an interrupted copy); copy the dump again or rerun")
 
 
 def analyze_folder(folder: Path) -> dict[str, Any]:
@@ -303,12 +321,12 @@ def analyze_folder(folder: Path) -> dict[str, Any]:
                           "analysed: run it again with the same command")
     params = read_run_params(folder)
     scenario = SCENARIOS[params["scenario"]]
+    (folder / SUMMARY).unlink(missing_ok=True)  # a summary exists only if this analysis succeeds
     try:
         check_dumps(folder, scenario)
     except ConfigError as exc:
         _try_status(folder, "failed", stage="analysis", error=str(exc))
         raise RunFailed(f"cannot analyse {folder}: {exc}") from None
-    (folder / SUMMARY).unlink(missing_ok=True)  # a summary exists only if this analysis succeeds
     finish_status(folder, "analyzing", simulation="finished")
     t0 = time.perf_counter()
     try:

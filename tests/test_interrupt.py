@@ -8,6 +8,7 @@ import json
 import math
 import os
 import signal
+import shutil
 import subprocess
 import sys
 import time
@@ -220,3 +221,51 @@ def test_a_killed_run_of_the_deck_by_hand_is_not_analysed(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert status(folder)["state"] == "complete" and (folder / "summary.json").is_file()
+
+
+@pytest.fixture(scope="module")
+def analysed_drum(tmp_path_factory) -> Path:
+    """A real tiny drum run (20 grains, 0.4 s), simulated and analysed."""
+    folder = tmp_path_factory.mktemp("analysed") / "run"
+    proc = subprocess.run([sys.executable, "-P", "-m", "driver", "drum", "--set", "n_grains=20", "--set", "run_time=0.4",
+                           "--set", "transient_time=0.1", "--set", "settle_time=0.05", "--set", "dump_interval=0.05",
+                           "--quiet", "--out", str(folder)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and (folder / "summary.json").is_file(), proc.stderr
+    return folder
+
+
+def cut_last_frames(dump: Path, n: int) -> None:
+    """Drops the last n whole frames, as an interrupted copy of the file would."""
+    text = dump.read_text()
+    starts = [i for i in range(len(text)) if text.startswith("ITEM: TIMESTEP", i)]
+    dump.write_text(text[:starts[-n]])
+
+
+def test_a_failed_reanalysis_leaves_no_summary_and_whole_frames_cut_off_are_refused(analysed_drum, tmp_path, capsys,
+                                                                                   monkeypatch):
+    """An analysed run whose dump then lost its last frames (whole frames: every frame left is
+    complete) is refused by `analyze`: the deck recorded the step it ended at and the frame interval
+    (deck_finished.json, deck_values.json), so the dump's last frame must be at the last multiple of
+    it; the folder is then failed, and its old summary.json is gone (a failed folder never looks
+    complete)."""
+    run = tmp_path / "run"
+    shutil.copytree(analysed_drum, run)
+    cut_last_frames(run / "dump.lammpstrj", 3)
+    code, err = analyze(capsys, monkeypatch, tmp_path, "run")
+    assert code == 1 and err.count("\n") == 1 and "frames are missing from its end" in err, err
+    end = json.loads((run / "deck_finished.json").read_text())["step"]
+    assert f"the deck ran to step {end}" in err, err
+    assert status(run)["state"] == "failed" and not (run / "summary.json").exists()
+    cut = tmp_path / "cut"    # a frame cut mid-way (the check before this one) leaves no summary either
+    shutil.copytree(analysed_drum, cut)
+    truncate(cut)
+    code, err = analyze(capsys, monkeypatch, tmp_path, "cut")
+    assert code == 1 and "is truncated" in err and not (cut / "summary.json").exists(), err
+
+
+def test_the_untouched_copy_of_an_analysed_run_analyses_again(analysed_drum, tmp_path, capsys, monkeypatch):
+    run = tmp_path / "run"
+    shutil.copytree(analysed_drum, run)
+    code, err = analyze(capsys, monkeypatch, tmp_path, "run")
+    assert code == 0, err
+    assert status(run)["state"] == "complete" and (run / "summary.json").is_file()
