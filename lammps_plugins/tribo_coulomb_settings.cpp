@@ -79,9 +79,9 @@ int parse_coulomb_keyword(CoulombSettings &s, int narg, const char *const *arg, 
       error = "cutoff yukawa is now spelled cutoff screened LAMBDA (under pair_style hybrid/overlay the "
               "word yukawa starts LAMMPS' pair style yukawa)";
     else if (law.empty())
-      error = "cutoff needs " + law_words() + ", got nothing (under pair_style "
-              "hybrid/overlay, cutoff yukawa is cut short by LAMMPS' pair style yukawa: write cutoff "
-              "screened LAMBDA)";
+      error = "cutoff needs " + law_words() + ", got nothing (under pair_style hybrid/overlay a word "
+              "that names a LAMMPS pair style, such as yukawa or soft, ends this style's arguments; "
+              "the screened law is written cutoff screened LAMBDA)";
     else
       error = "cutoff must be " + law_words() + ", got " + law;
     return -1;

@@ -181,3 +181,11 @@ def test_pair_soften_errors(lmp, args, word):
     lmp.commands_string("units lj\natom_style sphere\nregion box block -2 2 -2 2 -2 2\ncreate_box 1 box")
     with pytest.raises(Exception, match=word):
         lmp.command(f"pair_style coul/patch tp {args}")
+
+
+def test_a_pair_style_name_after_cutoff_under_hybrid_is_explained(lmp):
+    """`cutoff soft` under hybrid/overlay: LAMMPS takes `soft` for its pair style soft, so coul/patch
+    sees `cutoff` with no value; the message says why."""
+    lmp.commands_string("units lj\natom_style sphere\nregion box block -2 2 -2 2 -2 2\ncreate_box 1 box")
+    with pytest.raises(Exception, match="a word that names a LAMMPS pair style, such as yukawa or soft, ends"):
+        lmp.command("pair_style hybrid/overlay granular coul/patch tp cutoff soft")
