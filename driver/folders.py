@@ -11,6 +11,7 @@ The rules (docs/run_folders.md):
 - While a run (or `analyze`) works in a folder, it holds an exclusive `flock` on `.tribodem-lock`
   in it. The kernel drops the lock when the process ends, however it ends (SIGKILL included), so
   a killed run never leaves a folder locked; a second process into the same folder is refused.
+  A study's results folder is locked the same way by `study run` and `study submit` (claim_results).
 - `check_out()` is read-only and runs on every rank before MPI starts (the same answer on every
   rank: it does not depend on locks); `claim()` takes the lock (rank 0, after MPI started; a
   folder in use is refused then, on every rank), re-checks the folder under the lock and prepares it.
@@ -358,9 +359,11 @@ def check_out(text: str | os.PathLike, scenario: str) -> OutPlan:
 
 class FolderLock:
     """An exclusive flock on FOLDER/.tribodem-lock, held until `release()` or the process ends.
-    `label` starts the one-line refusal (`--out run` for a run, the folder itself for `analyze`)."""
+    `label` starts the one-line refusal (`--out run` for a run, the folder itself for `analyze`),
+    `holder` names who holds it in that line."""
 
-    def __init__(self, folder: Path, label: str | None = None, wait: float = LOCK_WAIT):
+    def __init__(self, folder: Path, label: str | None = None, wait: float = LOCK_WAIT,
+                 holder: str = "another run"):
         self.folder = Path(folder)
         self.fd: int | None = None
         label = label or str(folder)
@@ -377,11 +380,11 @@ class FolderLock:
                     raise
                 if time.monotonic() >= deadline:
                     try:
-                        holder = json.loads(os.pread(fd, 4096, 0).decode() or "{}")
+                        record = json.loads(os.pread(fd, 4096, 0).decode() or "{}")
                     except ValueError:
-                        holder = {}
+                        record = {}
                     os.close(fd)
-                    raise ConfigError(f"{label}: in use by another run ({_holder_text(holder)}); "
+                    raise ConfigError(f"{label}: in use by {holder} ({_holder_text(record)}); "
                                       "wait for it or choose another folder") from None
                 time.sleep(0.1)
         record = json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
@@ -402,9 +405,8 @@ class FolderLock:
     def __enter__(self) -> "FolderLock":
         return self
 
-    def __exit__(self, *exc) -> bool:
+    def __exit__(self, *exc) -> None:  # None, not bool: never swallows an exception (as mypy sees it)
         self.release()
-        return False
 
 
 def claim(plan: OutPlan) -> FolderLock:
@@ -467,7 +469,7 @@ def check_results(path: Path, study: str, *, create: bool) -> Path:
     if os.path.lexists(path):
         if not path.is_dir():
             raise ConfigError(f"results folder {shown}: exists and is not a folder")
-        names = [n for n in os.listdir(path)]
+        names = sorted(n for n in os.listdir(path) if n != LOCK)  # a lock file alone is no content
         marker = read_json(path / STUDY_MARKER)
         index = read_json(path / "index.json")
         if names and marker.get("study") != study and index.get("study") != study:
@@ -486,12 +488,23 @@ def check_results(path: Path, study: str, *, create: bool) -> Path:
     return path.resolve()
 
 
-def claim_results(path: Path, study: str) -> None:
-    """Create the checked results folder and mark it as this study's."""
+def claim_results(path: Path, study: str) -> FolderLock:
+    """Create the checked results folder, lock it and mark it as this study's. `study run` and
+    `submit` hold the lock for their whole work (they write index.json, the runs' launch.json and
+    run.log), so a second one on the same folder is refused (ConfigError, one line)."""
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"results folder {path}: cannot create it: {exc.strerror or exc}") from None
-    if read_json(path / STUDY_MARKER).get("study") != study:
-        write_json_atomic(path / STUDY_MARKER, {"tool": "tribodem", "study": study,
-                                                "created": _dt.datetime.now().isoformat(timespec="seconds")})
+    try:
+        lock = FolderLock(path, f"results folder {path}", holder="another `study run` or `submit`")
+    except OSError as exc:
+        raise ConfigError(f"results folder {path}: cannot lock it: {exc.strerror or exc}") from None
+    try:
+        if read_json(path / STUDY_MARKER).get("study") != study:
+            write_json_atomic(path / STUDY_MARKER, {"tool": "tribodem", "study": study,
+                                                    "created": _dt.datetime.now().isoformat(timespec="seconds")})
+    except BaseException:
+        lock.release()
+        raise
+    return lock

@@ -358,3 +358,48 @@ def test_a_one_point_study_plots_its_repeats(tmp_path):
     assert out.returncode == 0 and "2/2 runs complete, 2 plots" in out.stdout, out.stdout + out.stderr
     for name in ("theta_repeats.png", "sigma_mean_repeats.png"):
         assert (tmp_path / "res" / "plots" / name).stat().st_size > 5000, name
+
+
+def one_run_study(tmp_path: Path, name: str, extra: str = "", run_time: float = 0.3) -> tuple[Path, Path]:
+    """A tiny study of one run (one point, one repeat) in `tmp_path`: (its file, its results folder)."""
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(TINY.replace("study: tiny-run", f"study: {name}").replace("repeats: 2", "repeats: 1")
+                    .replace("omega_rpm: [20, 40]", "omega_rpm: [20]").replace("run_time: 0.3", f"run_time: {run_time}")
+                    + extra)
+    return path, tmp_path / "res"
+
+
+def wait_for_status(results: Path, state: str, proc: subprocess.Popen, timeout: float = 120) -> None:
+    deadline = time.time() + timeout
+    while not any(json.loads(p.read_text() or "{}").get("state") == state
+                  for p in results.glob("*/run/status.json") if p.stat().st_size):
+        assert proc.poll() is None and time.time() < deadline, f"the run never reached {state!r}"
+        time.sleep(0.01)
+
+
+def study_results_in_use(text: str) -> bool:
+    return "error: results folder " in text and "in use by another `study run` or `submit`" in text
+
+
+def test_a_second_study_command_on_the_same_results_folder_is_refused_and_the_first_completes(tmp_path):
+    path, results = one_run_study(tmp_path, "twice", run_time=2)
+    first = subprocess.Popen(study_cmd(path, "run", "--quiet"), cwd=tmp_path, start_new_session=True,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for_status(results, "running", first)
+        second = [subprocess.Popen(study_cmd(path, *action), cwd=tmp_path, stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True) for action in (["run"], ["submit", "--dry-run"])]
+        refusals = [(p.wait(timeout=60), *p.communicate()) for p in second]
+        assert first.poll() is None, "the first study ended before the second command was tried"
+        out, err = first.communicate(timeout=300)
+    finally:
+        kill_study(first, results)
+    for code, stdout, stderr in refusals:
+        assert code == 2 and study_results_in_use(stderr) and stderr.count("\n") == 1, stdout + stderr
+    assert first.returncode == 0, out + err
+    index = json.loads((results / "index.json").read_text())
+    assert [r["state"] for r in index["runs"]] == ["complete"]
+    log = next(results.glob("*/run.log")).read_text()
+    assert log.count("\n== ") == 0 and "error" not in log, log  # one launch, its own output only
+    assert not (results / "batch").exists()  # the refused submit wrote nothing
+

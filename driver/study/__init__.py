@@ -7,7 +7,7 @@ schema, errors as `FILE:LINE: reason`). Layout of the results folder (signac-lik
     RESULTS/<run_id>/request.yaml  the run's complete parameters (the --config of its command)
     RESULTS/<run_id>/point.json    its study, swept values, repeat and seed (never changes)
     RESULTS/<run_id>/launch.json   how and when it was last launched (command, git commit, job id)
-    RESULTS/<run_id>/run.log       the run's output (local runs; batch logs are in RESULTS/batch/)
+    RESULTS/<run_id>/run.log       the run's output (local runs, appended per launch; batch logs are in RESULTS/batch/)
     RESULTS/<run_id>/run/          the driver's run folder: params.json, deck, log, dumps,
                                    status.json, summary.json (written last: complete)
     RESULTS/results.parquet|csv    `collect`: one row per run, parameters + results + provenance
@@ -19,6 +19,7 @@ Each run is its own process, so a failing run is recorded and the others go on; 
 `submit` skip complete runs (summary.json present) and redo the others, so a study killed
 half-way resumes without losing a finished run. SIGINT / SIGTERM to `run` is forwarded to its
 running runs (each its own process group), which are recorded `interrupted`; exit 130 / 143.
+`run` and `submit` hold the lock of the results folder: one at a time (a second one: exit 2).
 """
 
 from __future__ import annotations

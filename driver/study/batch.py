@@ -129,18 +129,24 @@ def queued_jobs(scheduler: str, jobs: list[str]) -> list[str]:
 
 
 def submit(study: Study, results: Path, args) -> int:
-    import shutil
+    from ..folders import claim_results
 
     scheduler = args.scheduler or study.settings.cluster.scheduler
+    # unsafe values are refused before anything is written (the same values in every script)
+    batch_scripts(study, results, study.runs, scheduler)
+    with claim_results(results, study.settings.study):  # one `run` or `submit` at a time
+        return _submit_unfinished(study, results, args, scheduler)
+
+
+def _submit_unfinished(study: Study, results: Path, args, scheduler: str) -> int:
+    """submit's work, in the locked results folder: the runs that are not complete."""
+    import shutil
+
     states = {r.run_id: run_state(results / r.run_id) for r in study.runs}
     todo = [r for r in study.runs if states[r.run_id]["state"] != "complete"]
     if not todo:
         print(f"study {study.settings.study}: all {len(study.runs)} runs complete, nothing to submit")
         return 0
-    batch_scripts(study, results, todo, scheduler)  # refuses unsafe values before anything is written
-    from ..folders import claim_results
-
-    claim_results(results, study.settings.study)
     for run in todo:
         prepare_run(study, run, results)
     write_index(study, results, states)

@@ -120,7 +120,8 @@ def main(args: argparse.Namespace) -> int:
         else:
             results = Path(os.path.abspath(results)).resolve()
         if args.action == "run":  # submit claims it once its scripts are known to be safe
-            claim_results(results, study.settings.study)
+            with claim_results(results, study.settings.study):  # one `run` or `submit` at a time
+                return action(study, results, args)
         return action(study, results, args)
     except ConfigError as exc:  # StudyError included
         return fail(str(exc))

@@ -34,14 +34,19 @@ class Active:
     run: Run
     proc: subprocess.Popen
     log: Any
+    log_start: int    # where this launch's output begins in run.log
     started: float
 
 
-def _tail(path: Path, n: int = TAIL_LINES) -> str:
+def _tail(path: Path, start: int = 0, n: int = TAIL_LINES) -> str:
+    """The last `n` non-empty lines of `path` from byte `start` on."""
     try:
-        lines = [line for line in path.read_text(errors="replace").splitlines() if line.strip()]
+        with open(path, "rb") as handle:
+            handle.seek(start)
+            text = handle.read().decode(errors="replace")
     except OSError:
         return ""
+    lines = [line for line in text.splitlines() if line.strip()]
     return "\n".join(lines[-n:])
 
 
@@ -72,17 +77,20 @@ def _stopped_with_the_study():
 def _launch(study: Study, run: Run, results: Path, commit: str | None) -> Active:
     folder = prepare_run(study, run, results)
     cmd = driver_command(study, folder, python=sys.executable, mpirun=local_mpirun(study.settings.ranks))
+    launched = _dt.datetime.now().isoformat(timespec="seconds")
     write_json_atomic(folder / LAUNCH, {"via": "local", "state": "running", "host": socket.gethostname(),
-                                        "launched": _dt.datetime.now().isoformat(timespec="seconds"),
-                                        "git_commit": commit, "command": shlex.join(cmd)})
-    log = open(folder / RUN_LOG, "w")
+                                        "launched": launched, "git_commit": commit, "command": shlex.join(cmd)})
+    # appended, never truncated: the output of an earlier launch stays, each launch under a header line
+    log = open(folder / RUN_LOG, "a")
+    log.write(f"== {launched}: {shlex.join(cmd)}\n")
+    log.flush()
     # its own process group: a signal reaches it only through us (_stop, once), and it is stopped
     # as a whole (mpirun and its ranks); the group's id (= pid) is in launch.json
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                             env=child_environment(), cwd=folder, process_group=0,
                             preexec_fn=_stopped_with_the_study())
     write_json_atomic(folder / LAUNCH, {**_read_json(folder / LAUNCH), "pid": proc.pid})
-    return Active(run, proc, log, time.perf_counter())
+    return Active(run, proc, log, log.tell(), time.perf_counter())
 
 
 def _finish(active: Active, results: Path, stopped_by: int | None = None) -> dict[str, Any]:
@@ -100,7 +108,7 @@ def _finish(active: Active, results: Path, stopped_by: int | None = None) -> dic
     if stopped_by is not None:
         state, reason = "interrupted", f"stopped by {signal.Signals(stopped_by).name} to the study"
     else:
-        state, reason = "failed", _tail(folder / RUN_LOG) or f"exit code {code}"
+        state, reason = "failed", _tail(folder / RUN_LOG, active.log_start) or f"exit code {code}"
     launch.update(state=state, returncode=code, wall_time=wall, error=reason)
     write_json_atomic(folder / LAUNCH, launch)
     return {"state": state, "returncode": code, "error": reason, "wall_time": wall}
