@@ -270,6 +270,19 @@ def folder_state(folder: Path, scenario: str | None) -> tuple[str, list[str], st
     return "redo", [], ""
 
 
+def awaits_analysis(folder: str | os.PathLike) -> bool:
+    """The folder is the driver's own run folder whose simulation finished and which has no
+    summary.json yet (`--no-analysis`, its deck run by hand, or its analysis stopped, killed or
+    failed): folder_state's "finished" without a summary. A new run into it is refused (the
+    simulation is never overwritten); `python -m driver analyze` finishes it."""
+    folder = Path(folder)
+    try:
+        return (folder.is_dir() and not (folder / SUMMARY).exists()
+                and folder_state(folder, None)[0] == "finished")
+    except OSError:
+        return False
+
+
 # the states whose status.json is the last thing the driver writes in a folder (its run ended or
 # stopped there): whatever is newer is not the driver's
 FINAL_STATES = ("rendered", "interrupted", "failed")

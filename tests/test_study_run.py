@@ -377,6 +377,47 @@ def wait_for_status(results: Path, state: str, proc: subprocess.Popen, timeout: 
         time.sleep(0.01)
 
 
+def stop_during_the_analysis(path: Path, results: Path, how: str) -> None:
+    """`study run` of `path`, stopped while its run is analysing: SIGINT to the study (it forwards
+    it), or SIGKILL to the run's process group and then to the study's (as a lost machine would)."""
+    proc = subprocess.Popen(study_cmd(path, "run", "--quiet"), cwd=path.parent, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for_status(results, "analyzing", proc)
+        if how == "SIGINT":
+            proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=120)
+            assert proc.returncode == 130, out + err
+        else:
+            for group in [*run_groups(results), proc.pid]:
+                os.killpg(group, signal.SIGKILL)
+            proc.wait(timeout=30)
+    finally:
+        kill_study(proc, results)
+
+
+@pytest.mark.parametrize("how, left", [("SIGINT", "interrupted"), ("SIGKILL", "analyzing")])
+def test_a_run_stopped_during_its_analysis_is_finished_by_the_study_without_simulating_again(tmp_path, how, left):
+    path, results = one_run_study(tmp_path, "stopped")
+    stop_during_the_analysis(path, results, how)
+    run = next(results.glob("*/run"))
+    status = json.loads((run / "status.json").read_text())
+    assert status["state"] == left and status["simulation"] == "finished" and not (run / "summary.json").exists()
+    dump = (run / "dump.lammpstrj").stat().st_mtime_ns
+    again = subprocess.run(study_cmd(path, "run", "--quiet"), cwd=tmp_path, capture_output=True, text=True,
+                           timeout=300)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert "1 to run (1 of them only to analyse: simulation finished)" in again.stdout, again.stdout
+    index = json.loads((results / "index.json").read_text())
+    assert [r["state"] for r in index["runs"]] == ["complete"]
+    assert json.loads((run / "status.json").read_text())["state"] == "complete"
+    assert (run / "summary.json").is_file() and (results / "plots" / "theta_repeats.png").stat().st_size > 5000
+    assert (run / "dump.lammpstrj").stat().st_mtime_ns == dump  # not simulated again
+    log = (run.parent / "run.log").read_text()
+    launches = [line for line in log.splitlines() if line.startswith("== ")]
+    assert len(launches) == 2 and " -m driver analyze " in launches[1], log  # the first launch's output stays
+
+
 def study_results_in_use(text: str) -> bool:
     return "error: results folder " in text and "in use by another `study run` or `submit`" in text
 
@@ -403,3 +444,31 @@ def test_a_second_study_command_on_the_same_results_folder_is_refused_and_the_fi
     assert log.count("\n== ") == 0 and "error" not in log, log  # one launch, its own output only
     assert not (results / "batch").exists()  # the refused submit wrote nothing
 
+
+STAND_IN_LMP = "#!/bin/sh\ntouch \"$0.called\"\nexit 1\n"
+
+
+@pytest.mark.parametrize("scheduler, site_lmp", [("slurm", False), ("slurm", True), ("pbs", False)])
+def test_a_batch_task_of_a_run_whose_simulation_finished_only_analyses_it(tmp_path, scheduler, site_lmp):
+    """A run simulated with --no-analysis (as one whose analysis was stopped or killed), submitted
+    again: its task (the script run by bash, as the scheduler would) analyses it, neither rendering
+    nor simulating it again (a stand-in site `lmp` that must never be called)."""
+    lmp = tmp_path / "lmp"
+    lmp.write_text(STAND_IN_LMP)
+    lmp.chmod(0o755)
+    path, results = one_run_study(tmp_path, "batch", f"cluster:\n  lmp: {lmp}\n" if site_lmp else "")
+    submit = study_cmd(path, "submit", "--dry-run", "--scheduler", scheduler)
+    subprocess.run(submit, cwd=tmp_path, capture_output=True, check=True, timeout=120)
+    folder = next(results.glob("*/request.yaml")).parent
+    simulate = [sys.executable, "-P", "-m", "driver", "drum", "--preset", "none", "--config", "request.yaml",
+                "--out", "run", "--no-analysis", "--quiet"]
+    subprocess.run(simulate, cwd=folder, capture_output=True, check=True, timeout=300)
+    dump = (folder / "run" / "dump.lammpstrj").stat().st_mtime_ns
+    subprocess.run(submit, cwd=tmp_path, capture_output=True, check=True, timeout=120)
+    env = {**os.environ, "SLURM_ARRAY_TASK_ID": "0", "SLURM_ARRAY_JOB_ID": "7", "PBS_ARRAY_INDEX": "0"}
+    task = subprocess.run(["bash", str(results / "batch" / f"{scheduler}_0.sh")], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert task.returncode == 0, task.stdout + task.stderr
+    assert "analysed: run/summary.json" in task.stdout and (folder / "run" / "summary.json").is_file()
+    assert (folder / "run" / "dump.lammpstrj").stat().st_mtime_ns == dump
+    assert not (tmp_path / "lmp.called").exists()

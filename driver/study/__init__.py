@@ -17,7 +17,8 @@ A run is re-run alone, exactly, with
     mpirun -np R python -m driver SCENARIO --preset none --config RESULTS/<id>/request.yaml --out RESULTS/<id>/run
 Each run is its own process, so a failing run is recorded and the others go on; `run` and
 `submit` skip complete runs (summary.json present) and redo the others, so a study killed
-half-way resumes without losing a finished run. SIGINT / SIGTERM to `run` is forwarded to its
+half-way resumes without losing a finished run; a run whose simulation finished (its analysis
+stopped, killed or failed) is only analysed. SIGINT / SIGTERM to `run` is forwarded to its
 running runs (each its own process group), which are recorded `interrupted`; exit 130 / 143.
 `run` and `submit` hold the lock of the results folder: one at a time (a second one: exit 2).
 """

@@ -20,8 +20,8 @@ from ..session import is_complete, write_json_atomic
 from .plan import local_slots
 from .spec import Run, Study
 from .table import draw_plots
-from .workspace import (INDEX, LAUNCH, RUN_LOG, RUN_SUBDIR, _read_json, child_environment, driver_command,
-                        git_commit, local_mpirun, prepare_run, run_state, write_index)
+from .workspace import (INDEX, LAUNCH, RUN_LOG, RUN_SUBDIR, _read_json, child_environment, git_commit,
+                        launch_command, local_mpirun, prepare_run, run_state, write_index)
 
 TAIL_LINES = 15
 # after SIGINT / SIGTERM: how long the running runs get to stop at their next chunk and record
@@ -76,11 +76,12 @@ def _stopped_with_the_study():
 
 def _launch(study: Study, run: Run, results: Path, commit: str | None) -> Active:
     folder = prepare_run(study, run, results)
-    cmd = driver_command(study, folder, python=sys.executable, mpirun=local_mpirun(study.settings.ranks))
+    cmd = launch_command(study, folder, python=sys.executable, mpirun=local_mpirun(study.settings.ranks))
     launched = _dt.datetime.now().isoformat(timespec="seconds")
     write_json_atomic(folder / LAUNCH, {"via": "local", "state": "running", "host": socket.gethostname(),
                                         "launched": launched, "git_commit": commit, "command": shlex.join(cmd)})
-    # appended, never truncated: the output of an earlier launch stays, each launch under a header line
+    # appended, never truncated: the output of an earlier launch (e.g. the simulation of a run
+    # that is now only analysed) stays, each launch under a header line
     log = open(folder / RUN_LOG, "a")
     log.write(f"== {launched}: {shlex.join(cmd)}\n")
     log.flush()
@@ -123,8 +124,10 @@ def run_local(study: Study, results: Path, args) -> int:
             _mark_complete(results / run.run_id)
     slots = local_slots(study.settings.ranks, args.jobs)
     skipped = len(study.runs) - len(todo)
-    print(f"study {study.settings.study}: {len(study.runs)} runs, {skipped} already complete, {len(todo)} to run, "
-          f"{slots} at once ({study.settings.ranks} rank(s) each); results: {results}", flush=True)
+    only_analysis = sum(states[r.run_id].get("simulation") == "finished" for r in todo)
+    print(f"study {study.settings.study}: {len(study.runs)} runs, {skipped} already complete, {len(todo)} to run"
+          + (f" ({only_analysis} of them only to analyse: simulation finished)" if only_analysis else "")
+          + f", {slots} at once ({study.settings.ranks} rank(s) each); results: {results}", flush=True)
     write_index(study, results, states)
     commit = git_commit()
     failed = 0

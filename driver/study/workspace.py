@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..folders import write_text_atomic
+from ..folders import awaits_analysis, write_text_atomic
 from ..session import is_complete, write_json_atomic
 from .spec import Run, Study
 
@@ -66,6 +66,19 @@ def driver_command(study: Study, folder: Path, *, python: str, mpirun: list[str]
             "--config", str(folder / REQUEST), "--out", str(folder / RUN_SUBDIR), "--quiet"]
 
 
+def analysis_command(folder: Path, *, python: str) -> list[str]:
+    return [python, "-P", "-m", "driver", "analyze", str(folder / RUN_SUBDIR)]
+
+
+def launch_command(study: Study, folder: Path, *, python: str, mpirun: list[str]) -> list[str]:
+    """The command that finishes the run: only its analysis when its simulation finished already
+    (a new run into that folder is refused: a finished simulation is never overwritten), else the
+    whole run."""
+    if awaits_analysis(folder / RUN_SUBDIR):
+        return analysis_command(folder, python=python)
+    return driver_command(study, folder, python=python, mpirun=mpirun)
+
+
 def local_mpirun(ranks: int) -> list[str]:
     sibling = Path(sys.executable).parent / "mpirun"
     return [str(sibling) if sibling.exists() else "mpirun", "-np", str(ranks)]
@@ -77,17 +90,19 @@ def child_environment() -> dict[str, str]:
 
 def run_state(folder: Path) -> dict[str, Any]:
     """complete / failed / interrupted / incomplete / pending, with the error of a failed or
-    interrupted run (interrupted: stopped by a signal, its own or the study's; redone by `run`)."""
+    interrupted run (interrupted: stopped by a signal, its own or the study's; redone by `run`),
+    and `"simulation": "finished"` when only its analysis is left to do (launch_command)."""
     run_dir = folder / RUN_SUBDIR
     if is_complete(run_dir):
         return {"state": "complete"}
+    left = {"simulation": "finished"} if awaits_analysis(run_dir) else {}
     status = _read_json(run_dir / "status.json")
     launch = _read_json(folder / LAUNCH)
     for record in (status, launch):
         if record.get("state") in ("failed", "interrupted"):
             return {"state": record["state"], "error": record.get("error"),
-                    **({"returncode": record["returncode"]} if "returncode" in record else {})}
-    return {"state": "incomplete" if run_dir.exists() or launch else "pending"}
+                    **({"returncode": record["returncode"]} if "returncode" in record else {}), **left}
+    return {"state": "incomplete" if run_dir.exists() or launch else "pending", **left}
 
 
 def _read_json(path: Path) -> dict:
