@@ -20,8 +20,8 @@ from ..session import is_complete, write_json_atomic
 from .plan import local_slots
 from .spec import Run, Study
 from .table import draw_plots
-from .workspace import (INDEX, LAUNCH, RUN_LOG, RUN_SUBDIR, _read_json, child_environment, driver_command,
-                        git_commit, local_mpirun, prepare_run, run_state, write_index)
+from .workspace import (INDEX, LAUNCH, RUN_LOG, RUN_SUBDIR, _read_json, child_environment, git_commit,
+                        launch_command, local_mpirun, prepare_run, run_state, write_index)
 
 TAIL_LINES = 15
 # after SIGINT / SIGTERM: how long the running runs get to stop at their next chunk and record
@@ -34,14 +34,19 @@ class Active:
     run: Run
     proc: subprocess.Popen
     log: Any
+    log_start: int    # where this launch's output begins in run.log
     started: float
 
 
-def _tail(path: Path, n: int = TAIL_LINES) -> str:
+def _tail(path: Path, start: int = 0, n: int = TAIL_LINES) -> str:
+    """The last `n` non-empty lines of `path` from byte `start` on."""
     try:
-        lines = [line for line in path.read_text(errors="replace").splitlines() if line.strip()]
+        with open(path, "rb") as handle:
+            handle.seek(start)
+            text = handle.read().decode(errors="replace")
     except OSError:
         return ""
+    lines = [line for line in text.splitlines() if line.strip()]
     return "\n".join(lines[-n:])
 
 
@@ -71,18 +76,22 @@ def _stopped_with_the_study():
 
 def _launch(study: Study, run: Run, results: Path, commit: str | None) -> Active:
     folder = prepare_run(study, run, results)
-    cmd = driver_command(study, folder, python=sys.executable, mpirun=local_mpirun(study.settings.ranks))
+    cmd = launch_command(study, folder, python=sys.executable, mpirun=local_mpirun(study.settings.ranks))
+    launched = _dt.datetime.now().isoformat(timespec="seconds")
     write_json_atomic(folder / LAUNCH, {"via": "local", "state": "running", "host": socket.gethostname(),
-                                        "launched": _dt.datetime.now().isoformat(timespec="seconds"),
-                                        "git_commit": commit, "command": shlex.join(cmd)})
-    log = open(folder / RUN_LOG, "w")
+                                        "launched": launched, "git_commit": commit, "command": shlex.join(cmd)})
+    # appended, never truncated: the output of an earlier launch (e.g. the simulation of a run
+    # that is now only analysed) stays, each launch under a header line
+    log = open(folder / RUN_LOG, "a")
+    log.write(f"== {launched}: {shlex.join(cmd)}\n")
+    log.flush()
     # its own process group: a signal reaches it only through us (_stop, once), and it is stopped
     # as a whole (mpirun and its ranks); the group's id (= pid) is in launch.json
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                             env=child_environment(), cwd=folder, process_group=0,
                             preexec_fn=_stopped_with_the_study())
     write_json_atomic(folder / LAUNCH, {**_read_json(folder / LAUNCH), "pid": proc.pid})
-    return Active(run, proc, log, time.perf_counter())
+    return Active(run, proc, log, log.tell(), time.perf_counter())
 
 
 def _finish(active: Active, results: Path, stopped_by: int | None = None) -> dict[str, Any]:
@@ -100,7 +109,7 @@ def _finish(active: Active, results: Path, stopped_by: int | None = None) -> dic
     if stopped_by is not None:
         state, reason = "interrupted", f"stopped by {signal.Signals(stopped_by).name} to the study"
     else:
-        state, reason = "failed", _tail(folder / RUN_LOG) or f"exit code {code}"
+        state, reason = "failed", _tail(folder / RUN_LOG, active.log_start) or f"exit code {code}"
     launch.update(state=state, returncode=code, wall_time=wall, error=reason)
     write_json_atomic(folder / LAUNCH, launch)
     return {"state": state, "returncode": code, "error": reason, "wall_time": wall}
@@ -115,8 +124,10 @@ def run_local(study: Study, results: Path, args) -> int:
             _mark_complete(results / run.run_id)
     slots = local_slots(study.settings.ranks, args.jobs)
     skipped = len(study.runs) - len(todo)
-    print(f"study {study.settings.study}: {len(study.runs)} runs, {skipped} already complete, {len(todo)} to run, "
-          f"{slots} at once ({study.settings.ranks} rank(s) each); results: {results}", flush=True)
+    only_analysis = sum(states[r.run_id].get("simulation") == "finished" for r in todo)
+    print(f"study {study.settings.study}: {len(study.runs)} runs, {skipped} already complete, {len(todo)} to run"
+          + (f" ({only_analysis} of them only to analyse: simulation finished)" if only_analysis else "")
+          + f", {slots} at once ({study.settings.ranks} rank(s) each); results: {results}", flush=True)
     write_index(study, results, states)
     commit = git_commit()
     failed = 0
