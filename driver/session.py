@@ -77,6 +77,22 @@ def finish_status(folder: Path, state: str, **extra: Any) -> None:
     write_json_atomic(Path(folder) / STATUS, status)
 
 
+def mark_simulating(folder: str | os.PathLike) -> None:
+    """A batch task with the site's LAMMPS (templates/batch_lmp.j2) is about to run the deck it
+    rendered: status `running` (stage simulation), as the driver's own runs say. A task killed in
+    its simulation then leaves a folder the driver redoes, as after a killed driver run; with the
+    status left at `rendered`, the deck's outputs would be taken for a run of the deck by hand,
+    which a redo must not touch (folders.written_after_the_driver)."""
+    folder = Path(folder)
+    status = read_json(folder / STATUS)
+    if status.get("state") != "rendered":
+        raise ConfigError(f"{folder}: status {status.get('state', 'missing')!r}, not 'rendered': "
+                          "only a folder the driver just rendered is marked as simulating")
+    status.update(state="running", stage="simulation", via="site lmp",
+                  started=_dt.datetime.now().isoformat(timespec="seconds"))
+    write_json_atomic(folder / STATUS, status)
+
+
 def _try_status(folder: Path, state: str, **extra: Any) -> None:
     """finish_status, but never fail (e.g. the disk is full): the first error is the one to report."""
     try:

@@ -472,3 +472,38 @@ def test_a_batch_task_of_a_run_whose_simulation_finished_only_analyses_it(tmp_pa
     assert "analysed: run/summary.json" in task.stdout and (folder / "run" / "summary.json").is_file()
     assert (folder / "run" / "dump.lammpstrj").stat().st_mtime_ns == dump
     assert not (tmp_path / "lmp.called").exists()
+
+
+KILLED_THEN_REAL_LMP = """#!/bin/sh
+# the first call acts as a site lmp killed in its simulation (the deck had started: its first
+# command writes deck_finished.json as unfinished, and LAMMPS its log); later calls run the deck
+if [ ! -e "$0.killed" ]; then
+  touch "$0.killed"
+  echo '{{"finished": false}}' > deck_finished.json
+  echo 'LAMMPS (killed)' > log.lammps
+  exit 137
+fi
+exec {real} "$@"
+"""
+
+
+def test_a_batch_task_killed_in_its_simulation_is_redone_when_resubmitted(tmp_path):
+    """A task with the site's lmp (cluster.lmp) killed while the deck runs, submitted again: the
+    folder says its simulation was running (not `rendered`, which would make the deck's outputs
+    look like a run by hand that a redo must not touch), so the new task renders it again,
+    simulates and analyses it."""
+    lmp = tmp_path / "lmp"
+    lmp.write_text(KILLED_THEN_REAL_LMP.format(real=Path(sys.executable).parent / "lmp"))
+    lmp.chmod(0o755)
+    path, results = one_run_study(tmp_path, "killed_task", f"cluster:\n  lmp: {lmp}\n")
+    submit = study_cmd(path, "submit", "--dry-run", "--scheduler", "slurm")
+    env = {**os.environ, "SLURM_ARRAY_TASK_ID": "0", "SLURM_ARRAY_JOB_ID": "7"}
+    tasks = []
+    for _ in range(2):
+        subprocess.run(submit, cwd=tmp_path, capture_output=True, check=True, timeout=120)
+        tasks.append(subprocess.run(["bash", str(results / "batch" / "slurm_0.sh")], cwd=tmp_path, env=env,
+                                    capture_output=True, text=True, timeout=300))
+    run = next(results.glob("*/run"))
+    assert tasks[0].returncode == 137, tasks[0].stdout + tasks[0].stderr
+    assert tasks[1].returncode == 0, tasks[1].stdout + tasks[1].stderr
+    assert (run / "summary.json").is_file() and json.loads((run / "status.json").read_text())["state"] == "complete"
