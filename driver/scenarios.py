@@ -256,20 +256,27 @@ def longest_phase(scenario: str, derived: dict[str, Any]) -> tuple[str, str]:
     return name, ("a faster speed" if name == "speed" else f"a shorter {name}") + " or fewer n_layers"
 
 
+def run_counts(scenario: Scenario[Any], params: Any, derived: dict[str, Any]) -> tuple[float, int]:
+    """(grains, time steps) of a resolved run as the limits count them: every sphere LAMMPS holds
+    (star clumps, every top-up of the recoater), the settling included."""
+    steps = derived.get("settle_steps", 0) + derived["run_steps"]
+    grains = derived.get("n_grains", getattr(params, "n_grains", 0)) or 0
+    if scenario.name == "recoater":
+        grains *= params.n_layers + 1  # every pass tops the heap up again
+    grains *= derived.get("spheres_per_grain", 1)  # star clumps: LAMMPS holds every sphere (driver/star.py)
+    return grains, steps
+
+
 def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> None:
     """Arithmetic checks of a resolved run before anything is written: step, frame and grain counts
     within driver/limits.py, at least one thermo record, and (drum) at least one dump frame in the
     part of the run the analysis uses."""
-    from .limits import MAX_PATCHES_PER_GRAIN, check, check_run_size
-    from .tribo import patch_counts
+    from .limits import MAX_PATCHES_PER_GRAIN, check, check_run_size, patch_work_scale
+    from .tribo import has_patch_forces, patch_counts
 
     d = scenario.module.derived(params)
     check_durations(params, d["dt"])
-    total = d.get("settle_steps", 0) + d["run_steps"]
-    grains = d.get("n_grains", getattr(params, "n_grains", 0)) or 0
-    if scenario.name == "recoater":
-        grains *= params.n_layers + 1  # every pass tops the heap up again
-    grains *= d.get("spheres_per_grain", 1)  # star clumps: LAMMPS holds every sphere (driver/star.py)
+    grains, total = run_counts(scenario, params, d)
     patches = 0.0
     if getattr(params, "tribo", False) and params.charging == "patch":
         largest = max(patch_counts(params).values())
@@ -277,11 +284,12 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
               "gives a grain patches:" if largest == params.n_patches else
               f"with size_ratio = {params.size_ratio:g} gives the large grains patches:")
         patches = params.n_patches * (params.size_ratio**2 if getattr(params, "bidisperse", False) else 1.0)
+    patch_scale = patch_work_scale(params) if has_patch_forces(params) else 0.0
     duration, shorten = longest_phase(scenario.name, d)
     grains_name = "heap_grains" if scenario.name == "recoater" else "n_grains"
     check_run_size(params, grains=grains, grains_name=grains_name, steps=total, duration_name=duration,
                    shorten=shorten, frames=total / d["dump_every"] + 1, thermo_lines=total / d["thermo_every"] + 1,
-                   patches_per_grain=patches)
+                   patches_per_grain=patches, patch_scale=patch_scale)
     if not analysis:
         return
     if d["thermo_every"] > total:

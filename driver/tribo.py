@@ -33,6 +33,11 @@ def patch_counts(params) -> dict[int, int]:
     return counts
 
 
+def has_patch_forces(params) -> bool:
+    """Whether the run computes patch Coulomb forces (pair coul/patch): patch charging with coulomb on."""
+    return bool(getattr(params, "tribo", False) and params.charging == "patch" and params.coulomb)
+
+
 def coulomb_law(params) -> str:
     """The `cutoff` keyword of pair coul/patch and fix tribo/wall (screening = yukawa or
     screened renders `cutoff screened LAMBDA`: the word yukawa would start LAMMPS' pair style

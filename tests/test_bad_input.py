@@ -91,6 +91,13 @@ CASES = [
     (["drum", "--preset", "tribo-bi", "--set", "n_patches=1000", "--set", "size_ratio=2.1",
       "--set", "n_grains=30"],
      "n_patches = 1000: with size_ratio = 2.1 gives the large grains patches: 4,410", ""),
+    # patch-force work (grains x steps x patch pairs x reach, driver/limits.py patch_work_scale) beyond the limit,
+    # in every scenario with patch forces
+    (["drum", "--set", "n_patches=1000", "--set", "coulomb_cutoff=10"],
+     "n_patches = 1000, coulomb_cutoff = 10 d: with 100 grains and", "patch work"),
+    (["drum", "--preset", "tribo-bi", "--set", "n_patches=400", "--set", "coulomb_cutoff=4"], "n_patches = 400", ""),
+    (["tube", "--set", "n_patches=1000", "--set", "coulomb_cutoff=2"], "n_patches = 1000, coulomb_cutoff = 2 d", ""),
+    (["recoater", "--preset", "tribo", "--set", "n_patches=200"], "n_patches = 200, coulomb_cutoff = 1 d", ""),
     # settings that cannot give a result, refused before the run
     (["drum", "--set", "dump_interval=10"], "dump_interval", "no result"),
     (["tube", "--set", "thermo_interval=5"], "thermo_interval", ""),
@@ -211,6 +218,47 @@ def test_every_numeric_parameter_has_a_range():
             x: float = field(1.0, "m", "no upper bound", gt=0)
 
 
+def test_the_patch_work_error_names_every_parameter_and_the_limit(driver_cli, tmp_path):
+    proc = driver_cli("drum", "--set", "n_patches=1000", "--set", "coulomb_cutoff=10", "--out", "big", timeout=120)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    for word in ("n_patches = 1000", "coulomb_cutoff = 10 d", "100 grains", "steps", "patch-force work",
+                 f"limit of {limits.MAX_PATCH_WORK:,.0f}", "fewer n_grains", "a shorter run_time"):
+        assert word in proc.stderr, (word, proc.stderr)
+    assert not (tmp_path / "big").exists()
+
+
+def patch_work(scenario, params) -> float:
+    """grains x steps x patch_work_scale of a resolved run, as the run-size limit counts it (0 without patch forces)."""
+    from driver.scenarios import run_counts
+    from driver.tribo import has_patch_forces
+
+    grains, steps = run_counts(scenario, params, scenario.module.derived(params))
+    return grains * steps * limits.patch_work_scale(params) if has_patch_forces(params) else 0.0
+
+
+def test_every_preset_and_study_is_well_inside_the_patch_work_limit():
+    """A tenth of MAX_PATCH_WORK at most: every preset, every run of every study file (and of its quick variant)."""
+    import importlib
+
+    from driver.scenarios import SCENARIOS
+    from driver.study.spec import load_study
+
+    plan = importlib.import_module("driver.study.plan")
+    assert plan.patch_work_scale is limits.patch_work_scale  # the planner's cost model is the limit's
+    works = {f"{s.name} --preset {name}": patch_work(s, s.resolve(s.preset(name)))
+             for s in SCENARIOS.values() for name in s.presets}
+    studies = sorted((Path(__file__).resolve().parents[1] / "studies").glob("*.yaml"))
+    assert len(studies) >= 10
+    for path in studies:
+        for quick in (False, True):
+            study = load_study(path, quick=quick)
+            works[f"{path.name}{' --quick' if quick else ''}"] = max(
+                patch_work(study.scenario, study.scenario.resolve(run.request)) for run in study.runs)
+    assert max(works.values()) > 0  # the patch forces are counted
+    too_close = {name: f"{work:.3g}" for name, work in works.items() if work > limits.MAX_PATCH_WORK / 10}
+    assert not too_close, too_close
+
+
 # ----------------------------------------------------------------------------- bounded `study plan`
 
 STUDY = """\
@@ -259,6 +307,20 @@ def test_study_jobs_wall_time_and_results_are_checked(capsys, monkeypatch, tmp_p
     assert code == 2, err
     assert err.startswith("error: ") and words in err.splitlines()[0] and "Traceback" not in err, err
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_study_of_unbounded_patch_work_is_refused_by_plan_and_render_only(driver_cli, tmp_path):
+    """The planner estimated this study's one run at tens of millions of hours, and plan accepted it."""
+    path = tmp_path / "flow.yaml"
+    path.write_text("study: flow\nscenario: drum\npreset: tribo-flow\n"
+                    "base: {n_patches: 1000, coulomb_cutoff: 10, run_time: 1000}\nsweep: {omega_rpm: [30]}\n")
+    proc = driver_cli("study", str(path), "plan", timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert f"{path}:4: n_patches = 1000, coulomb_cutoff = 10 d: with 800 grains" in proc.stderr, proc.stderr
+    proc = driver_cli("drum", "--preset", "tribo-flow", "--set", "n_patches=1000", "--set", "coulomb_cutoff=10",
+                      "--set", "run_time=1000", "--render-only", "--out", "deck", timeout=120)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "patch-force work" in proc.stderr, proc.stderr
+    assert not (tmp_path / "deck").exists() and not (tmp_path / "runs").exists()
 
 
 def test_a_1e9_point_study_is_refused_quickly_through_the_cli(driver_cli, tmp_path):

@@ -6,6 +6,7 @@ import json
 import os
 from pathlib import Path
 
+from ..limits import patch_work_scale
 from ..session import is_complete
 from .spec import Run, Study
 from .workspace import RUN_SUBDIR
@@ -25,20 +26,8 @@ TRIBO_CASES = {(True, False): "tribo800_on", (True, True): "tribo800_every10", (
                (False, True): "tribo800_off"}
 # Start-up of one run (MPI, LAMMPS, plugin load) plus its analysis: a few seconds at small sizes.
 RUN_OVERHEAD_SECONDS = 5.0
-# the patch forces of the benchmarked (and the factor's) drum: 8 patches a grain, cut-off one
-# diameter; their share of a tribo + coulomb step where the benchmark lacks the plain drum
-PATCHES_MEASURED, CUTOFF_MEASURED, COULOMB_SHARE = 8, 1.0, 0.75
-
-
-def patch_work_scale(params: dict) -> float:
-    """The patch-force work of a grain and step against the measured drum's: pairs of patches
-    (n_patches^2, the mean over a bi-disperse bed's two kinds) times the neighbours within reach of
-    the cut-off ((1 + c)^3 for a cut-off of c diameters)."""
-    n = float(params.get("n_patches", PATCHES_MEASURED))
-    if params.get("bidisperse"):
-        n *= (1.0 + float(params.get("size_ratio", 1.0)) ** 2) / 2.0  # patches follow the area
-    reach = (1.0 + float(params.get("coulomb_cutoff", CUTOFF_MEASURED))) / (1.0 + CUTOFF_MEASURED)
-    return (n / PATCHES_MEASURED) ** 2 * reach**3
+# the patch forces' share of a tribo + coulomb step where the benchmark lacks the plain drum
+COULOMB_SHARE = 0.75
 
 
 def benchmark_rates(path: Path | None = None) -> dict:
