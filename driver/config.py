@@ -130,6 +130,10 @@ class GrainParameters(Bounded):
         """A copy with every derived default filled in; each scenario's schema overrides this."""
         return self
 
+    def check_analysable(self) -> None:
+        """ConfigError if the resolved run cannot give its scenario's results (scenarios.check_run,
+        when the run is to be analysed); each scenario's schema adds its own."""
+
 
 class TriboParameters(Bounded):
     """Patch tribocharging (docs/model.md, "Patch model" and "Transfer rule") and patch Coulomb
@@ -363,6 +367,25 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
         if self.dimension == 3:  # the charged cylinder wall and its two end walls
             limits.check_wall_patches(out, 2 * math.pi * self.drum_radius * (self.width + self.drum_radius))
         return out
+
+    def check_analysable(self) -> None:
+        """A bed deep enough for a free surface, whose angle of repose, interface and velocity profile the
+        analysis measures (geometry.FREE_SURFACE_LAYERS, FREE_SURFACE_DEPTH); else ConfigError naming the
+        fewest grains of this radius that make one."""
+        layer = 2 * self.radius * ((1 + self.size_ratio) / 2 if self.bidisperse else 1.0)  # mean diameter
+        depth = geometry.bed_depth(self.fill) * self.drum_radius
+        need = max(geometry.FREE_SURFACE_LAYERS * layer, geometry.FREE_SURFACE_DEPTH * self.drum_radius)
+        if depth >= need:
+            return
+        fill = geometry.segment_fraction(need / self.drum_radius)
+        fewest = math.ceil(self.n_grains * fill / self.fill * (1 + 1e-9))  # fill grows as n_grains (this radius)
+        fewest += fewest % 2 if self.bidisperse else 0
+        raise ConfigError(
+            f"n_grains = {self.n_grains}, fill = {self.fill:.3g}: too shallow a bed for a free surface (the angle of "
+            f"repose): depth {depth / layer:.2g} d at the drum's centre (d the mean grain diameter, radius "
+            f"{self.radius:.3g} m); a free surface needs at least {geometry.FREE_SURFACE_LAYERS:g} grain layer and a bed "
+            f"spanning the central half of the drum ({geometry.FREE_SURFACE_DEPTH:.3f} drum_radius deep): fill >= "
+            f"{fill:.3g}, i.e. n_grains >= {fewest} grains of this radius (or a smaller drum_radius)")
 
     @property
     def max_radius(self) -> float:

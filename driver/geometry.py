@@ -15,6 +15,11 @@ import numpy as np
 
 BED_PACKING = {2: 0.82, 3: 0.60}
 SITE_GAP = 1.05  # lattice spacing / largest diameter
+# the shallowest bed with a free surface: one full layer of (mean) grains at the drum's centre, and a
+# surface across the central half of the drum (|y| <= R_d / 2, where the analysis fits the angle of
+# repose): a chord at sqrt(3)/2 R_d from the axis, a bed 1 - sqrt(3)/2 = 0.134 R_d deep
+FREE_SURFACE_LAYERS = 1.0
+FREE_SURFACE_DEPTH = 1.0 - math.sqrt(3) / 2
 
 
 def _grain_measure(dimension: int, radius: float, bidisperse: bool, size_ratio: float, polydispersity: float = 0.0) -> float:
@@ -34,6 +39,22 @@ def _drum_measure(dimension: int, drum_radius: float, width: float) -> float:
 def drum_fill(*, dimension, drum_radius, width, n_grains, radius, bidisperse, size_ratio, polydispersity=0.0) -> float:
     bed = n_grains * _grain_measure(dimension, radius, bidisperse, size_ratio, polydispersity) / BED_PACKING[dimension]
     return bed / _drum_measure(dimension, drum_radius, width)
+
+
+def segment_fraction(depth: float) -> float:
+    """Fraction of a circle's area below a chord `depth` (in radii, 0 to 2) above its lowest point."""
+    angle = 2 * math.acos(1 - min(max(depth, 0.0), 2.0))
+    return (angle - math.sin(angle)) / (2 * math.pi)
+
+
+def bed_depth(fill: float) -> float:
+    """Depth (in drum radii) at the centre of a flat bed filling `fill` of the drum's cross-section
+    (of its volume in 3D: the same fraction of every cross-section): segment_fraction inverted."""
+    low, high = 0.0, 2.0
+    for _ in range(60):  # bisection to 2^-59 of the diameter
+        mid = (low + high) / 2
+        low, high = (mid, high) if segment_fraction(mid) < fill else (low, mid)
+    return low
 
 
 def drum_count(*, dimension, drum_radius, width, fill, radius, bidisperse, size_ratio, polydispersity=0.0) -> int:

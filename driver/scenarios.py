@@ -269,8 +269,9 @@ def run_counts(scenario: Scenario[Any], params: Any, derived: dict[str, Any]) ->
 
 def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> None:
     """Arithmetic checks of a resolved run before anything is written: step, frame and grain counts
-    within driver/limits.py, at least one thermo record, and (drum) at least one dump frame in the
-    part of the run the analysis uses."""
+    within driver/limits.py, and what the analysis needs: the schema's check_analysable (a drum bed
+    deep enough for a free surface), at least one thermo record, and (drum) at least one dump frame
+    in the part of the run the analysis uses."""
     from .limits import MAX_PATCHES_PER_GRAIN, check, check_run_size, patch_work_scale
     from .tribo import has_patch_forces, patch_counts
 
@@ -292,6 +293,7 @@ def check_run(scenario: Scenario[Any], params: Any, analysis: bool = True) -> No
                    patches_per_grain=patches, patch_scale=patch_scale)
     if not analysis:
         return
+    params.check_analysable()
     if d["thermo_every"] > total:
         raise ConfigError(f"thermo_interval = {params.thermo_interval}: longer than the whole run "
                           f"({total * d['dt']:.4g} s), so it records nothing; must be shorter")

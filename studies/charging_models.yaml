@@ -58,7 +58,7 @@ plots:
                        condenser: "work-function difference φ_2 − φ_1 or φ_wall − φ (eV)",
                        trapped: "ρ_H, high-energy electrons per area (1/m²)"}
 quick:
-  base: {n_grains: 20, settle_time: 0.05, run_time: 0.12, transient_time: 0.02, dump_interval: 0.02}
+  base: {n_grains: 40, settle_time: 0.05, run_time: 0.12, transient_time: 0.02, dump_interval: 0.02}  # one grain layer at least (the mono-disperse bed)
   sweep:
     zip:
       - {bidisperse: [true, false], wall: [none, insulating]}

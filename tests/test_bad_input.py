@@ -101,6 +101,13 @@ CASES = [
     # settings that cannot give a result, refused before the run
     (["drum", "--set", "dump_interval=10"], "dump_interval", "no result"),
     (["tube", "--set", "thermo_interval=5"], "thermo_interval", ""),
+    # a drum bed too shallow for a free surface (no angle of repose): the fewest grains of this radius that make one
+    (["drum", "--preset", "cohesion2d", "--set", "n_grains=3"],
+     "n_grains = 3, fill = 0.00146: too shallow a bed for a free surface", "bed too small"),
+    (["drum", "--preset", "cohesion2d", "--set", "n_grains=10"], "fill >= 0.0288, i.e. n_grains >= 60 grains of this radius", ""),
+    (["drum", "--set", "n_grains=1"], "n_grains = 1, fill = 0.00333: too shallow a bed", ""),
+    (["drum", "--preset", "tribo-bi", "--set", "n_grains=4"], "n_grains >= 16 grains", ""),
+    (["drum", "--preset", "granular3d", "--set", "fill=0.01"], "n_grains = 2000, fill = 0.01: too shallow a bed", ""),
     (["tube", "--set", "time_limit=0.05", "--set", "dump_interval=5", "--set", "thermo_interval=0.01"],
      "dump_interval", ""),
     # input files: duplicate keys, alias bombs, recursion, size
