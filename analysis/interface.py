@@ -76,7 +76,9 @@ class InterfaceAnalysis(DrumMeasurement):
     - sigma, sigma_star (n_bins); free_surface (n_bins, bool): bins used for sigma_mean;
     - sigma_mean = <sigma*>, n_sigma_bins;
     - fits: {"theta"|"theta_top"|"theta_bottom": {"slope", "intercept", "angle", "y_range", "n_points"}};
-    - theta, theta_top, theta_bottom, delta_theta; side (+1/-1, geometry.lifted_side).
+    - theta, theta_top, theta_bottom, delta_theta; side (+1/-1, geometry.lifted_side);
+    - missing: {result: why it is NaN} of the fits and means a degenerate bed does not allow (a bed too
+      small to reach a region: theta_top, theta_bottom, ..., delta_theta; no free-surface bin: sigma_mean).
     """
 
     def __init__(self, universe, params: dict, **kwargs):
@@ -105,12 +107,19 @@ class InterfaceAnalysis(DrumMeasurement):
         res = self.results
         edges = res.bin_edges
         res.bin_centers = 0.5 * (edges[:-1] + edges[1:])
+        res.missing = {}
         self._fit_angles()
         self._fluctuation()
         res.theta = res.fits["theta"]["angle"]
         res.theta_top = res.fits["theta_top"]["angle"]
         res.theta_bottom = res.fits["theta_bottom"]["angle"]
         res.delta_theta = res.theta_bottom - res.theta_top
+        halves = [name for name in ("theta_top", "theta_bottom") if name in res.missing]
+        if halves:
+            res.missing["delta_theta"] = f"{' and '.join(halves)} not measured"
+        if not res.n_sigma_bins:
+            res.missing["sigma_mean"] = (f"no free-surface bin (an interface in >= {COVERAGE_MIN:.0%} of the "
+                                         "frames, below the wall) in the analysed frames")
         res.side = self.side
 
     def _fit_angles(self):
@@ -124,13 +133,16 @@ class InterfaceAnalysis(DrumMeasurement):
         fits = {}
         for name, (lo, hi) in regions.items():
             chosen = (lifted >= lo) & (lifted <= hi)
-            if not chosen.any():
-                raise ValueError(f"{name}: no interface point in side*y in [{lo:.4g}, {hi:.4g}] m; "
-                                 "is the drum empty in the analysed frames?")
-            slope, intercept = fit_line(y[chosen], z[chosen])
             y_range = tuple(sorted((self.side * lo + 0.0, self.side * hi + 0.0)))  # + 0.0: no -0.0
-            fits[name] = {"slope": slope, "intercept": intercept, "angle": repose_angle(slope, self.side),
-                          "y_range": y_range, "n_points": int(chosen.sum())}
+            fits[name] = {"slope": math.nan, "intercept": math.nan, "angle": math.nan, "y_range": y_range,
+                          "n_points": int(chosen.sum())}
+            try:
+                slope, intercept = fit_line(y[chosen], z[chosen])
+            except ValueError as exc:  # a bed too small to reach the region: not measured, and why
+                self.results.missing[name] = (f"no interface line over y in [{y_range[0] * 1e3:.3g}, "
+                                              f"{y_range[1] * 1e3:.3g}] mm: {exc} in the analysed frames")
+                continue
+            fits[name].update(slope=slope, intercept=intercept, angle=repose_angle(slope, self.side))
         self.results.fits = fits
 
     def _fluctuation(self):

@@ -191,9 +191,20 @@ def star_snapshot(universe, params: dict, frame: int, outlines: list, fit: dict 
     return fig
 
 
+def _degrees(angle: float) -> str:
+    """An angle of the analysis for a label: '12.34°', or 'not measured' (NaN: summary.json's missing)."""
+    return f"{angle:.2f}°" if math.isfinite(angle) else "not measured"
+
+
+def _not_measured(ax, text: str) -> None:
+    """A note in the middle of an axes whose measurement a degenerate bed does not allow."""
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", wrap=True, color="tab:red",
+            fontsize="small")
+
+
 def _draw_fit(ax, fit: dict | None, params: dict) -> None:
     """The interface fit's chord and its angle in the legend, when there is a fit."""
-    if fit is not None:
+    if fit is not None and math.isfinite(fit["angle"]):
         _draw_chord(ax, fit, float(params["drum_radius"]), label=f"interface fit, θ = {fit['angle']:.1f}°")
         ax.legend(loc="upper left", fontsize="small")
 
@@ -223,9 +234,10 @@ def interface_plot(interface) -> Figure:
         fit = res.fits[name]
         span = np.linspace(*fit["y_range"], 2)
         ax.plot(span * MM, (fit["slope"] * span + fit["intercept"]) * MM, color=color, linewidth=1.5, alpha=0.9,
-                label=f"{symbol} = {fit['angle']:.2f}° (fit over y ∈ [{fit['y_range'][0] * MM:.0f}, "
+                label=f"{symbol} = {_degrees(fit['angle'])} (fit over y ∈ [{fit['y_range'][0] * MM:.0f}, "
                       f"{fit['y_range'][1] * MM:.0f}] mm)")
-    ax.set_title(f"Free-surface interface: θ = {res.theta:.2f}°, Δθ = θ_bottom − θ_top = {res.delta_theta:.2f}°")
+    ax.set_title(f"Free-surface interface: θ = {_degrees(res.theta)}, Δθ = θ_bottom − θ_top = "
+                 f"{_degrees(res.delta_theta)}")
     fig.legend(loc="outside lower center", fontsize="small", ncols=2)
     return fig
 
@@ -259,6 +271,14 @@ def velocity_plot(profile) -> Figure:
     d = table["depth_over_Rd"].to_numpy()
     fig = _figure(5.6, 5.6)
     ax = fig.add_subplot()
+    omega_rpm = profile.omega * 60 / (2 * math.pi)
+    ax.set_title(f"Velocity profile along the chord's perpendicular\n(ω = {omega_rpm:.3g} rpm, "
+                 f"{profile.n_frames} frames, cells one diameter square)")
+    ax.set_xlabel("mean velocity parallel to the interface, downhill > 0 (m/s)")
+    ax.set_ylabel("depth below the interface d / R_d")
+    if table.empty:
+        _not_measured(ax, f"no velocity profile:\n{profile.missing}")
+        return fig
     u_rot = table["u_rot_m_s"].to_numpy()
     band = np.nan_to_num(table["u_rot_frame_std_m_s"].to_numpy())
     ax.fill_betweenx(d, u_rot - band, u_rot + band, color="tab:blue", alpha=0.2, linewidth=0,
@@ -269,10 +289,5 @@ def velocity_plot(profile) -> Figure:
     ax.annotate("interface", xy=(0.02, 0.0), xycoords=("axes fraction", "data"), va="bottom", fontsize="small")
     ax.axvline(0.0, color="black", linewidth=0.5, linestyle=":")
     ax.set_ylim(np.nanmax(d) + 0.05, min(np.nanmin(d), 0.0) - 0.05)  # inverted: depth grows downwards
-    ax.set_xlabel("mean velocity parallel to the interface, downhill > 0 (m/s)")
-    ax.set_ylabel("depth below the interface d / R_d")
-    omega_rpm = profile.omega * 60 / (2 * math.pi)
-    ax.set_title(f"Velocity profile along the chord's perpendicular\n(ω = {omega_rpm:.3g} rpm, "
-                 f"{profile.n_frames} frames, cells one diameter square)")
     ax.legend(fontsize="small")
     return fig

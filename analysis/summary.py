@@ -22,6 +22,12 @@ writes, each atomically (io.py):
 - for tribocharged runs DIR/patch_frames.lammpstrj: the patches of every frame (patch_dump.py, OVITO);
 - DIR/summary.json, last: an existing summary.json is removed first, so the file exists only if
   every other output of this analysis was written.
+
+A bed too small for a free surface in a region (a few grains: the driver refuses beds less than one
+grain layer deep, but `--no-analysis` runs them) is still analysed: what cannot be measured (an angle
+whose region holds no interface, <sigma*> without a free-surface bin, the velocity profile without
+an interface line) is null in summary.json, with the reason in its `missing` entry ({result: why}),
+and the plots say "not measured"; every plot is still drawn.
 """
 
 from __future__ import annotations
@@ -80,8 +86,18 @@ def summarize(params: dict, interface: InterfaceAnalysis, profile: VelocityProfi
         "dimension": int(params["dimension"]), "drum_radius": float(params["drum_radius"]),
         "radius": float(params["radius"]), "omega": float(params["omega"]),
         "omega_rpm": params.get("omega_rpm"), "n_grains": params.get("n_grains"),
+        "missing": missing_results(interface, profile),
         **provenance(params),
     }
+
+
+def missing_results(interface: InterfaceAnalysis, profile: VelocityProfile) -> dict[str, str]:
+    """{result: why it is null} of the measurements a degenerate bed does not allow (too small to reach a
+    fitted region, no free-surface bin, no velocity profile); {} for a bed with a free surface."""
+    missing = dict(interface.results.missing)
+    if profile.missing is not None:
+        missing["velocity_cells"] = f"no velocity profile: {profile.missing}"
+    return missing
 
 
 def analyze_stars(universe, params: dict, frames, fit: dict) -> tuple[dict, dict]:

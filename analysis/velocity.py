@@ -50,15 +50,27 @@ class VelocityProfile(DrumMeasurement):
     - depth_edges, depth (cell centres, m), depth_over_Rd, s (cell centre distance from the centre);
     - n_samples: grain-frames per cell; u_lab, u_rot: mean parallel velocity (NaN if no sample);
     - u_rot_frame_std: standard deviation over frames of each frame's cell mean;
-    - table(): a pandas DataFrame of the cells with samples.
+    - table(): a pandas DataFrame of the cells with samples;
+    - missing: why there is no profile (no interface line through the drum: a bed too small to fit
+      one; or no grain in the slab), else None; then no cell, and table() is empty.
     """
 
     def __init__(self, universe, params: dict, slope: float, intercept: float, **kwargs):
         super().__init__(universe, params, **kwargs)
-        self.axes = InterfaceAxes(float(slope), float(intercept), self.drum_radius, lifted_side(self.omega))
+        self.axes, self.missing = None, None
+        if not (math.isfinite(slope) and math.isfinite(intercept)):
+            self.missing = "no interface line (theta not measured)"
+            return
+        try:
+            self.axes = InterfaceAxes(float(slope), float(intercept), self.drum_radius, lifted_side(self.omega))
+        except ValueError as exc:  # the fitted line misses the drum
+            self.missing = str(exc)
 
     def _prepare(self):
-        edges = depth_edges(self.axes.s_midpoint, self.drum_radius, self.radius)
+        if self.axes is None:  # nothing to measure along: no cell
+            edges = np.zeros(1)
+        else:
+            edges = depth_edges(self.axes.s_midpoint, self.drum_radius, self.radius)
         n_cells = edges.size - 1
         self.results.depth_edges = edges
         self._sum_lab = np.zeros(n_cells)
@@ -67,6 +79,8 @@ class VelocityProfile(DrumMeasurement):
         self._frame_rot = np.full((self.n_frames, n_cells), np.nan)
 
     def _single_frame(self):
+        if self.axes is None:
+            return
         y, z = cross_section(self._atoms.positions, self.dimension)
         vy, vz = cross_section(self._atoms.velocities, self.dimension)
         u, s = self.axes.coordinates(y, z)
@@ -92,8 +106,10 @@ class VelocityProfile(DrumMeasurement):
         res.axes = self.axes
         res.depth = 0.5 * (edges[:-1] + edges[1:])
         res.depth_over_Rd = res.depth / self.drum_radius
-        res.s = self.axes.s_midpoint - res.depth
+        res.s = (self.axes.s_midpoint if self.axes is not None else math.nan) - res.depth
         res.n_samples = self._count
+        if self.missing is None and not self._count.any():
+            self.missing = "no grain in the slab along the interface's perpendicular in the analysed frames"
         seen = self._count > 0
         res.u_lab = np.where(seen, self._sum_lab / np.maximum(self._count, 1), np.nan)
         res.u_rot = np.where(seen, self._sum_rot / np.maximum(self._count, 1), np.nan)

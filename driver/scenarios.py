@@ -167,7 +167,7 @@ DRUM_RESULTS = (
     "velocity_cells", "dimension", "drum_radius", "radius", "omega", "omega_rpm", "n_grains",
     "shape", "star_ratio", "star_spikes", "circularity", "clump_circularity", "theta_centres", "sigma_mean_centres",
     "dilatancy", "dilatancy_std", "packing_fraction_rest", "bed_area_rest", "bed_area_moving", "rest_step",
-    "flow_regime", "theta_valid", "regime_*",
+    "flow_regime", "theta_valid", "regime_*", "missing", "missing.*",
     "Q_net_grains", "Q_net_wall", "Q_net_wall_*", "transfers_grain_wall", "transfers_grain_wall_*",
     *CHARGE_RESULTS, *PROVENANCE_RESULTS,
 )
