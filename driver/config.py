@@ -28,6 +28,11 @@ def field(default: Any, unit: str, description: str, **constraints: Any) -> Any:
     return Field(default, description=description, json_schema_extra={"unit": unit}, **constraints)
 
 
+# the physical lower bounds of the lengths (below them areas and volumes underflow to 0 in the geometry)
+GRAIN_RADIUS_MIN = 1e-6   # m: 1 um, the finest powder that contact mechanics and gravity alone describe
+CONTAINER_MIN = 1e-4      # m: a drum radius, a drum width or a tube radius of 0.1 mm
+
+
 # ----------------------------------------------------------------------------------------------
 # the one range check of every number: finite, not a boolean, within the field's declared range
 # ----------------------------------------------------------------------------------------------
@@ -258,14 +263,14 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
     scenario: ClassVar[str] = "drum"
 
     dimension: Literal[2, 3] = field(2, "-", "2 = monolayer of spheres in a plane, 3 = 3D drum")
-    drum_radius: float = field(0.05, "m", "inner radius R_d of the drum", gt=0, le=10)
-    width: float = field(0.01, "m", "axial width W of a 3D drum (ignored in 2D)", gt=0, le=10)
+    drum_radius: float = field(0.05, "m", "inner radius R_d of the drum", ge=CONTAINER_MIN, le=10)
+    width: float = field(0.01, "m", "axial width W of a 3D drum (ignored in 2D)", ge=CONTAINER_MIN, le=10)
     ends: Literal["periodic", "frictional", "frictionless"] = field(
         "periodic", "-", "3D drum ends: periodic axis, or end walls with / without friction")
     n_grains: int | None = field(1000, "-", "number of grains (null = from fill and radius)", ge=1,
                                  le=limits.MAX_GRAINS)
     radius: float | None = field(0.001, "m", "mean (small) grain radius R (null = from fill and n_grains)",
-                                 gt=0, le=1)
+                                 ge=GRAIN_RADIUS_MIN, le=1)
     fill: float | None = field(None, "-", "filled fraction of the drum (null = from n_grains and radius)", gt=0, lt=1)
     polydispersity: float = field(0.05, "-", "radii uniform in R (1 +- this)", ge=0, lt=0.5)
     bidisperse: bool = field(False, "-", "equal numbers of small (R) and large (size_ratio R) grains")
@@ -332,14 +337,19 @@ class DrumParameters(WallParameters, TriboParameters, GrainParameters):
             fill = geometry.drum_fill(n_grains=self.n_grains, radius=self.radius, **kwargs)
             if fill >= 1:
                 raise ConfigError(
-                    f"n_grains = {self.n_grains} with radius = {self.radius} m fill {fill:.2f} of the drum: "
+                    f"n_grains = {self.n_grains} with radius = {self.radius} m fill {fill:.3g} of the drum: "
                     "must be < 1 (fewer or smaller grains, or a larger drum_radius)"
                 )
             object.__setattr__(out, "fill", fill)
         elif self.n_grains is None:
             object.__setattr__(out, "n_grains", geometry.drum_count(fill=self.fill, radius=self.radius, **kwargs))
         else:
-            object.__setattr__(out, "radius", geometry.drum_radius_from_count(fill=self.fill, n_grains=self.n_grains, **kwargs))
+            radius = geometry.drum_radius_from_count(fill=self.fill, n_grains=self.n_grains, **kwargs)
+            if radius < GRAIN_RADIUS_MIN:  # the range of `radius`, for a radius the fill gives
+                raise ConfigError(f"fill = {self.fill:.3g} with n_grains = {self.n_grains}: gives grains of radius "
+                                  f"{radius:.3g} m, below the smallest of {GRAIN_RADIUS_MIN:g} m; a larger fill or "
+                                  "fewer n_grains")
+            object.__setattr__(out, "radius", radius)
         limits.check("n_grains", out.n_grains if self.n_grains is not None else f"(from fill = {self.fill})",
                      out.n_grains, limits.MAX_GRAINS, "gives grains:")
         big = out.max_radius
@@ -596,7 +606,7 @@ class RecoaterParameters(WallParameters, TriboParameters, GrainParameters):
     scenario: ClassVar[str] = "recoater"
 
     radius: float = field(0.0015, "m", "mean grain radius R (d = 2R: 3 mm glass beads, a scaled powder)",
-                           gt=0, le=1)
+                           ge=GRAIN_RADIUS_MIN, le=1)
     polydispersity: float = field(0.1, "-", "radii uniform in R (1 +- this)", ge=0, lt=0.5)
     length: float = field(300.0, "d", "container length L in grain diameters", gt=0, le=1e5)
     depth: float = field(15.0, "d", "container depth h in grain diameters (room for the lowered floor)",
@@ -606,7 +616,7 @@ class RecoaterParameters(WallParameters, TriboParameters, GrainParameters):
     layer_thickness: float = field(3.0, "d", "floor lowering per pass, the nominal layer thickness", gt=0,
                                    le=1e4)
     speed: float | None = field(None, "m/s", "recoater sweep speed, both ways (null = L/4 per second)",
-                                gt=0, le=100)
+                                ge=1e-6, le=100)
     n_layers: int = field(2, "-", "number of passes (forward and back), one layer each", ge=1, le=1000)
     heap_grains: int | None = field(None, "-", "grains in the recoater after each top-up (null = heap_factor layers)",
                                     ge=1, le=limits.MAX_GRAINS)
@@ -637,8 +647,6 @@ class RecoaterParameters(WallParameters, TriboParameters, GrainParameters):
         if self.length < 10 * self.layer_thickness:
             raise ValueError(f"length = {self.length:g} d: must be >= 10 layer_thickness = "
                              f"{10 * self.layer_thickness:g} d")
-        if self.speed is not None and not self.speed > 0:
-            raise ValueError(f"speed = {self.speed!r}: must be > 0 m/s (or null for L/4 per second)")
         if self.heap_grains is not None and self.heap_grains < 1:
             raise ValueError(f"heap_grains = {self.heap_grains}: must be >= 1 (or null)")
         if self.lower_time >= self.fill_time:
@@ -707,11 +715,11 @@ class TubeParameters(WallParameters, TriboParameters, GrainParameters):
     wall: Literal["grounded", "insulating"] = field(
         "grounded", "-", "grounded metal tube (image charges) or insulating tube (wall patches keep charge)")
     angle: float = field(30.0, "deg", "tilt of the tube axis from the horizontal", ge=0, le=90)
-    tube_radius: float = field(0.005, "m", "inner radius R_d of the tube", gt=0, le=1)
+    tube_radius: float = field(0.005, "m", "inner radius R_d of the tube", ge=CONTAINER_MIN, le=1)
     length_factor: float = field(1.0, "-", "tube length L / L_0, L_0 = 10 R_d", gt=0, le=1e4)
     n_grains: int = field(150, "-", "number of grains dropped at the upper end", ge=1,
                           le=limits.MAX_GRAINS)
-    radius: float = field(0.001, "m", "grain radius R (mono-disperse)", gt=0, le=1)
+    radius: float = field(0.001, "m", "grain radius R (mono-disperse)", ge=GRAIN_RADIUS_MIN, le=1)
     cup_length: float = field(8.0, "R", "the 'Faraday cup': grains within this distance of the lower end cap",
                                gt=0, le=1e4)
     time_limit: float = field(2.0, "s", "longest simulated time (the run stops earlier once all grains rest)",

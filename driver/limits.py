@@ -49,15 +49,19 @@ MAX_INPUT_BYTES = 1_000_000        # a --config or study file
 MAX_YAML_NODES = 100_000           # values of a YAML document with its aliases expanded
 
 
-def _fmt(value: float) -> str:
+def count_text(value: float) -> str:
+    """A count for a message: with thousands separators below 1e15, else 3 significant digits (never
+    hundreds of digits)."""
+    if not math.isfinite(value):
+        return "more than can be counted"
     return f"{value:,.0f}" if value < 1e15 else f"{value:.3g}"
 
 
 def check(name: str, value, count: float, limit: float, what: str, hint: str = "") -> None:
     """ConfigError `name = value: <what> ~count, more than the limit of limit` unless count <= limit."""
     if not math.isfinite(count) or count > limit:
-        shown = "more than can be counted" if not math.isfinite(count) else _fmt(count)
-        raise ConfigError(f"{name} = {value}: {what} {shown}, more than the limit of {_fmt(limit)} "
+        shown = count_text(count)
+        raise ConfigError(f"{name} = {value}: {what} {shown}, more than the limit of {count_text(limit)} "
                           f"(driver/limits.py)" + (f"; {hint}" if hint else ""))
 
 
@@ -104,18 +108,18 @@ def check_run_size(params, *, grains: float, grains_name: str, steps: float, dur
     check(duration_name, value(duration_name), steps, MAX_STEPS, "gives time steps:",
           f"{shorten}, a smaller steps_per_contact, or larger / softer grains")
     check(duration_name, value(duration_name), grains * steps, MAX_ATOM_STEPS,
-          f"with {_fmt(grains)} grains gives atom-steps (grains x steps):", "fewer grains or a shorter run")
+          f"with {count_text(grains)} grains gives atom-steps (grains x steps):", "fewer grains or a shorter run")
     if patch_scale > 0:
         check("n_patches", f"{value('n_patches')}, coulomb_cutoff = {value('coulomb_cutoff'):.3g} d",
               grains * steps * patch_scale, MAX_PATCH_WORK,
-              f"with {_fmt(grains)} grains and {_fmt(steps)} steps gives patch-force work (grains x steps x "
+              f"with {count_text(grains)} grains and {count_text(steps)} steps gives patch-force work (grains x steps x "
               f"{patch_scale:.3g}, the patch pairs and reach against the benchmarked drum's {PATCHES_MEASURED} "
               f"patches and cut-off of {CUTOFF_MEASURED:g} d) of",
               f"fewer n_patches, a shorter coulomb_cutoff, fewer {grains_name} or {shorten}")
     check("dump_interval", value("dump_interval"), frames, MAX_FRAMES, "gives dump frames:",
           "a longer dump_interval")
     check("dump_interval", value("dump_interval"), frames * grains * DUMP_BYTES_PER_GRAIN, MAX_DUMP_BYTES,
-          f"with {_fmt(grains)} grains gives an estimated dump size in bytes of", "a longer dump_interval or fewer grains")
+          f"with {count_text(grains)} grains gives an estimated dump size in bytes of", "a longer dump_interval or fewer grains")
     check("thermo_interval", value("thermo_interval"), thermo_lines, MAX_THERMO_LINES, "gives thermo records:",
           "a longer thermo_interval")
     memory = grains * (MEMORY_BYTES_PER_GRAIN + MEMORY_BYTES_PER_PATCH * patches_per_grain)

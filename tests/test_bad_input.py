@@ -63,6 +63,17 @@ CASES = [
     (["drum", "--set", "density=1e308"], "density", ""),
     (["drum", "--set", "n_grains=1000000000000"], "n_grains", ""),
     (["drum", "--set", "q_max=1e-6", "--set", "dq=1e-15"], "q_max", ""),       # 1e9 quanta per patch
+    # lengths below their physical lower bounds (areas of 1e-300 m underflow to 0: ZeroDivisionError before)
+    (["drum", "--set", "drum_radius=1e-300"], "drum_radius = '1e-300': must be greater than or equal to 0.0001",
+     "tiny length"),
+    (["drum", "--preset", "cohesion2d", "--set", "drum_radius=1e-200"], "drum_radius = '1e-200'", ""),
+    (["drum", "--set", "width=1e-300"], "width = '1e-300'", ""),
+    (["recoater", "--set", "radius=1e-300"], "radius = '1e-300': must be greater than or equal to 0.000001", ""),
+    (["tube", "--set", "radius=1e-300"], "radius = '1e-300'", ""),
+    (["tube", "--set", "tube_radius=1e-300", "--set", "radius=1e-6"], "tube_radius = '1e-300'", ""),
+    (["drum", "--preset", "granular3d", "--set", "fill=5e-324"], "fill = 4.94e-324 with n_grains = 2000: gives "
+     "grains of radius 0 m, below the smallest of 1e-06 m", ""),
+    (["recoater", "--set", "speed=5e-324"], "speed = '5e-324': must be greater than or equal to 0.000001", ""),
     # booleans are not numbers; an empty preset is not the default
     (["drum", "--set", "n_grains=true"], "n_grains", "boolean"),
     (["tube", "--set", "seed=false"], "seed", ""),
@@ -80,7 +91,7 @@ CASES = [
     (["tube", "--set", "rest_window=1e-300"], "rest_window", ""),
     (["recoater", "--set", "rest_time=1e-9"], "rest_time", ""),
     # a recoater too long in steps: the message names the phase that makes the steps, not n_layers
-    (["recoater", "--set", "speed=1e-9"], "speed = 1e-09: gives time steps", ""),
+    (["recoater", "--set", "speed=1e-6"], "speed = 1e-06: gives time steps", ""),
     (["recoater", "--set", "fill_time=1e4"], "fill_time = 10000.0: gives time steps", ""),
     # more digits than Python converts to an integer: still the range
     (["drum", "--set", "seed=" + "9" * 5000], "must be an integer, in [1, 2147483647]", ""),
@@ -191,6 +202,13 @@ def test_the_error_names_the_range_and_the_limit(capsys, monkeypatch, tmp_path):
     assert err.strip() == "error: q_max = 'inf': must be a finite number, in (0, 1e-06] [C]"
     code, err = run_main(capsys, monkeypatch, tmp_path, ["drum", "--preset", "cohesion2d", "--set", "drum_radius=10"])
     assert code == 2 and f"{limits.MAX_SITES:,}" in err and "driver/limits.py" in err
+
+
+def test_a_derived_number_in_a_message_has_a_few_digits(capsys, monkeypatch, tmp_path):
+    """The fill of grains too large for the drum, once printed with all its digits (~300 for width=1e-300)."""
+    code, err = run_main(capsys, monkeypatch, tmp_path, ["drum", "--set", "drum_radius=1e-4", "--set", "width=1e-4",
+                                                         "--out", "run"])
+    assert code == 2 and "fill 1.78e+06 of the drum: must be < 1" in err, err
 
 
 def test_help_shows_every_numeric_range(capsys, monkeypatch, tmp_path):

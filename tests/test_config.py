@@ -15,7 +15,7 @@ from driver.scenarios import SCENARIOS
 @pytest.mark.parametrize(
     "assignment, names",
     [
-        ("radius=-0.001", ["radius", "greater than 0"]),
+        ("radius=-0.001", ["radius", "greater than or equal to 0.000001"]),  # GRAIN_RADIUS_MIN
         ("omega_rpm=-1", ["omega_rpm", "greater than or equal to 0"]),
         ("bond=-0.5", ["bond", "greater than or equal to 0"]),
         ("polydispersity=0.7", ["polydispersity", "less than 0.5"]),

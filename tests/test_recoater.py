@@ -44,8 +44,8 @@ def test_defaults_follow_the_spec_machine():
     ("gap", 1.0, ["gap = 1 d", ">= 2.2 d"]),                   # smaller than two grains
     ("gap", 0.5, ["gap = 0.5 d"]),                             # smaller than a grain
     ("layer_thickness", 0.8, ["layer_thickness = 0.8 d", ">= 1.1 d"]),
-    ("speed", 0.0, ["speed = 0.0", "greater than 0 [m/s]"]),     # the range of every number (config.Bounded)
-    ("speed", -0.1, ["speed = -0.1", "greater than 0 [m/s]"]),
+    ("speed", 0.0, ["speed = 0.0", "greater than or equal to 0.000001 [m/s]"]),  # the range of every number
+    ("speed", -0.1, ["speed = -0.1", "greater than or equal to 0.000001 [m/s]"]),
     ("n_layers", 6, ["n_layers = 6", "depth >= 18 d"]),
 ])
 def test_bad_machine_is_a_config_error(key, value, words):
