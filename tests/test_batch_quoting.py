@@ -134,3 +134,23 @@ def test_the_templates_cannot_render_an_unfiltered_value():
                 if not isinstance(node, jinja2.nodes.TemplateData):
                     assert isinstance(node, jinja2.nodes.Filter) and node.name in ("sh", "directive", "line",
                                                                                    "comment"), (name, node)
+
+
+def test_home_in_cluster_paths_is_expanded_as_in_results(tmp_path):
+    """`cluster: venv: ~/venv` was written as `source '~/venv/bin/activate'` (quoted: no shell expands it)
+    while `results: ~/x` was expanded."""
+    import sys
+
+    home = tmp_path / "home"
+    home.mkdir()
+    study = tmp_path / "s.yaml"
+    study.write_text(STUDY + "results: ~/res\ncluster: {venv: ~/venv, lmp: ~/bin/lmp, plugin_path: ~/plugins}\n")
+    for scheduler in ("slurm", "pbs"):
+        out = subprocess.run([sys.executable, "-P", "-m", "driver", "study", str(study), "submit", "--dry-run",
+                              "--scheduler", scheduler], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                             env={**os.environ, "HOME": str(home)})
+        assert out.returncode == 0, out.stderr
+        text = next((home / "res" / "batch").glob(f"{scheduler}_*.sh")).read_text()
+        assert "~" not in text, text
+        for path in ("venv/bin/activate", "bin/lmp", "plugins"):
+            assert str(home / path) in text, (path, text)

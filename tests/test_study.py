@@ -208,6 +208,21 @@ def test_the_command_line_reports_a_bad_file_on_stderr_with_exit_2(driver_cli, t
     assert not (tmp_path / "res").exists()
 
 
+def test_points_that_are_one_run_once_validated_are_refused_with_one_line(driver_cli, tmp_path):
+    """40, "4e1" and 40.0 were three runs of the same parameters (their seeds hash the written values)."""
+    path = write(tmp_path, TINY.replace("  omega_rpm: [20, 40]\n", '  omega_rpm: [40, "4e1", 40.0, 20]\n'))
+    out = driver_cli("study", str(path), "plan")
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    errors = [line for line in out.stderr.splitlines() if "same run" in line]
+    assert errors == [f"error: {path}:{line_of(path, '4e1')}: sweep: points 0, 1, 2 are the same run once validated "
+                      "(omega_rpm = 40.0; as written: omega_rpm=40 / omega_rpm='4e1' / omega_rpm=40.0); "
+                      "give each point once"], out.stderr
+    zipped = TINY.replace("  omega_rpm: [20, 40]\n", '  zip: {omega_rpm: [20, 20], mu: [0.5, "5e-1"]}\n')
+    with pytest.raises(StudyError, match="points 0, 1 are the same run once validated"):
+        load_study(write(tmp_path, zipped, "zipped.yaml"))
+    load_study(write(tmp_path, TINY.replace("  omega_rpm: [20, 40]\n", '  omega_rpm: [40, "4.5e1"]\n'), "ok.yaml"))
+
+
 def test_a_parameter_in_effect_at_some_points_may_be_swept(tmp_path):
     points = ("  points:\n    - {bidisperse: false, size_ratio: 1.0}\n"
               "    - {bidisperse: true, size_ratio: 1.2}\n")

@@ -33,6 +33,7 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,7 +42,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..config import ConfigError
-from ..limits import MAX_STUDY_RUNS
+from ..limits import MAX_STUDY_RUNS, count_text
 from ..scenarios import SCENARIOS, Scenario
 
 Path_ = tuple  # a location in the file: keys and list indices, e.g. ("sweep", "bond", 2)
@@ -219,6 +220,12 @@ class ClusterSettings(_Strict):
                                        description="array throttle: at most this many runs at once")
     max_array_size: int = Field(1000, ge=1, le=1_000_000, strict=True,
                                 description="runs per job array (the cluster's MaxArraySize - 1)")
+
+    @field_validator("venv", "lmp", "plugin_path")
+    @classmethod
+    def _home(cls, value: str | None) -> str | None:
+        """`~` expanded, as in `results` (the batch scripts quote every path, so no shell would expand it)."""
+        return os.path.expanduser(value) if value is not None else None
 
     @field_validator("modules")
     @classmethod
@@ -475,9 +482,8 @@ def _axis_values(src: Source, loc: Path_, spec: Any, errors: list[str]) -> list[
             errors.append(f"{src.where(loc)}: {name}: bad range {spec}: {exc}")
             return None
         if not math.isfinite(count) or count > MAX_STUDY_RUNS:  # counted before a single value is made
-            shown = f"{count:,.0f}" if math.isfinite(count) else "too many"
-            errors.append(f"{src.where(loc)}: {name}: the range {spec} has {shown} values, more than the limit of "
-                          f"{MAX_STUDY_RUNS:,} runs per study (driver/limits.py)")
+            errors.append(f"{src.where(loc)}: {name}: the range {spec} has {count_text(count)} values, more than the "
+                          f"limit of {MAX_STUDY_RUNS:,} runs per study (driver/limits.py)")
             return None
         count = int(count)
         if "num" in spec:
@@ -668,6 +674,22 @@ def _validate_point(study_src: Source, scenario: Scenario, layers: list[dict], p
     return (params, resolved), None
 
 
+def _duplicate_points(src: Source, same_run: dict[str, list[tuple[int, dict, dict, Any]]]) -> list[str]:
+    """One `FILE:LINE: reason` per group of points that are the same run once validated (at the line
+    of the group's second point)."""
+    errors = []
+    for group in (g for g in same_run.values() if len(g) > 1):
+        indices, points = [g[0] for g in group], [g[1] for g in group]
+        lines, params = group[1][2], group[0][3]
+        differs = [k for k in points[1] if repr(points[1][k]) != repr(points[0][k])]  # written differently
+        line = lines[(differs or list(points[1]))[0]] if points[1] else src.line(("sweep",))
+        validated = ", ".join(f"{k} = {getattr(params, k)!r}" for k in points[0])
+        written = " / ".join(", ".join(f"{k}={v!r}" for k, v in p.items()) for p in points)
+        errors.append(f"{src.path}:{line}: sweep: points {', '.join(map(str, indices))} are the same run once "
+                      f"validated ({validated}; as written: {written}); give each point once")
+    return errors
+
+
 def expand(source: Source, settings: StudySettings, quick: bool = False) -> Study:
     scenario = SCENARIOS[settings.scenario]
     try:
@@ -683,11 +705,11 @@ def expand(source: Source, settings: StudySettings, quick: bool = False) -> Stud
     n_runs = n_points * settings.repeats
     if n_runs > MAX_STUDY_RUNS:
         sizes = " x ".join(str(len(f.rows)) for f in factors)
-        raise StudyError(f"{source.where(('sweep',))}: sweep: {sizes} = {n_points:,} points x {settings.repeats} "
-                         f"repeat(s) = {n_runs:,} runs, more than the limit of {MAX_STUDY_RUNS:,} runs per study "
-                         "(driver/limits.py); split the study or sweep fewer values")
+        raise StudyError(f"{source.where(('sweep',))}: sweep: {sizes} = {count_text(n_points)} points x "
+                         f"{settings.repeats} repeat(s) = {count_text(n_runs)} runs, more than the limit of "
+                         f"{MAX_STUDY_RUNS:,} runs per study (driver/limits.py); split the study or sweep fewer values")
     runs: list[Run] = []
-    seen: dict[str, int] = {}
+    same_run: dict[str, list[tuple[int, dict, dict, Any]]] = {}  # parameters but the seed -> its points
     swept = {name for f in factors for name in f.names}
     inert: dict[str, str] | None = None  # swept parameters without effect at every point so far
     for p_index, combo in enumerate(itertools.product(*(range(len(f.rows)) for f in factors))):
@@ -710,15 +732,16 @@ def expand(source: Source, settings: StudySettings, quick: bool = False) -> Stud
             inert = {n: here[n] for n in swept if n in here and (inert is None or n in inert)}
             full = {"scenario": scenario.name, **resolved.model_dump(), **scenario.module.derived(resolved)}
             run_id = canonical_hash(full)[:12]
-            if run_id in seen:
-                errors.append(f"{source.where(('sweep',))}: points {seen[run_id]} and {p_index} give identical "
-                              f"parameters ({', '.join(f'{k}={v}' for k, v in point.items())})")
-                break
-            seen[run_id] = p_index
+            if repeat == 0:  # the validated values, not the written ones (40, "4e1" and 40.0 are one run)
+                same = same_run.setdefault(canonical_hash({k: v for k, v in full.items() if k != "seed"}), [])
+                same.append((p_index, point, lines, params))
+                if len(same) > 1:
+                    break  # an earlier point's run again: reported once per group (_duplicate_points)
             runs.append(Run(len(runs), p_index, point_id, run_id, repeat, seed, dict(point),
                             params.model_dump(), full))
         if len(errors) >= MAX_ERRORS:
             break
+    errors += _duplicate_points(source, same_run)
     if not errors:  # (a point that failed was never asked; its points would differ only in their seeds)
         first_line = {name: f.lines[0][name] for f in factors for name in f.names}
         for name in sorted(inert or {}):
