@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tribo_common import run_lmp_deck, thermo_rows
+from tribo_common import run_lmp_deck, thermo_rows, two_bonded_grains_head
 
 # 80 grains of two sizes on a cubic lattice in a periodic box (the review's d3.data), written once on
 # 1 rank (create_atoms numbers the grains by rank, set type/fraction draws by rank) and read by every deck
@@ -312,19 +312,7 @@ def test_held_steps_report_the_virial_of_the_held_forces(bed, reference_virial, 
 def bonded_pair_deck(special: str) -> str:
     """Two charged grains 1.5 diameters apart joined by a bond: pe, the Coulomb energy of compute
     pair/local (single()), the force on grain 1."""
-    return f"""units           lj
-atom_style      hybrid sphere bond
-boundary        f f f
-comm_modify     vel yes
-region          box block 0 10 0 10 0 10
-create_box      1 box bond/types 1 extra/bond/per/atom 1 extra/special/per/atom 2
-create_atoms    1 single 4.0 5 5
-create_atoms    1 single 5.5 5 5
-set             type 1 diameter 1.0
-set             type 1 density 1.0
-bond_style      zero
-bond_coeff      1
-special_bonds   {special}
+    return "units lj\n" + two_bonded_grains_head("sphere", (1, 5.5), 1.0, 1.0) + f"""special_bonds   {special}
 create_bonds    single/bond 1 1 2
 pair_style      hybrid/overlay granular coul/patch tp rcut/diameter 2
 {GRANULAR}pair_coeff      * * coul/patch

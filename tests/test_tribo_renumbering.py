@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from tribo_common import two_bonded_grains_head
 
 LMP = Path(sys.executable).parent / "lmp"
 MPIRUN = Path(sys.executable).parent / "mpirun"
@@ -233,22 +234,11 @@ def test_pairs_excluded_from_the_neighbour_lists_do_not_charge(tmp_path, model):
 
 # two touching grains (types 1 and 2, so that tribo/condenser charges them too) in an atom style
 # with bonds, for the pairs pair granular leaves out through bonds or neigh_modify include
-TWO_GRAINS = """atom_style hybrid sphere charge bond
-atom_modify map array
-boundary f f f
-comm_modify vel yes
-region box block 0 10 0 10 0 10
-create_box 2 box bond/types 1 extra/bond/per/atom 1 extra/special/per/atom 2
-create_atoms 1 single 4.0 5.0 5.0
-create_atoms 2 single 4.95 5.0 5.0
-set group all diameter {diameter}
-set group all density {density}
-bond_style zero
-bond_coeff 1
-{setup}
-pair_style granular
-pair_coeff * * hooke {kn} 0.7 tangential linear_history {kt} 0.0 0.6 damping coeff_restitution
-"""
+def two_grains(setup: str, bed: dict) -> str:
+    return (two_bonded_grains_head("sphere charge", (2, 4.95), bed["diameter"], bed["density"]) + setup + "\n"
+            + f"pair_style granular\npair_coeff * * hooke {bed['kn']} 0.7 tangential linear_history {bed['kt']} 0.0 0.6 "
+            "damping coeff_restitution\n")
+
 
 LEFT_OUT = {    # setup -> whether pair granular sees the contact (and so the grains may charge)
     "bonded, special_bonds lj 0 (not listed)": ("special_bonds lj 0 1 1 coul 0 1 1\ncreate_bonds single/bond 1 1 2", False),
@@ -270,7 +260,7 @@ def test_pairs_pair_granular_leaves_out_do_not_charge(tmp_path, model, setup):
     units, bed, _, fix, steps = MODELS[model]
     commands, seen = LEFT_OUT[setup]
     lattice = bed["lattice"]    # the grains' spacing scales with the bed's
-    text = "\n".join([units, f"lattice sc {lattice}", TWO_GRAINS.format(setup=commands, **bed), fix,
+    text = "\n".join([units, f"lattice sc {lattice}", two_grains(commands, bed), fix,
                        REPORT.format(steps=steps, between="", probe=1)])
     for nprocs in (1, 2):
         got = run_deck(tmp_path, "two", text, nprocs)

@@ -188,3 +188,23 @@ def run_lmp_deck(deck: str, nprocs: int, folder: Path, name: str = "deck.lmp") -
     proc = subprocess.run([str(MPIRUN), "-np", str(nprocs), str(LMP), "-in", name, "-log", str(log)],
                           cwd=folder, capture_output=True, text=True, timeout=300)
     return proc, log.read_text() if log.exists() else ""
+
+
+def two_bonded_grains_head(atom_style: str, second: tuple[int, float], diameter: float, density: float) -> str:
+    """The head of a deck of two grains in a closed box 0..10 (lattice units) in an atom style with
+    bonds, ready for `create_bonds single/bond 1 1 2`: grain 1 at x = 4, grain 2 of type second[0]
+    at x = second[1] (y = z = 5); bond style zero (a topology without forces)."""
+    ntypes, x2 = second
+    return f"""atom_style hybrid {atom_style} bond
+atom_modify map array
+boundary f f f
+comm_modify vel yes
+region box block 0 10 0 10 0 10
+create_box {ntypes} box bond/types 1 extra/bond/per/atom 1 extra/special/per/atom 2
+create_atoms 1 single 4.0 5.0 5.0
+create_atoms {ntypes} single {x2} 5.0 5.0
+set group all diameter {diameter}
+set group all density {density}
+bond_style zero
+bond_coeff 1
+"""
