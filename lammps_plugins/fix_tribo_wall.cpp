@@ -40,6 +40,7 @@
 #include "tribo_patch_geometry.h"
 #include "tribo_patch_view.h"
 #include "tribo_transfer.h"
+#include "tribo_virial.h"
 #include "tribo_wall_region.h"
 
 #include "atom.h"
@@ -535,7 +536,8 @@ void FixTriboWall::add_patch_force(int i, const double *xa, const double *f, con
   torque[i][2] += r[0] * f[1] - r[1] * f[0];
   if (vflag_either) {
     const double del[3] = {x[i][0] - source[0], x[i][1] - source[1], x[i][2] - source[2]};
-    double v[6] = {f[0] * del[0], f[1] * del[1], f[2] * del[2], f[0] * del[1], f[0] * del[2], f[1] * del[2]};
+    double v[6];
+    virial_term(f, del, v);    // (force, separation), as LAMMPS' wall fixes
     v_tally(i, v);
   }
 }

@@ -30,6 +30,7 @@
 #include "pair_coul_patch.h"
 #include "tribo_args.h"
 #include "tribo_radius_bound.h"
+#include "tribo_virial.h"
 
 #include "fix_coul_patch_hold.h"
 
@@ -58,9 +59,6 @@ using namespace TriboDEM;
 namespace {
 // the columns of the held values (fix coul/patch/hold)
 constexpr int HOLD_ENERGY = FixCoulPatchHold::ENERGY, HOLD_VIRIAL = FixCoulPatchHold::VIRIAL;
-}    // namespace
-
-namespace {
 constexpr long long MAX_EVERY = 1000000;    // steps a multi-rate update may hold the patch forces
 }    // namespace
 
@@ -833,9 +831,8 @@ void PairCoulPatch::patch_forces_to_grains(int ngrains, double **f, double **t, 
       t[i][toff + k] += fti[3 + k];
     }
     if (virial_of) {
-      const double *xi = x[i];
-      const double v[6] = {xi[0] * fti[0], xi[1] * fti[1], xi[2] * fti[2],
-                           xi[0] * fti[1], xi[0] * fti[2], xi[1] * fti[2]};
+      double v[6];
+      virial_term(x[i], fti, v);
       for (int k = 0; k < 6; k++) virial_of[k] += v[k];
     }
   }
@@ -1089,8 +1086,8 @@ void PairCoulPatch::tally_pair_virials(int newton_pair, double *global, double *
       if (del[0] * del[0] + del[1] * del[1] + del[2] * del[2] > span * span) continue;
       double fij[3] = {0.0, 0.0, 0.0}, ti[3] = {0.0, 0.0, 0.0}, tj[3] = {0.0, 0.0, 0.0};
       grain_pair_forces(i, j, fij, ti, tj);
-      const double v[6] = {del[0] * fij[0], del[1] * fij[1], del[2] * fij[2],
-                           del[0] * fij[1], del[0] * fij[2], del[1] * fij[2]};
+      double v[6];
+      virial_term(del, fij, v);
       const bool j_counts = newton_pair || j < nlocal;
       const double share = j_counts ? 1.0 : 0.5;
       for (int k = 0; k < 6; k++) {

@@ -22,6 +22,7 @@
 #include "tribo_clump_ids.h"
 #include "tribo_neighbour_exclusions.h"
 #include "tribo_args.h"
+#include "tribo_virial.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -337,7 +338,8 @@ void FixTriboCharge::image_forces(int vflag)
       image_energy -= kq2 * (1.0 / c.h - 1.0 / reach);
       if (evflag) {
         const double del[3] = {c.h * c.n[0], c.h * c.n[1], c.h * c.n[2]};
-        double v[6] = {fi[0] * del[0], fi[1] * del[1], fi[2] * del[2], fi[0] * del[1], fi[0] * del[2], fi[1] * del[2]};
+        double v[6];
+        virial_term(fi, del, v);    // (force, separation), as LAMMPS' wall fixes
         v_tally(i, v);
       }
     }
